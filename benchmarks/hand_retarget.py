@@ -33,8 +33,10 @@ def main() -> None:
     for name in hand_model_names():
         model = hand_model(name)
         seconds = best_seconds(lambda model=model: finger_angles(pos, quat, active, model), args.repeat)
-        print(f"finger_angles {name:14s} H={model.num_joints:2d}  {args.frames} frames  {seconds * 1e3:8.1f} ms  "
-              f"{args.frames / seconds:,.0f} frames/s")
+        print(
+            f"finger_angles {name:14s} H={model.num_joints:2d}  {args.frames} frames  {seconds * 1e3:8.1f} ms  "
+            f"{args.frames / seconds:,.0f} frames/s"
+        )
 
 
 if __name__ == "__main__":

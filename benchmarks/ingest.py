@@ -45,7 +45,9 @@ def main() -> None:
     sample = sample_capture_path()
     config = IngestConfig.defaults()
     n = pico_source_frames(sample)
-    report("PICO XRoboToolkit txt (sample, -> 50 Hz)", n, best_seconds(lambda: read_capture(sample, config), args.repeat))
+    report(
+        "PICO XRoboToolkit txt (sample, -> 50 Hz)", n, best_seconds(lambda: read_capture(sample, config), args.repeat)
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -55,17 +57,36 @@ def main() -> None:
         t = args.amass_frames
         poses = rng.normal(0.0, 0.2, (t, 165))
         capture = tmp / "seq_smplx.npz"
-        np.savez(capture, poses=poses, trans=rng.normal(0, 0.1, (t, 3)), betas=np.zeros(10), gender="neutral",
-                 mocap_frame_rate=np.array(120.0))
+        np.savez(
+            capture,
+            poses=poses,
+            trans=rng.normal(0, 0.1, (t, 3)),
+            betas=np.zeros(10),
+            gender="neutral",
+            mocap_frame_rate=np.array(120.0),
+        )
         smplx_config = config.with_overrides(smpl_model_dir=str(models), min_segment_s=0.0)
-        report("AMASS SMPL-X npz via body model (synthetic)", t,
-               best_seconds(lambda: read_capture(capture, smplx_config), args.repeat))
+        report(
+            "AMASS SMPL-X npz via body model (synthetic)",
+            t,
+            best_seconds(lambda: read_capture(capture, smplx_config), args.repeat),
+        )
         motion = read_capture(capture, smplx_config).segments[0]
         with_joints = tmp / "seq_joints.npz"
-        np.savez(with_joints, poses=poses, trans=rng.normal(0, 0.1, (t, 3)), betas=np.zeros(10), gender="neutral",
-                 mocap_frame_rate=np.array(120.0), joints=motion.joint_pos_world_m)
-        report("AMASS SMPL-X npz with stored joints", t,
-               best_seconds(lambda: read_capture(with_joints, config), args.repeat))
+        np.savez(
+            with_joints,
+            poses=poses,
+            trans=rng.normal(0, 0.1, (t, 3)),
+            betas=np.zeros(10),
+            gender="neutral",
+            mocap_frame_rate=np.array(120.0),
+            joints=motion.joint_pos_world_m,
+        )
+        report(
+            "AMASS SMPL-X npz with stored joints",
+            t,
+            best_seconds(lambda: read_capture(with_joints, config), args.repeat),
+        )
 
     if CMU_BVH.is_file():
         report("BVH CMU cgspeed (real clip)", 2752, best_seconds(lambda: read_capture(CMU_BVH, config), args.repeat))

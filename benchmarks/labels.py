@@ -50,51 +50,70 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=100_000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--no-gate", action="store_true", help="Skip the gate figures.")
-    parser.add_argument("--orientation-bins", type=int, default=8,
-                        help="Also time a pose-aware map with this many orientation bins (1: skip).")
-    parser.add_argument("--pose-samples", type=int, default=3_200_000,
-                        help="num_samples of the pose-aware map.")
+    parser.add_argument(
+        "--orientation-bins",
+        type=int,
+        default=8,
+        help="Also time a pose-aware map with this many orientation bins (1: skip).",
+    )
+    parser.add_argument("--pose-samples", type=int, default=3_200_000, help="num_samples of the pose-aware map.")
     args = parser.parse_args()
 
     profiles = load_profiles("sonic,amo,gear_wbc,homie")
     motion = synthetic_motion(args.frames)
     label_motion(motion, profiles)  # warm caches (schemas, robot model)
-    print(f"frames per call: {args.frames}; profiles: {', '.join(p.name for p in profiles)}; "
-          f"threads: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")
+    print(
+        f"frames per call: {args.frames}; profiles: {', '.join(p.name for p in profiles)}; "
+        f"threads: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}"
+    )
     for frames in (1_000, 10_000, args.frames):
         sub = motion if frames == args.frames else synthetic_motion(frames)
         seconds = best_seconds(lambda: label_motion(sub, profiles), args.repeats)
-        print(f"labels without gate, {frames:>7} frames: {seconds * 1e3:8.2f} ms  -> "
-              f"{frames / seconds:12,.0f} frames/s")
+        print(
+            f"labels without gate, {frames:>7} frames: {seconds * 1e3:8.2f} ms  -> {frames / seconds:12,.0f} frames/s"
+        )
     if args.no_gate:
         return
     from wbdata.uwbc.gate import benchmark_gate
     from wbdata.uwbc.gate_map import GateParams, build_gate_map, load_or_build_gate_map
 
-    for label, params in (("position voxels", GateParams.defaults()),
-                          (f"pose-aware, {args.orientation_bins} bins", GateParams.defaults().with_overrides(
-                              orientation_bins=args.orientation_bins, num_samples=args.pose_samples))):
+    for label, params in (
+        ("position voxels", GateParams.defaults()),
+        (
+            f"pose-aware, {args.orientation_bins} bins",
+            GateParams.defaults().with_overrides(orientation_bins=args.orientation_bins, num_samples=args.pose_samples),
+        ),
+    ):
         if params.pose_aware and args.orientation_bins <= 1:
             continue
         start = time.perf_counter()
         build_gate_map(params)
-        print(f"gate map ({label}; num_samples {params.num_samples}, voxel {params.voxel_size_m} m, "
-              f"samples_per_voxel {params.samples_per_voxel}) build: {time.perf_counter() - start:.2f} s")
+        print(
+            f"gate map ({label}; num_samples {params.num_samples}, voxel {params.voxel_size_m} m, "
+            f"samples_per_voxel {params.samples_per_voxel}) build: {time.perf_counter() - start:.2f} s"
+        )
         with tempfile.TemporaryDirectory() as cache:
             load_or_build_gate_map(params, cache)  # builds and writes
             start = time.perf_counter()
             gate_map = load_or_build_gate_map(params, cache)
             seconds = time.perf_counter() - start
             size = sum(f.stat().st_size for f in Path(cache).rglob("*.npz"))
-        print(f"gate map load from cache: {seconds * 1e3:.1f} ms; file {size / 1e6:.1f} MB, arrays "
-              f"{gate_map.nbytes() / 1e6:.1f} MB")
+        print(
+            f"gate map load from cache: {seconds * 1e3:.1f} ms; file {size / 1e6:.1f} MB, arrays "
+            f"{gate_map.nbytes() / 1e6:.1f} MB"
+        )
         gate_only = benchmark_gate(gate_map, params, num_frames=args.frames, repeats=max(1, args.repeats // 2))
-        print(f"gate alone, {args.frames:>7} frames: {gate_only['best_s'] * 1e3:8.2f} ms  -> "
-              f"{gate_only['frames_per_s']:12,.0f} frames/s")
-        seconds = best_seconds(lambda: label_motion(motion, profiles, gate_map=gate_map, gate_params=params),
-                               max(1, args.repeats // 2))
-        print(f"labels with gate, {args.frames:>7} frames: {seconds * 1e3:8.2f} ms  -> "
-              f"{args.frames / seconds:12,.0f} frames/s")
+        print(
+            f"gate alone, {args.frames:>7} frames: {gate_only['best_s'] * 1e3:8.2f} ms  -> "
+            f"{gate_only['frames_per_s']:12,.0f} frames/s"
+        )
+        seconds = best_seconds(
+            lambda: label_motion(motion, profiles, gate_map=gate_map, gate_params=params), max(1, args.repeats // 2)
+        )
+        print(
+            f"labels with gate, {args.frames:>7} frames: {seconds * 1e3:8.2f} ms  -> "
+            f"{args.frames / seconds:12,.0f} frames/s"
+        )
 
 
 if __name__ == "__main__":

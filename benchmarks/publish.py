@@ -54,11 +54,18 @@ def worker(count: int, frames: int) -> dict:
         _, traced_peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         data_bytes = sum(f["bytes"] for f in version.record["files"].values())
-        return {"episodes": count, "frames": version.record["frames"], "seconds": seconds,
-                "frames_per_s": version.record["frames"] / seconds, "rss_before_mb": rss_before,
-                "rss_peak_mb": rss_after, "rss_growth_mb": rss_after - rss_before,
-                "tracemalloc_peak_mb": traced_peak / 2**20, "dataset_mb": data_bytes / 2**20,
-                "data_files": sum(k.startswith("data/") for k in version.record["files"])}
+        return {
+            "episodes": count,
+            "frames": version.record["frames"],
+            "seconds": seconds,
+            "frames_per_s": version.record["frames"] / seconds,
+            "rss_before_mb": rss_before,
+            "rss_peak_mb": rss_after,
+            "rss_growth_mb": rss_after - rss_before,
+            "tracemalloc_peak_mb": traced_peak / 2**20,
+            "dataset_mb": data_bytes / 2**20,
+            "data_files": sum(k.startswith("data/") for k in version.record["files"]),
+        }
 
 
 def main() -> None:
@@ -72,20 +79,28 @@ def main() -> None:
         return
     results = []
     for count in args.counts:
-        proc = subprocess.run([sys.executable, __file__, "--worker", str(count), "--frames", str(args.frames)],
-                              capture_output=True, text=True, cwd=REPO)
+        proc = subprocess.run(
+            [sys.executable, __file__, "--worker", str(count), "--frames", str(args.frames)],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+        )
         if proc.returncode != 0:
             sys.exit(f"worker {count} failed:\n{proc.stderr[-3000:]}")
         r = json.loads(proc.stdout.strip().splitlines()[-1])
         results.append(r)
-        print(f"{r['episodes']:>5} episodes, {r['frames']:>7} frames ({r['dataset_mb']:.0f} MB, {r['data_files']} data "
-              f"files): {r['seconds']:6.2f} s, {r['frames_per_s']:>8.0f} frames/s; peak RSS {r['rss_peak_mb']:.0f} MB "
-              f"(+{r['rss_growth_mb']:.0f} MB while publishing), tracemalloc peak {r['tracemalloc_peak_mb']:.1f} MB")
+        print(
+            f"{r['episodes']:>5} episodes, {r['frames']:>7} frames ({r['dataset_mb']:.0f} MB, {r['data_files']} data "
+            f"files): {r['seconds']:6.2f} s, {r['frames_per_s']:>8.0f} frames/s; peak RSS {r['rss_peak_mb']:.0f} MB "
+            f"(+{r['rss_growth_mb']:.0f} MB while publishing), tracemalloc peak {r['tracemalloc_peak_mb']:.1f} MB"
+        )
     if len(results) > 1:
         a, b = results[0], results[-1]
-        print(f"memory, {b['episodes']} vs {a['episodes']} episodes: RSS growth {b['rss_growth_mb']:.0f} vs "
-              f"{a['rss_growth_mb']:.0f} MB, tracemalloc peak {b['tracemalloc_peak_mb']:.1f} vs "
-              f"{a['tracemalloc_peak_mb']:.1f} MB")
+        print(
+            f"memory, {b['episodes']} vs {a['episodes']} episodes: RSS growth {b['rss_growth_mb']:.0f} vs "
+            f"{a['rss_growth_mb']:.0f} MB, tracemalloc peak {b['tracemalloc_peak_mb']:.1f} vs "
+            f"{a['tracemalloc_peak_mb']:.1f} MB"
+        )
 
 
 if __name__ == "__main__":

@@ -37,16 +37,35 @@ def tile(arr: np.ndarray, num: int) -> np.ndarray:
 def tiled_inputs(human: HumanMotion, robot: RobotMotion, targets: RetargetTargets, labels: dict, num: int):
     times = np.arange(num) / human.fps
     big_human = human.replace(
-        joint_pos_world_m=tile(human.joint_pos_world_m, num), joint_quat_world_wxyz=tile(human.joint_quat_world_wxyz, num),
-        timestamps_s=times, frame_valid=tile(human.frame_valid, num), devices={},
+        joint_pos_world_m=tile(human.joint_pos_world_m, num),
+        joint_quat_world_wxyz=tile(human.joint_quat_world_wxyz, num),
+        timestamps_s=times,
+        frame_valid=tile(human.frame_valid, num),
+        devices={},
         hand_joint_pos_world_m=tile(human.hand_joint_pos_world_m, num),
-        hand_joint_quat_world_wxyz=tile(human.hand_joint_quat_world_wxyz, num), hand_active=tile(human.hand_active, num))
-    big_robot = RobotMotion(tile(robot.root_pos_world_m, num), tile(robot.root_quat_world_wxyz, num),
-                            tile(robot.joint_pos_rad, num), robot.fps, tile(robot.frame_valid, num),
-                            hand_joint_pos=tile(robot.hand_joint_pos, num), hand_joint_names=robot.hand_joint_names,
-                            hand_joint_units=robot.hand_joint_units, hand_model=robot.hand_model)
-    big_targets = RetargetTargets(targets.frame_names, tile(targets.pos_world_m, num), tile(targets.quat_world_wxyz, num),
-                                  targets.pos_weight, targets.ori_weight, targets.fps, targets.human_frame_names)
+        hand_joint_quat_world_wxyz=tile(human.hand_joint_quat_world_wxyz, num),
+        hand_active=tile(human.hand_active, num),
+    )
+    big_robot = RobotMotion(
+        tile(robot.root_pos_world_m, num),
+        tile(robot.root_quat_world_wxyz, num),
+        tile(robot.joint_pos_rad, num),
+        robot.fps,
+        tile(robot.frame_valid, num),
+        hand_joint_pos=tile(robot.hand_joint_pos, num),
+        hand_joint_names=robot.hand_joint_names,
+        hand_joint_units=robot.hand_joint_units,
+        hand_model=robot.hand_model,
+    )
+    big_targets = RetargetTargets(
+        targets.frame_names,
+        tile(targets.pos_world_m, num),
+        tile(targets.quat_world_wxyz, num),
+        targets.pos_weight,
+        targets.ori_weight,
+        targets.fps,
+        targets.human_frame_names,
+    )
     n0 = len(labels["uwbc"])
     big_labels = {k: (tile(v, num) if getattr(v, "ndim", 0) and len(v) == n0 else v) for k, v in labels.items()}
     return big_human, big_robot, big_targets, big_labels
@@ -63,8 +82,9 @@ def main() -> None:
     robot, report = retarget_motion(human, hand_model="dex3")
     targets = retarget_targets(human)[0]
     params = GateParams.defaults()
-    labels = label_motion(robot, load_profiles("sonic,amo,gear_wbc"), gate_map=load_or_build_gate_map(params),
-                          gate_params=params)
+    labels = label_motion(
+        robot, load_profiles("sonic,amo,gear_wbc"), gate_map=load_or_build_gate_map(params), gate_params=params
+    )
     arrays = label_arrays(labels, default_spec().slot_names)
     with tempfile.TemporaryDirectory() as tmp:
         for num in args.frames:
@@ -75,8 +95,10 @@ def main() -> None:
                 start = time.perf_counter()
                 write_qa_recording(out, r, human=h, labels=lab, quality=report, targets=t, official_dir=args.robots)
                 best = min(best, time.perf_counter() - start)
-            print(f"{num:>7} frames ({num / r.fps:7.1f} s of motion): {best:6.2f} s, {num / best:8.0f} frames/s, "
-                  f"{out.stat().st_size / 1e6:7.1f} MB{' (meshes)' if args.robots else ''}")
+            print(
+                f"{num:>7} frames ({num / r.fps:7.1f} s of motion): {best:6.2f} s, {num / best:8.0f} frames/s, "
+                f"{out.stat().st_size / 1e6:7.1f} MB{' (meshes)' if args.robots else ''}"
+            )
 
 
 if __name__ == "__main__":

@@ -64,9 +64,16 @@ def gmr_style_baseline(targets, config, max_iterations: int = 10, improvement: f
     stages = []
     for stage in range(config.num_stages):
         pos_cost, ori_cost = config.stage_costs(stage)
-        tasks = [(k, mink.FrameTask(frame, "body", position_cost=float(pos_cost[k]), orientation_cost=float(ori_cost[k]),
-                                    lm_damping=1.0))
-                 for k, frame in enumerate(config.frame_names) if pos_cost[k] > 0 or ori_cost[k] > 0]
+        tasks = [
+            (
+                k,
+                mink.FrameTask(
+                    frame, "body", position_cost=float(pos_cost[k]), orientation_cost=float(ori_cost[k]), lm_damping=1.0
+                ),
+            )
+            for k, frame in enumerate(config.frame_names)
+            if pos_cost[k] > 0 or ori_cost[k] > 0
+        ]
         stages.append(tasks)
     dt = model.opt.timestep
     num_frames = targets.num_frames
@@ -75,21 +82,27 @@ def gmr_style_baseline(targets, config, max_iterations: int = 10, improvement: f
     for t in range(num_frames):
         for tasks in stages:
             for k, task in tasks:
-                task.set_target(mink.SE3.from_rotation_and_translation(
-                    mink.SO3(targets.quat_world_wxyz[t, k]), targets.pos_world_m[t, k]))
+                task.set_target(
+                    mink.SE3.from_rotation_and_translation(
+                        mink.SO3(targets.quat_world_wxyz[t, k]), targets.pos_world_m[t, k]
+                    )
+                )
 
             def error() -> float:
                 return float(np.linalg.norm(np.concatenate([task.compute_error(configuration) for _, task in tasks])))
 
             only_tasks = [task for _, task in tasks]
             current = error()
-            configuration.integrate_inplace(mink.solve_ik(configuration, only_tasks, dt, "daqp", 0.5, limits=limits), dt)
+            configuration.integrate_inplace(
+                mink.solve_ik(configuration, only_tasks, dt, "daqp", 0.5, limits=limits), dt
+            )
             following = error()
             iterations = 0
             while current - following > improvement and iterations < max_iterations:
                 current = following
-                configuration.integrate_inplace(mink.solve_ik(configuration, only_tasks, dt, "daqp", 0.5, limits=limits),
-                                                dt)
+                configuration.integrate_inplace(
+                    mink.solve_ik(configuration, only_tasks, dt, "daqp", 0.5, limits=limits), dt
+                )
                 following = error()
                 iterations += 1
         qpos[t] = configuration.q
@@ -120,10 +133,16 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs of our pipeline (best IK time is reported)")
     parser.add_argument("--baseline-frames", type=int, default=None, help="limit the baseline to the first N frames")
     parser.add_argument("--no-baseline", action="store_true")
-    parser.add_argument("--no-pico", action="store_true",
-                        help="skip the second case: the clip delivered as a 60 Hz PICO recording, read at 50 Hz")
-    parser.add_argument("--self-collision", action="store_true",
-                        help="also run with the self-collision avoidance on (one extra line; needs $WBDATA_ROBOTS)")
+    parser.add_argument(
+        "--no-pico",
+        action="store_true",
+        help="skip the second case: the clip delivered as a 60 Hz PICO recording, read at 50 Hz",
+    )
+    parser.add_argument(
+        "--self-collision",
+        action="store_true",
+        help="also run with the self-collision avoidance on (one extra line; needs $WBDATA_ROBOTS)",
+    )
     args = parser.parse_args()
     pinned = pin_to_one_core()
 
@@ -151,8 +170,10 @@ def main() -> None:
     rows = {}
     reports = {}
     for prefix, human in humans:
-        print(f"{prefix or 'clip '}{args.clip.name}: {human.num_frames} frames at {human.fps:g} fps "
-              f"({human.duration_s:.1f} s, {human.source.get('format')}); {pinned}, 1 thread")
+        print(
+            f"{prefix or 'clip '}{args.clip.name}: {human.num_frames} frames at {human.fps:g} fps "
+            f"({human.duration_s:.1f} s, {human.source.get('format')}); {pinned}, 1 thread"
+        )
         ik_fps, pipeline_fps = [], []
         for _ in range(max(1, args.repeat)):
             start = time.perf_counter()
@@ -164,8 +185,10 @@ def main() -> None:
 
         final_targets, _, used_config, _ = retarget_targets(human)
         steps = PlacoRetargetSolver(used_config, human.fps).solve(final_targets).iterations[1:].mean()
-        print(f"  ours (placo, config {config_name}): IK {max(ik_fps):,.0f} frames/s per core (best of {len(ik_fps)}; "
-              f"runs {', '.join(f'{v:,.0f}' for v in ik_fps)}), whole pipeline {max(pipeline_fps):,.0f} frames/s")
+        print(
+            f"  ours (placo, config {config_name}): IK {max(ik_fps):,.0f} frames/s per core (best of {len(ik_fps)}; "
+            f"runs {', '.join(f'{v:,.0f}' for v in ik_fps)}), whole pipeline {max(pipeline_fps):,.0f} frames/s"
+        )
         label = f"{prefix}{human.fps:g}Hz"
         rows[f"ours {label}"] = (report, limit_violations(robot.joint_pos_rad, robot.fps), max(ik_fps), steps)
         reports[label] = report
@@ -182,17 +205,25 @@ def main() -> None:
         raw = human_targets(human, config)
         n = min(args.baseline_frames or raw.num_frames, raw.num_frames)
         if n < raw.num_frames:
-            raw = type(raw)(raw.frame_names, raw.pos_world_m[:n], raw.quat_world_wxyz[:n], raw.pos_weight,
-                            raw.ori_weight, raw.fps, raw.human_frame_names)
+            raw = type(raw)(
+                raw.frame_names,
+                raw.pos_world_m[:n],
+                raw.quat_world_wxyz[:n],
+                raw.pos_weight,
+                raw.ori_weight,
+                raw.fps,
+                raw.human_frame_names,
+            )
         feet = [raw.index(config.feet.left_frame), raw.index(config.feet.right_frame)]
         contacts = detect_foot_contacts(raw.pos_world_m[:, feet], human.fps)
         root_pos, root_quat, q, seconds = gmr_style_baseline(raw, config)
         base = RobotMotion(root_pos, root_quat, q, human.fps)
-        base_report = quality_report(raw, base, contacts, solve_seconds=seconds,
-                                     ik_converged=np.ones(n, dtype=bool))
+        base_report = quality_report(raw, base, contacts, solve_seconds=seconds, ik_converged=np.ones(n, dtype=bool))
         rows[f"GMR-style {label}"] = (base_report, limit_violations(q, human.fps), n / seconds, None)
-        print(f"  baseline (re-implementation of GMR's algorithm: mink + daqp, 2 stages, <= 10 iterations, no "
-              f"smoothing): {n / seconds:,.1f} frames/s per core on {n} frames")
+        print(
+            f"  baseline (re-implementation of GMR's algorithm: mink + daqp, 2 stages, <= 10 iterations, no "
+            f"smoothing): {n / seconds:,.1f} frames/s per core on {n} frames"
+        )
 
     metrics = [
         ("IK frames/s per core", lambda r, v, f, s: fmt(f, ",.0f")),
@@ -236,15 +267,21 @@ def main() -> None:
         def penetration(r) -> str:
             if r.self_penetration_frames is None:
                 return "not checked (set $WBDATA_ROBOTS)"
-            return (f"self-penetrating (quality threshold) {r.self_penetration_fraction:.2%} of checked frames, max "
-                    f"{r.self_penetration_max_depth_m * 1000:.1f} mm")
+            return (
+                f"self-penetrating (quality threshold) {r.self_penetration_fraction:.2%} of checked frames, max "
+                f"{r.self_penetration_max_depth_m * 1000:.1f} mm"
+            )
 
-        print(f"self-collision avoidance off: IK {report.frames_per_second:,.0f} frames/s, {penetration(report)}; "
-              f"on: IK {on.frames_per_second:,.0f} frames/s, {penetration(on)}, IK non-converged "
-              f"{on.ik_nonconverged_fraction:.1%}")
+        print(
+            f"self-collision avoidance off: IK {report.frames_per_second:,.0f} frames/s, {penetration(report)}; "
+            f"on: IK {on.frames_per_second:,.0f} frames/s, {penetration(on)}, IK non-converged "
+            f"{on.ik_nonconverged_fraction:.1%}"
+        )
     if any(n.startswith("GMR-style") for n in rows):
-        print("baseline: IK convergence is not tracked (GMR stops on error improvement); keypoint errors are against "
-              "the raw scaled targets it tracked, ours against the grounded, locked, filtered targets.")
+        print(
+            "baseline: IK convergence is not tracked (GMR stops on error improvement); keypoint errors are against "
+            "the raw scaled targets it tracked, ours against the grounded, locked, filtered targets."
+        )
 
 
 if __name__ == "__main__":

@@ -41,8 +41,10 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
     if report.status == "rejected":
         echo(f"ingest         : REJECTED: {report.reason}")
         return {"ok": False, "workspace": str(ws.root)}
-    echo(f"ingest         : {report.status} {report.capture_id}: {report.frames} frames at {report.fps:g} fps, "
-         f"{report.duration_s:.2f} s, {report.segments} segment(s)")
+    echo(
+        f"ingest         : {report.status} {report.capture_id}: {report.frames} frames at {report.fps:g} fps, "
+        f"{report.duration_s:.2f} s, {report.segments} segment(s)"
+    )
     for repair in report.repairs:
         echo(f"                 repair: {repair}")
     exports = []
@@ -54,8 +56,10 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
         export_smpl_sequence(motion, out)
         exports.append(out)
         hands = "with hands" if motion.has_hands else "no hands"
-        echo(f"human motion   : {ws.resolve(seg['relpath'])} ({motion.num_frames} frames, subject "
-             f"{motion.subject_height_m:.2f} m, {hands}, devices: {', '.join(sorted(motion.devices)) or 'none'})")
+        echo(
+            f"human motion   : {ws.resolve(seg['relpath'])} ({motion.num_frames} frames, subject "
+            f"{motion.subject_height_m:.2f} m, {hands}, devices: {', '.join(sorted(motion.devices)) or 'none'})"
+        )
         echo(f"SMPL export    : {out}")
     ok = True
     from pipelines.label import label_workspace
@@ -66,8 +70,10 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
             ok = False
             echo(f"retarget       : FAILED segment {rep.segment_index}: {rep.reason}")
             continue
-        echo(f"retarget       : {ws.root / rep.robot_file} ({rep.frames} frames, IK {rep.frames_per_second:,.0f} "
-             f"frames/s, quality {rep.verdict}{': ' + '; '.join(rep.reasons) if rep.reasons else ''})")
+        echo(
+            f"retarget       : {ws.root / rep.robot_file} ({rep.frames} frames, IK {rep.frames_per_second:,.0f} "
+            f"frames/s, quality {rep.verdict}{': ' + '; '.join(rep.reasons) if rep.reasons else ''})"
+        )
     for rep in label_workspace(ws, SAMPLE_PROFILES, jobs=1, gate=True, hand_model=SAMPLE_HAND_MODEL):
         if rep.status == "failed":
             ok = False
@@ -82,12 +88,20 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
         sources, skipped = plan_workspace_episodes(ws, profiles=list(SAMPLE_PROFILES))
         for s in skipped:
             echo(f"publish        : skipped {s['episode_id']}: {s['reason']}")
-        published = publish(SAMPLE_DATASET, "0.1.0", (source.load() for source in sources), ws.root / "datasets",
-                            parent=None, profiles=list(SAMPLE_PROFILES),
-                            description="wbdata demo: the bundled synthetic PICO sample, retargeted and labelled.")
+        published = publish(
+            SAMPLE_DATASET,
+            "0.1.0",
+            (source.load() for source in sources),
+            ws.root / "datasets",
+            parent=None,
+            profiles=list(SAMPLE_PROFILES),
+            description="wbdata demo: the bundled synthetic PICO sample, retargeted and labelled.",
+        )
         line = published.summary_line()
-        echo(f"dataset        : {published.ref} -> {published.path} ({line['episodes']} episode(s), {line['frames']} "
-             f"frames; LeRobotDataset('{SAMPLE_DATASET}', root='{published.path}'))")
+        echo(
+            f"dataset        : {published.ref} -> {published.path} ({line['episodes']} episode(s), {line['frames']} "
+            f"frames; LeRobotDataset('{SAMPLE_DATASET}', root='{published.path}'))"
+        )
         echo(f"data card      : {published.path / 'README.md'}")
 
         from pipelines.qa import qa_for_segment

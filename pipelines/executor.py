@@ -62,8 +62,9 @@ def die_with_parent(parent_pid: int, period_s: float = WATCHDOG_PERIOD_S) -> Non
     set_parent_death_signal()
     if os.getppid() != parent_pid:  # the parent died before the death signal was armed
         os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent_pid, period_s), name="wbdata-parent-watchdog",
-                     daemon=True).start()
+    threading.Thread(
+        target=_watch_parent, args=(parent_pid, period_s), name="wbdata-parent-watchdog", daemon=True
+    ).start()
 
 
 def _mp_context() -> multiprocessing.context.BaseContext:
@@ -85,8 +86,12 @@ class LocalExecutor:
             for task in tasks:
                 yield run_task(task)
             return
-        with ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), mp_context=_mp_context(),
-                                 initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
+        with ProcessPoolExecutor(
+            max_workers=min(self.jobs, len(tasks)),
+            mp_context=_mp_context(),
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool:
             futures = {pool.submit(run_task, task): task for task in tasks}
             for future in as_completed(futures):
                 try:

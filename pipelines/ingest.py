@@ -52,8 +52,13 @@ def ingest_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) ->
                 "valid_fraction": float(motion.frame_valid.mean()),
             }
         )
-    return {"format": result.format or config["format"], "kind": result.kind, "segments": segments, "repairs": result.repairs,
-            INPUT_SHA_KEY: {"raw": raw_sha}}
+    return {
+        "format": result.format or config["format"],
+        "kind": result.kind,
+        "segments": segments,
+        "repairs": result.repairs,
+        INPUT_SHA_KEY: {"raw": raw_sha},
+    }
 
 
 INGEST_STAGE = Stage("ingest", INGEST_STAGE_VERSION, ingest_fn)
@@ -141,15 +146,30 @@ def ingest_paths(
             yield _record(ws, catalog, result)
 
 
-def _reject(catalog: Any, path: Path, reason: str, *, sha256: str | None = None, format_name: str | None = None,
-            frame: int | None = None, field: str | None = None) -> IngestReport:
+def _reject(
+    catalog: Any,
+    path: Path,
+    reason: str,
+    *,
+    sha256: str | None = None,
+    format_name: str | None = None,
+    frame: int | None = None,
+    field: str | None = None,
+) -> IngestReport:
     catalog.record_rejection(str(path), reason, sha256=sha256, format_name=format_name, frame=frame, field=field)
     return IngestReport(path=str(path), status="rejected", reason=reason, format=format_name, frame=frame, field=field)
 
 
-def _prepare(ws: Workspace, catalog: Any, path: Path, config: IngestConfig, format_name: str | None,
-             instruction: str, manifest: Mapping[Path, Annotation] | None,
-             batch_keys: dict[str, str]) -> tuple[IngestReport | None, StageTask | None]:
+def _prepare(
+    ws: Workspace,
+    catalog: Any,
+    path: Path,
+    config: IngestConfig,
+    format_name: str | None,
+    instruction: str,
+    manifest: Mapping[Path, Annotation] | None,
+    batch_keys: dict[str, str],
+) -> tuple[IngestReport | None, StageTask | None]:
     """Hash + detect + duplicate check. Returns (report, None) when the file is settled here, else (None, task).
 
     ``batch_keys`` maps artifact keys already queued in this batch to their path (a file given twice is a duplicate).
@@ -173,36 +193,57 @@ def _prepare(ws: Workspace, catalog: Any, path: Path, config: IngestConfig, form
     try:
         annotation = resolve_annotation(path, manifest, instruction)
     except CaptureError as exc:  # a bad sidecar rejects its capture (naming the sidecar and the field)
-        return _reject(catalog, path, f"{exc.path}: {exc.located_reason()}", sha256=sha, format_name=reader.name,
-                       field=exc.field), None
+        return _reject(
+            catalog, path, f"{exc.path}: {exc.located_reason()}", sha256=sha, format_name=reader.name, field=exc.field
+        ), None
     task_config = _task_config(config, reader.name, reader.version)
     key = INGEST_STAGE.artifact_key([sha], task_config)
     if key in batch_keys:
-        return IngestReport(path=str(path), status="duplicate", capture_id=_capture_id(sha), format=reader.name,
-                            reason=f"same content as {batch_keys[key]} in this batch"), None
+        return IngestReport(
+            path=str(path),
+            status="duplicate",
+            capture_id=_capture_id(sha),
+            format=reader.name,
+            reason=f"same content as {batch_keys[key]} in this batch",
+        ), None
     existing = catalog.capture_for_raw(sha)
     if existing is not None and existing.artifact_key == key:
-        changed = annotation is not None and (annotation.instruction, annotation.tags) != (existing.instruction,
-                                                                                           existing.tags)
+        changed = annotation is not None and (annotation.instruction, annotation.tags) != (
+            existing.instruction,
+            existing.tags,
+        )
         with catalog.transaction() as cur:
             catalog.record_path(cur, sha, path.stat().st_size, str(path))
             if changed:
-                catalog.set_annotation(cur, existing.capture_id, annotation.instruction, annotation.tags,
-                                       annotation.source)
+                catalog.set_annotation(
+                    cur, existing.capture_id, annotation.instruction, annotation.tags, annotation.source
+                )
         reason = f"already ingested (same content as {existing.path})"
         if changed:
             reason += f"; instruction was {existing.instruction!r}, now from {annotation.source}"
         current = annotation if changed else Annotation(existing.instruction, existing.tags)
         return IngestReport(
-            path=str(path), status="updated" if changed else "duplicate", capture_id=existing.capture_id,
-            frames=existing.frames, fps=existing.fps, duration_s=existing.duration_s, format=existing.format,
-            segments=existing.num_segments, reason=reason, instruction=current.instruction,
+            path=str(path),
+            status="updated" if changed else "duplicate",
+            capture_id=existing.capture_id,
+            frames=existing.frames,
+            fps=existing.fps,
+            duration_s=existing.duration_s,
+            format=existing.format,
+            segments=existing.num_segments,
+            reason=reason,
+            instruction=current.instruction,
             tags=list(current.tags),
         ), None
     task = StageTask(
-        stage=INGEST_STAGE, key=key, inputs={"raw": path}, config=task_config,
-        final_dir=ws.artifact_dir(INGEST_STAGE.name, key), staging_root=ws.staging_dir,
-        tag={"sha256": sha, "size": path.stat().st_size, "annotation": annotation}, input_sha256={"raw": sha},
+        stage=INGEST_STAGE,
+        key=key,
+        inputs={"raw": path},
+        config=task_config,
+        final_dir=ws.artifact_dir(INGEST_STAGE.name, key),
+        staging_root=ws.staging_dir,
+        tag={"sha256": sha, "size": path.stat().st_size, "annotation": annotation},
+        input_sha256={"raw": sha},
         root=ws.root,
     )
     batch_keys[key] = str(path)
@@ -214,12 +255,18 @@ def _record(ws: Workspace, catalog: Any, result: StageResult) -> IngestReport:
     path = task.inputs["raw"]
     sha = task.tag["sha256"]
     if is_environment_failure(result):  # not the file's fault: nothing recorded, the file is simply not ingested
-        return IngestReport(path=str(path), status="error", reason=result.error["reason"],
-                            format=task.config["format"])
+        return IngestReport(path=str(path), status="error", reason=result.error["reason"], format=task.config["format"])
     if not result.ok:
         err = result.error or {}
-        return _reject(catalog, path, err.get("reason") or err.get("message", "unknown error"), sha256=sha,
-                       format_name=task.config["format"], frame=err.get("frame"), field=err.get("field"))
+        return _reject(
+            catalog,
+            path,
+            err.get("reason") or err.get("message", "unknown error"),
+            sha256=sha,
+            format_name=task.config["format"],
+            frame=err.get("frame"),
+            field=err.get("field"),
+        )
     summary = result.summary
     segs = summary["segments"]
     rel_dir = ws.relpath(task.final_dir)
@@ -228,21 +275,43 @@ def _record(ws: Workspace, catalog: Any, result: StageResult) -> IngestReport:
     annotation = task.tag.get("annotation")
     if annotation is None:  # no sidecar, manifest entry or --instruction: keep what the catalog has
         existing = catalog.capture_for_raw(sha)
-        annotation = (Annotation(existing.instruction, existing.tags, existing.instruction_source)
-                      if existing is not None else Annotation(""))
+        annotation = (
+            Annotation(existing.instruction, existing.tags, existing.instruction_source)
+            if existing is not None
+            else Annotation("")
+        )
     row = CaptureRow(
-        capture_id=_capture_id(sha), raw_sha256=sha, path=str(path), format=summary["format"], kind=summary["kind"],
-        artifact_key=task.key, frames=frames, fps=segs[0]["fps"], duration_s=duration, num_segments=len(segs),
-        instruction=annotation.instruction, updated=time.time(), tags_json=json.dumps(list(annotation.tags)),
+        capture_id=_capture_id(sha),
+        raw_sha256=sha,
+        path=str(path),
+        format=summary["format"],
+        kind=summary["kind"],
+        artifact_key=task.key,
+        frames=frames,
+        fps=segs[0]["fps"],
+        duration_s=duration,
+        num_segments=len(segs),
+        instruction=annotation.instruction,
+        updated=time.time(),
+        tags_json=json.dumps(list(annotation.tags)),
         instruction_source=annotation.source,
     )
     with catalog.transaction() as cur:
         catalog.record_path(cur, sha, task.tag["size"], str(path))
-        catalog.record_artifact(cur, task.key, INGEST_STAGE.name, INGEST_STAGE.version, rel_dir, [sha],
-                                task.config, summary)
+        catalog.record_artifact(
+            cur, task.key, INGEST_STAGE.name, INGEST_STAGE.version, rel_dir, [sha], task.config, summary
+        )
         catalog.upsert_capture(cur, row, [dict(s, relpath=f"{rel_dir}/{s['file']}") for s in segs])
     return IngestReport(
-        path=str(path), status="accepted", capture_id=row.capture_id, frames=frames, fps=row.fps,
-        duration_s=round(duration, 6), format=row.format, segments=len(segs), repairs=summary.get("repairs", []),
-        instruction=row.instruction, tags=list(annotation.tags),
+        path=str(path),
+        status="accepted",
+        capture_id=row.capture_id,
+        frames=frames,
+        fps=row.fps,
+        duration_s=round(duration, 6),
+        format=row.format,
+        segments=len(segs),
+        repairs=summary.get("repairs", []),
+        instruction=row.instruction,
+        tags=list(annotation.tags),
     )

@@ -27,8 +27,14 @@ LABELLED_MOTION_FILE = "robot.npz"
 GATE_CACHE_SUBDIR = "cache"
 
 
-def label_config(profile_names: Sequence[str], *, gate: bool, gate_params: Any = None,
-                 hand_model: str | None = None, fps: float | str | None = None) -> dict[str, Any]:
+def label_config(
+    profile_names: Sequence[str],
+    *,
+    gate: bool,
+    gate_params: Any = None,
+    hand_model: str | None = None,
+    fps: float | str | None = None,
+) -> dict[str, Any]:
     """The stage config (part of the artifact key): profiles (in name order) with their content hashes, spec/model
     hashes, gate, and the label rate (``fps``: Hz or "source"; default: the profiles' common control rate,
     wbdata/uwbc/rate.py).
@@ -93,8 +99,9 @@ def label_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> 
     if motion is not source:
         motion_file = LABELLED_MOTION_FILE
         motion.save(out_dir / motion_file)
-    labels = label_motion(motion, profiles, gate_map=gate_map, gate_params=gate_params,
-                          hand_model=config.get("hand_model"))
+    labels = label_motion(
+        motion, profiles, gate_map=gate_map, gate_params=gate_params, hand_model=config.get("hand_model")
+    )
     ranges = {p.name: range_report(*labels.uwbc_for(p.name), p, spec) for p in profiles}
     save_labels(out_dir / LABEL_FILE, labels, spec.slot_names, {"ranges": ranges})
     return {
@@ -145,9 +152,17 @@ def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[Any, dict[str,
             yield capture, dict(segment, relpath=retarget["relpath"])
 
 
-def label_workspace(ws: Workspace, profile_names: Sequence[str], *, jobs: int | None = None, gate: bool = False,
-                    gate_params: Any = None, hand_model: str | None = None, fps: float | str | None = None,
-                    progress: Any = None) -> Iterator[LabelReport]:
+def label_workspace(
+    ws: Workspace,
+    profile_names: Sequence[str],
+    *,
+    jobs: int | None = None,
+    gate: bool = False,
+    gate_params: Any = None,
+    hand_model: str | None = None,
+    fps: float | str | None = None,
+    progress: Any = None,
+) -> Iterator[LabelReport]:
     """Label every robot-motion segment of ``ws``; yield one report per capture as its last segment finishes.
     ``fps``: the label rate (Hz, "source", or None for the profiles' common control rate).
 
@@ -168,20 +183,32 @@ def label_workspace(ws: Workspace, profile_names: Sequence[str], *, jobs: int | 
         for capture, segment in robot_segments(ws, catalog):
             if segment is None:
                 tick()
-                yield LabelReport(capture.capture_id, capture.path, "skipped", kind=capture.kind,
-                                  reason=f"a {capture.kind} capture: retarget it to a robot motion first")
+                yield LabelReport(
+                    capture.capture_id,
+                    capture.path,
+                    "skipped",
+                    kind=capture.kind,
+                    reason=f"a {capture.kind} capture: retarget it to a robot motion first",
+                )
                 continue
             path = ws.resolve(segment["relpath"])
             captures[capture.capture_id] = capture
             pending.setdefault(capture.capture_id, [])
             sha = sha256_file(path)
             key = LABEL_STAGE.artifact_key([sha], config)
-            tasks.append(StageTask(
-                stage=LABEL_STAGE, key=key, inputs={"motion": path, "gate_cache": cache_dir}, config=config,
-                final_dir=ws.artifact_dir(LABEL_STAGE.name, key), staging_root=ws.staging_dir,
-                tag={"capture_id": capture.capture_id, "segment_index": segment["segment_index"], "sha256": sha},
-                input_sha256={"motion": sha}, root=ws.root,
-            ))
+            tasks.append(
+                StageTask(
+                    stage=LABEL_STAGE,
+                    key=key,
+                    inputs={"motion": path, "gate_cache": cache_dir},
+                    config=config,
+                    final_dir=ws.artifact_dir(LABEL_STAGE.name, key),
+                    staging_root=ws.staging_dir,
+                    tag={"capture_id": capture.capture_id, "segment_index": segment["segment_index"], "sha256": sha},
+                    input_sha256={"motion": sha},
+                    root=ws.root,
+                )
+            )
         remaining = {cid: sum(t.tag["capture_id"] == cid for t in tasks) for cid in pending}
         for result in LocalExecutor(jobs).map(tasks):
             cid = result.task.tag["capture_id"]
@@ -201,13 +228,33 @@ def _record(ws: Workspace, catalog: Any, result: StageResult) -> dict[str, Any]:
         return entry
     rel_dir = ws.relpath(task.final_dir)
     with catalog.transaction() as cur:
-        catalog.record_artifact(cur, task.key, LABEL_STAGE.name, LABEL_STAGE.version, rel_dir, [task.tag["sha256"]],
-                                task.config, result.summary)
-        catalog.set_segment_artifact(cur, task.tag["capture_id"], task.tag["segment_index"], LABEL_STAGE.name,
-                                     task.key, f"{rel_dir}/{result.summary['file']}")
-    entry.update(status="cached" if result.cached else "labelled", artifact_key=task.key,
-                 labels=str(task.final_dir / result.summary["file"]), frames=result.summary["frames"],
-                 fps=result.summary["fps"], gate=result.summary["gate"], ranges=result.summary["ranges"])
+        catalog.record_artifact(
+            cur,
+            task.key,
+            LABEL_STAGE.name,
+            LABEL_STAGE.version,
+            rel_dir,
+            [task.tag["sha256"]],
+            task.config,
+            result.summary,
+        )
+        catalog.set_segment_artifact(
+            cur,
+            task.tag["capture_id"],
+            task.tag["segment_index"],
+            LABEL_STAGE.name,
+            task.key,
+            f"{rel_dir}/{result.summary['file']}",
+        )
+    entry.update(
+        status="cached" if result.cached else "labelled",
+        artifact_key=task.key,
+        labels=str(task.final_dir / result.summary["file"]),
+        frames=result.summary["frames"],
+        fps=result.summary["fps"],
+        gate=result.summary["gate"],
+        ranges=result.summary["ranges"],
+    )
     return entry
 
 

@@ -10,8 +10,15 @@ from wbdata.io import load_npz_safe
 from wbdata.workspace import Workspace
 
 
-def qa_for_segment(ws: Workspace, capture_id: str, segment_index: int, out_path: Path, *,
-                   official_dir: str | Path | None = None, spawn: bool = False) -> Path:
+def qa_for_segment(
+    ws: Workspace,
+    capture_id: str,
+    segment_index: int,
+    out_path: Path,
+    *,
+    official_dir: str | Path | None = None,
+    spawn: bool = False,
+) -> Path:
     """Write the QA recording of one segment: the retargeted robot (or the robot capture itself), the human it
     came from, its labels and the retarget quality report, as the catalog currently records them."""
     from wbdata.motion import HumanMotion, RobotMotion
@@ -29,8 +36,10 @@ def qa_for_segment(ws: Workspace, capture_id: str, segment_index: int, out_path:
     human = targets = quality = None
     if row.kind == "human":
         if retarget is None:
-            raise WorkspaceError(f"capture {row.capture_id} segment {segment_index} is not retargeted yet "
-                                 f"(run `wbdata retarget --ws {ws.root}`)")
+            raise WorkspaceError(
+                f"capture {row.capture_id} segment {segment_index} is not retargeted yet "
+                f"(run `wbdata retarget --ws {ws.root}`)"
+            )
         from wbdata.retarget.retarget import retarget_targets
 
         human = HumanMotion.load(ws.resolve(segments[segment_index]["relpath"]))
@@ -42,6 +51,14 @@ def qa_for_segment(ws: Workspace, capture_id: str, segment_index: int, out_path:
     else:
         robot = RobotMotion.load(ws.resolve(segments[segment_index]["relpath"]))
     labels = load_npz_safe(ws.resolve(label["relpath"]))[0] if label else None
-    return write_qa_recording(out_path, robot, human=human, labels=labels, quality=quality, targets=targets,
-                              official_dir=official_dir, spawn=spawn,
-                              recording_name=f"{row.capture_id} segment {segment_index}")
+    return write_qa_recording(
+        out_path,
+        robot,
+        human=human,
+        labels=labels,
+        quality=quality,
+        targets=targets,
+        official_dir=official_dir,
+        spawn=spawn,
+        recording_name=f"{row.capture_id} segment {segment_index}",
+    )

@@ -45,8 +45,11 @@ def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) 
 
     retarget_config = load_config(config["retarget_config"])
     if retarget_config.sha256 != config["retarget_config_sha256"]:
-        raise SchemaError(retarget_config.path, "<content>", "the config changed after the retarget was planned; "
-                          "run the command again")
+        raise SchemaError(
+            retarget_config.path,
+            "<content>",
+            "the config changed after the retarget was planned; run the command again",
+        )
     if model_hash(g1()) != config["robot_model_hash"]:
         raise SchemaError(g1().path, "<content>", "the robot model changed after the retarget was planned")
     human, human_sha = load_hashed(inputs["human"], HumanMotion.load)  # the sha256 of the bytes retargeted
@@ -100,9 +103,12 @@ def task_config(retarget_config: Any, hand_model: str | None) -> dict[str, Any]:
     from wbdata.robot.description import g1, model_hash
 
     packaged = Path(retarget_config.path).parent == config_dir()
-    return {"retarget_config": retarget_config.name if packaged else retarget_config.path,
-            "retarget_config_sha256": retarget_config.sha256, "robot_model_hash": model_hash(g1()),
-            "hand_model": hand_model}
+    return {
+        "retarget_config": retarget_config.name if packaged else retarget_config.path,
+        "retarget_config_sha256": retarget_config.sha256,
+        "robot_model_hash": model_hash(g1()),
+        "hand_model": hand_model,
+    }
 
 
 def segment_input_id(ingest_key: str, segment_index: int) -> str:
@@ -110,8 +116,9 @@ def segment_input_id(ingest_key: str, segment_index: int) -> str:
     return f"{ingest_key}/segment-{segment_index:03d}"
 
 
-def _plan(ws: Workspace, capture: Any, segment: dict[str, Any], config: Any, hand_model: str | None
-          ) -> tuple[RetargetReport | None, StageTask | None]:
+def _plan(
+    ws: Workspace, capture: Any, segment: dict[str, Any], config: Any, hand_model: str | None
+) -> tuple[RetargetReport | None, StageTask | None]:
     """(report, None) for a segment settled here (cached or unusable), else (None, task)."""
     from wbdata.errors import WbdataError
     from wbdata.io import sha256_file
@@ -130,18 +137,26 @@ def _plan(ws: Workspace, capture: Any, segment: dict[str, Any], config: Any, han
     cfg = task_config(chosen, hand_model)
     key = RETARGET_STAGE.artifact_key([segment_input_id(capture.artifact_key, index)], cfg)
     final_dir = ws.artifact_dir(RETARGET_STAGE.name, key)
-    task = StageTask(stage=RETARGET_STAGE, key=key, inputs={"human": path}, config=cfg, final_dir=final_dir,
-                     staging_root=ws.staging_dir, tag={"capture": capture, "segment_index": index,
-                                                       "config_name": chosen.name},
-                     input_sha256={"human": human_sha}, root=ws.root)
+    task = StageTask(
+        stage=RETARGET_STAGE,
+        key=key,
+        inputs={"human": path},
+        config=cfg,
+        final_dir=final_dir,
+        staging_root=ws.staging_dir,
+        tag={"capture": capture, "segment_index": index, "config_name": chosen.name},
+        input_sha256={"human": human_sha},
+        root=ws.root,
+    )
     return None, task
 
 
 def _report(ws: Workspace, result: StageResult) -> RetargetReport:
     tag = result.task.tag
     capture = tag["capture"]
-    report = RetargetReport(capture.capture_id, tag["segment_index"], "failed", path=capture.path,
-                            config=tag["config_name"])
+    report = RetargetReport(
+        capture.capture_id, tag["segment_index"], "failed", path=capture.path, config=tag["config_name"]
+    )
     if not result.ok:
         err = result.error or {}
         report.reason = err.get("reason") or err.get("message", "unknown error")
@@ -155,9 +170,15 @@ def _report(ws: Workspace, result: StageResult) -> RetargetReport:
     return report
 
 
-def retarget_workspace(ws: Workspace, config: Any = None, *, hand_model: str | None = None,
-                       jobs: int | None = None, progress: Callable[[], None] | None = None,
-                       on_total: Callable[[int], None] | None = None) -> Iterator[RetargetReport]:
+def retarget_workspace(
+    ws: Workspace,
+    config: Any = None,
+    *,
+    hand_model: str | None = None,
+    jobs: int | None = None,
+    progress: Callable[[], None] | None = None,
+    on_total: Callable[[int], None] | None = None,
+) -> Iterator[RetargetReport]:
     """Retarget every segment of every human capture of ``ws``; yield one report per segment as each finishes.
 
     Args:
@@ -198,10 +219,23 @@ def retarget_workspace(ws: Workspace, config: Any = None, *, hand_model: str | N
                 segment_id = segment_input_id(tag["capture"].artifact_key, tag["segment_index"])
                 rel_dir = ws.relpath(result.task.final_dir)
                 with catalog.transaction() as cur:
-                    catalog.record_artifact(cur, result.task.key, RETARGET_STAGE.name, RETARGET_STAGE.version,
-                                            rel_dir, [segment_id], result.task.config, result.summary)
-                    catalog.set_segment_artifact(cur, tag["capture"].capture_id, tag["segment_index"],
-                                                 RETARGET_STAGE.name, result.task.key,
-                                                 f"{rel_dir}/{result.summary['file']}")
+                    catalog.record_artifact(
+                        cur,
+                        result.task.key,
+                        RETARGET_STAGE.name,
+                        RETARGET_STAGE.version,
+                        rel_dir,
+                        [segment_id],
+                        result.task.config,
+                        result.summary,
+                    )
+                    catalog.set_segment_artifact(
+                        cur,
+                        tag["capture"].capture_id,
+                        tag["segment_index"],
+                        RETARGET_STAGE.name,
+                        result.task.key,
+                        f"{rel_dir}/{result.summary['file']}",
+                    )
             tick()
             yield report

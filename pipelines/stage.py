@@ -14,6 +14,7 @@ from typing import Any, Callable, Mapping, TypeVar
 from wbdata.errors import WbdataError
 from wbdata.safefs import UnsafePathError, check_dir, ensure_dir, safe_rmtree
 
+
 class InputChangedError(WbdataError):
     """An input file changed between being hashed (the task's key) and being read by the stage."""
 
@@ -104,8 +105,10 @@ def _input_mismatch(task: StageTask, summary: Mapping[str, Any]) -> str | None:
     used = summary.get(INPUT_SHA_KEY) or {}
     for name, expected in (task.input_sha256 or {}).items():
         if used.get(name) != expected:
-            return (f"{task.inputs.get(name)}: the file changed after it was hashed (planned sha256 {expected[:12]}, "
-                    f"read {str(used.get(name))[:12]}); nothing was stored: run the command again")
+            return (
+                f"{task.inputs.get(name)}: the file changed after it was hashed (planned sha256 {expected[:12]}, "
+                f"read {str(used.get(name))[:12]}); nothing was stored: run the command again"
+            )
     return None
 
 
@@ -158,8 +161,13 @@ def run_task(task: StageTask) -> StageResult:
                 raise
         return StageResult(task, True, summary)
     except CaptureError as exc:
-        err = {"type": type(exc).__name__, "message": str(exc), "reason": exc.located_reason(), "frame": exc.frame,
-               "field": exc.field}
+        err = {
+            "type": type(exc).__name__,
+            "message": str(exc),
+            "reason": exc.located_reason(),
+            "frame": exc.frame,
+            "field": exc.field,
+        }
         return StageResult(task, False, {}, err)
     except WbdataError as exc:
         err = {"type": type(exc).__name__, "message": str(exc), "reason": str(exc), "frame": None, "field": None}
@@ -168,11 +176,24 @@ def run_task(task: StageTask) -> StageResult:
         # The machine's fault (a full disk, read-only media, an I/O error), not the input's: readers turn what
         # they find wrong in a file into CaptureError, so an OSError here is the environment's. Never a rejection.
         msg = f"environment failure: {environment_error_text(exc)}"
-        return StageResult(task, False, {}, {"type": "EnvironmentFailure", "message": msg, "reason": msg,
-                                             "frame": None, "field": None, "environment": True})
+        return StageResult(
+            task,
+            False,
+            {},
+            {
+                "type": "EnvironmentFailure",
+                "message": msg,
+                "reason": msg,
+                "frame": None,
+                "field": None,
+                "environment": True,
+            },
+        )
     except Exception as exc:  # noqa: BLE001 - a reader bug on one odd file must not stop the batch
         msg = f"internal error while processing ({type(exc).__name__}: {exc}); please report this input"
-        return StageResult(task, False, {}, {"type": "InternalError", "message": msg, "reason": msg, "frame": None, "field": None})
+        return StageResult(
+            task, False, {}, {"type": "InternalError", "message": msg, "reason": msg, "frame": None, "field": None}
+        )
     finally:
         if staging is not None:
             with contextlib.suppress(OSError, UnsafePathError):

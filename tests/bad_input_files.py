@@ -37,6 +37,7 @@ def _raw_timestamp(text: str) -> Callable[[dict], str]:
     def edit(frame: dict) -> str:
         frame["timeStampNs"] = 123456789
         return json.dumps(frame).replace('"timeStampNs": 123456789', f'"timeStampNs": {text}')
+
     return edit
 
 
@@ -52,6 +53,7 @@ def pico_joint_1e300(d: Path) -> Path:
     def edit(frame: dict) -> str:
         frame["Body"]["joints"][5]["p"] = "1e300,0.9,0.1,0,0,0,1"
         return json.dumps(frame)
+
     return _pico_with_frame(d, "joint_1e300.txt", 40, edit)
 
 
@@ -60,8 +62,12 @@ def gmr_value_10_pow_400(d: Path) -> Path:
     frames = 20
     root_pos = [[0.0, 0.0, 0.78] for _ in range(frames)]
     root_pos[7][0] = 10**400
-    data = {"fps": 30, "root_pos": root_pos, "root_rot": [[0.0, 0.0, 0.0, 1.0]] * frames,
-            "dof_pos": [[0.0] * 29] * frames}
+    data = {
+        "fps": 30,
+        "root_pos": root_pos,
+        "root_rot": [[0.0, 0.0, 0.0, 1.0]] * frames,
+        "dof_pos": [[0.0] * 29] * frames,
+    }
     path = d / "big_int.pkl"
     path.write_bytes(pickle.dumps(data, protocol=4))
     return path
@@ -89,8 +95,14 @@ def amass_trans_1e300(d: Path) -> Path:
     trans = np.zeros((60, 3))
     trans[30, 0] = 1e300
     path = d / "far_trans.npz"
-    np.savez(path, poses=np.zeros((60, 156)), trans=trans, betas=np.zeros(16), gender=np.array("neutral"),
-             mocap_framerate=np.array(60.0))
+    np.savez(
+        path,
+        poses=np.zeros((60, 156)),
+        trans=trans,
+        betas=np.zeros(16),
+        gender=np.array("neutral"),
+        mocap_framerate=np.array(60.0),
+    )
     return path
 
 
@@ -125,8 +137,7 @@ def bvh_denormal_frame_time(d: Path) -> Path:
 
 
 def bvh_duplicate_channels(d: Path) -> Path:
-    return _bvh(d, "dup.bvh", "CHANNELS 6 Xposition",
-                "CHANNELS 3 Zrotation Yrotation Xrotation\nCHANNELS 6 Xposition")
+    return _bvh(d, "dup.bvh", "CHANNELS 6 Xposition", "CHANNELS 3 Zrotation Yrotation Xrotation\nCHANNELS 6 Xposition")
 
 
 def bvh_10000_deep(d: Path) -> Path:
@@ -156,8 +167,12 @@ def _npz(path: Path, huge: str, shape: tuple[int, ...], members: dict[str, np.nd
 
 
 def amass_npz_declaring_terabytes(d: Path) -> Path:
-    return _npz(d / "tb_amass.npz", "poses", (10**12, 156), {"trans": np.zeros((6, 3)), "betas": np.zeros(16),
-                                                             "mocap_framerate": np.array(120.0)})
+    return _npz(
+        d / "tb_amass.npz",
+        "poses",
+        (10**12, 156),
+        {"trans": np.zeros((6, 3)), "betas": np.zeros(16), "mocap_framerate": np.array(120.0)},
+    )
 
 
 def beyondmimic_npz_declaring_terabytes(d: Path) -> Path:

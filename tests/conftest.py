@@ -16,8 +16,11 @@ from tests.shared_data import require_shared
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "needs_shared(relpath, what=...): the test reads this path of the shared "
-                                       "directory: skipped when absent, failed when $WBDATA_REQUIRE_SHARED=1")
+    config.addinivalue_line(
+        "markers",
+        "needs_shared(relpath, what=...): the test reads this path of the shared "
+        "directory: skipped when absent, failed when $WBDATA_REQUIRE_SHARED=1",
+    )
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:

@@ -69,15 +69,30 @@ def joint_names(family: str) -> list[str]:
 def _parent_name(name: str) -> str | None:
     side = "left" if name.startswith("left") else "right"
     fixed = {
-        "pelvis": None, "spine1": "pelvis", "spine2": "spine1", "spine3": "spine2", "neck": "spine3",
-        "head": "neck", "jaw": "head", "left_eye_smplhf": "head", "right_eye_smplhf": "head",
+        "pelvis": None,
+        "spine1": "pelvis",
+        "spine2": "spine1",
+        "spine3": "spine2",
+        "neck": "spine3",
+        "head": "neck",
+        "jaw": "head",
+        "left_eye_smplhf": "head",
+        "right_eye_smplhf": "head",
     }
     if name in fixed:
         return fixed[name]
     limb = name.split("_", 1)[1]
-    chain = {"hip": "pelvis", "knee": f"{side}_hip", "ankle": f"{side}_knee", "foot": f"{side}_ankle",
-             "collar": "spine3", "shoulder": f"{side}_collar", "elbow": f"{side}_shoulder",
-             "wrist": f"{side}_elbow", "hand": f"{side}_wrist"}
+    chain = {
+        "hip": "pelvis",
+        "knee": f"{side}_hip",
+        "ankle": f"{side}_knee",
+        "foot": f"{side}_ankle",
+        "collar": "spine3",
+        "shoulder": f"{side}_collar",
+        "elbow": f"{side}_shoulder",
+        "wrist": f"{side}_elbow",
+        "hand": f"{side}_wrist",
+    }
     if limb in chain:
         return chain[limb]
     finger, k = limb[:-1], int(limb[-1])  # e.g. "middle1"
@@ -127,8 +142,9 @@ class SyntheticModel:
         return self.j_regressor @ v
 
 
-def build_model_arrays(family: str, gender: str = "neutral", num_vertices: int | None = None,
-                       seed: int = 0) -> dict[str, np.ndarray]:
+def build_model_arrays(
+    family: str, gender: str = "neutral", num_vertices: int | None = None, seed: int = 0
+) -> dict[str, np.ndarray]:
     """The model dictionary (real key names; float64, dense J_regressor)."""
     rng = np.random.default_rng(seed)
     names = joint_names(family)
@@ -196,8 +212,16 @@ def build_model_arrays(family: str, gender: str = "neutral", num_vertices: int |
     return data
 
 
-def write_model(directory: str | Path, family: str, gender: str = "neutral", *, num_vertices: int | None = None,
-                subdir: bool = True, file_name: str | None = None, sparse_regressor: bool = True) -> SyntheticModel:
+def write_model(
+    directory: str | Path,
+    family: str,
+    gender: str = "neutral",
+    *,
+    num_vertices: int | None = None,
+    subdir: bool = True,
+    file_name: str | None = None,
+    sparse_regressor: bool = True,
+) -> SyntheticModel:
     """Write one synthetic model file where smplx expects it (``<directory>/<family>/SMPLH_MALE.npz`` ...).
 
     ``subdir=False`` writes directly into ``directory``; ``file_name`` overrides the standard name. SMPL is written
@@ -219,5 +243,6 @@ def write_model(directory: str | Path, family: str, gender: str = "neutral", *, 
         np.savez(path, **data)
     parents = data["kintree_table"][0].copy()
     parents[0] = -1
-    return SyntheticModel(path, joint_names(family), parents, data["v_template"], data["shapedirs"],
-                          data["J_regressor"])
+    return SyntheticModel(
+        path, joint_names(family), parents, data["v_template"], data["shapedirs"], data["J_regressor"]
+    )

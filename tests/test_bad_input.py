@@ -107,8 +107,14 @@ def fixture_unknown_format(d):
 
 def fixture_object_npz(d):
     path = d / "object_arrays.npz"
-    np.savez(path, poses=np.zeros((10, 72)), trans=np.zeros((10, 3)), mocap_framerate=np.array(30.0),
-             gender=np.array([{"evil": "payload"}], dtype=object), betas=np.zeros(10))
+    np.savez(
+        path,
+        poses=np.zeros((10, 72)),
+        trans=np.zeros((10, 3)),
+        mocap_framerate=np.array(30.0),
+        gender=np.array([{"evil": "payload"}], dtype=object),
+        betas=np.zeros(10),
+    )
     return path
 
 
@@ -179,7 +185,9 @@ def test_bad_input(make, status, text, workspace, tmp_path):
     if status == "rejected":
         assert str(path) in report.path
         assert text.lower() in report.reason.lower(), report.reason
-        assert files_after == files_before and captures_after == captures_before, "a rejected file changed the workspace"
+        assert files_after == files_before and captures_after == captures_before, (
+            "a rejected file changed the workspace"
+        )
         assert rejections_after == rejections_before + 1
     else:
         assert text.lower() in " ".join(report.repairs).lower() or not text, report.repairs

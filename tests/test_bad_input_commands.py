@@ -70,10 +70,14 @@ def _out(tmp: Path, command: str, case: str) -> Path:
 def runs(inputs, tmp_path_factory) -> dict[tuple[str, str], dict]:
     """(command, case) -> the run's exit code, stderr, crash (a traceback CliRunner caught) and out_exists."""
     tmp = tmp_path_factory.mktemp("outs")
-    jobs = [([str(a) for a in COMMANDS[cmd](inputs[case], _out(tmp, cmd, case))], str(_out(tmp, cmd, case)))
-            for cmd in COMMANDS for case in BAD_INPUTS]
-    proc = subprocess.run([sys.executable, "-c", _DRIVER], input=json.dumps(jobs), capture_output=True, text=True,
-                          cwd=REPO, timeout=600)
+    jobs = [
+        ([str(a) for a in COMMANDS[cmd](inputs[case], _out(tmp, cmd, case))], str(_out(tmp, cmd, case)))
+        for cmd in COMMANDS
+        for case in BAD_INPUTS
+    ]
+    proc = subprocess.run(
+        [sys.executable, "-c", _DRIVER], input=json.dumps(jobs), capture_output=True, text=True, cwd=REPO, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     results = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
     assert len(results) == len(jobs), proc.stderr[-3000:]
@@ -105,17 +109,26 @@ def test_single_file_command_gives_one_error_line(command, case, runs, inputs):
 
 
 #: One real console run per command (a different input each), the same promise as above.
-REAL_RUNS = {"retarget": "bvh_10000_deep", "label-uwbc": "beyondmimic_npz_declaring_terabytes",
-             "export-smpl": "pico_timestamp_1e300", "export-native": "label_npz_declaring_terabytes",
-             "qa": "pico_joint_1e300"}
+REAL_RUNS = {
+    "retarget": "bvh_10000_deep",
+    "label-uwbc": "beyondmimic_npz_declaring_terabytes",
+    "export-smpl": "pico_timestamp_1e300",
+    "export-native": "label_npz_declaring_terabytes",
+    "qa": "pico_joint_1e300",
+}
 
 
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_real_subprocess_per_command(command, inputs, tmp_path):
     case = REAL_RUNS[command]
     out = tmp_path / "out" / "out.npz"
-    proc = subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, COMMANDS[command](inputs[case], out))],
-                          capture_output=True, text=True, cwd=REPO, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, COMMANDS[command](inputs[case], out))],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert proc.returncode == 1, proc.stderr
     _check_error_line(proc.stderr, inputs[case], command, case)
     assert proc.stdout == "" and not (tmp_path / "out").exists()
@@ -123,9 +136,25 @@ def test_real_subprocess_per_command(command, inputs, tmp_path):
 
 def test_ingest_rejects_each_naming_file_frame_and_field(inputs, tmp_path):
     files = [inputs[case] for case in BAD_INPUTS]
-    proc = subprocess.run([sys.executable, "-m", "wbdata.cli", "ingest", *map(str, files), "--ws", str(tmp_path / "ws"),
-                           "--trust-pickle", "--json", "-j", "1"], capture_output=True, text=True, cwd=REPO,
-                          timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wbdata.cli",
+            "ingest",
+            *map(str, files),
+            "--ws",
+            str(tmp_path / "ws"),
+            "--trust-pickle",
+            "--json",
+            "-j",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert "Traceback" not in proc.stderr + proc.stdout, proc.stderr
     assert proc.returncode == 1, proc.stderr
     reports = {Path(r["path"]).name: r for r in map(json.loads, proc.stdout.splitlines()) if "path" in r}

@@ -20,8 +20,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 def run_cli(*args, cwd=None):
     """Run the real console script in a subprocess."""
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or REPO)
+    return subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd or REPO
+    )
 
 
 def json_lines(stdout):
@@ -47,8 +48,10 @@ def test_format_choice_matches_registry():
     assert sorted(_format_choice().choices) == sorted(format_names())
 
 
-@pytest.mark.parametrize("command", [[], ["init"], ["ingest"], ["captures"], ["captures", "list"],
-                                     ["captures", "show"], ["demo"], ["formats"]])
+@pytest.mark.parametrize(
+    "command",
+    [[], ["init"], ["ingest"], ["captures"], ["captures", "list"], ["captures", "show"], ["demo"], ["formats"]],
+)
 def test_every_command_has_help(command):
     result = CliRunner().invoke(cli, [*command, "--help"])
     assert result.exit_code == 0 and "Usage:" in result.output
@@ -125,8 +128,13 @@ def test_killed_ingest_resumes_without_half_written_artifacts(tmp_path):
     text = sample_capture_path().read_text()  # the bundled PICO sample: ~1 s to ingest, time to kill mid-batch
     for i in range(6):  # distinct content, same motion
         (inputs / f"clip{i}.txt").write_text(text + "\n" * (i + 1))
-    proc = subprocess.Popen([sys.executable, "-m", "wbdata.cli", "ingest", str(inputs), "--ws", str(ws), "--json",
-                             "--jobs", "1"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=REPO)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wbdata.cli", "ingest", str(inputs), "--ws", str(ws), "--json", "--jobs", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        cwd=REPO,
+    )
     first_line = proc.stdout.readline()
     assert json.loads(first_line)["status"] == "accepted"
     proc.send_signal(signal.SIGKILL)

@@ -29,8 +29,9 @@ NUM_CAPTURES = 17
 
 
 def run_cli(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=REPO)
+    return subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True, cwd=REPO
+    )
 
 
 def assert_one_error_line(result: subprocess.CompletedProcess, code: int, *texts: str) -> str:
@@ -141,8 +142,10 @@ def test_output_that_is_a_directory_is_a_usage_error(command, motion, tmp_path):
     assert not list(out.iterdir())
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
-                    reason="permission bits do not stop root (or non-POSIX) from writing a read-only directory")
+@pytest.mark.skipif(
+    os.name != "posix" or os.geteuid() == 0,
+    reason="permission bits do not stop root (or non-POSIX) from writing a read-only directory",
+)
 @pytest.mark.parametrize("command", list(OUTPUT_COMMANDS))
 def test_output_in_a_read_only_directory_is_a_usage_error(command, motion, tmp_path):
     read_only = tmp_path / "read_only"
@@ -197,8 +200,9 @@ def test_workspace_under_a_file_is_one_line_exit_1(command, motion, tmp_path):
 def test_usage_errors_of_the_group_and_of_subcommands_are_one_line_exit_2():
     assert_one_error_line(run_cli("--bogus"), 2, "No such option '--bogus'", "wbdata --help")
     assert_one_error_line(run_cli("nosuch"), 2, "No such command 'nosuch'")
-    assert_one_error_line(run_cli("captures", "show"), 2, "Missing argument 'CAPTURE_ID'",
-                          "wbdata captures show --help")
+    assert_one_error_line(
+        run_cli("captures", "show"), 2, "Missing argument 'CAPTURE_ID'", "wbdata captures show --help"
+    )
     assert_one_error_line(run_cli("label-uwbc"), 2, "give either FILE")
     help_text = run_cli("captures")  # a bare group still prints its help, not an error line
     assert "Usage:" in help_text.stderr + help_text.stdout and "error:" not in help_text.stderr
@@ -215,4 +219,3 @@ def test_handle_errors_reports_os_errors_as_one_line_exit_1(tmp_path):
     result = CliRunner().invoke(write, [])
     assert result.exit_code == 1 and not isinstance(result.exception, OSError)
     assert result.stderr.strip() == f"error: {target}: No such file or directory"
-

@@ -22,8 +22,11 @@ REPO = Path(__file__).resolve().parents[1]
 #: any two runs, so the comparison leaves them out.
 TIME_COLUMNS = {"first_seen", "seen", "created", "updated"}
 TIMING_KEYS = {"solve_seconds", "frames_per_second", "build_seconds"}
-COMMANDS = {"ingest": lambda inputs: ["ingest", str(inputs)], "retarget": lambda inputs: ["retarget"],
-            "label-uwbc": lambda inputs: ["label-uwbc"]}
+COMMANDS = {
+    "ingest": lambda inputs: ["ingest", str(inputs)],
+    "retarget": lambda inputs: ["retarget"],
+    "label-uwbc": lambda inputs: ["label-uwbc"],
+}
 
 
 def _cli(args: list[str]) -> list[str]:
@@ -31,8 +34,12 @@ def _cli(args: list[str]) -> list[str]:
 
 
 def _run(ws: Path, inputs: Path, command: str, jobs: int) -> subprocess.CompletedProcess:
-    return subprocess.run(_cli([*COMMANDS[command](inputs), "--ws", str(ws), "--json", "-j", str(jobs)]),
-                          capture_output=True, text=True, cwd=REPO)
+    return subprocess.run(
+        _cli([*COMMANDS[command](inputs), "--ws", str(ws), "--json", "-j", str(jobs)]),
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
 
 
 def group_members(pgid: int) -> list[int]:
@@ -45,7 +52,7 @@ def group_members(pgid: int) -> list[int]:
             stat = (entry / "stat").read_text()
         except OSError:
             continue
-        fields = stat[stat.rindex(")") + 2:].split()
+        fields = stat[stat.rindex(")") + 2 :].split()
         if fields[0] != "Z" and int(fields[2]) == pgid:
             members.append(int(entry.name))
     return members
@@ -56,9 +63,14 @@ def kill_during(ws: Path, inputs: Path, command: str, jobs: int, *, lines: int =
 
     Returns the pids of its process group that were still alive 3 s after the kill (should be none).
     """
-    proc = subprocess.Popen(_cli([*COMMANDS[command](inputs), "--ws", str(ws), "--json", "-j", str(jobs)]),
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=REPO,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        _cli([*COMMANDS[command](inputs), "--ws", str(ws), "--json", "-j", str(jobs)]),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        cwd=REPO,
+        start_new_session=True,
+    )
     try:
         if delay_s is not None:
             time.sleep(delay_s)
@@ -162,8 +174,11 @@ def test_kill_mid_batch_of_each_parallel_command_resumes_to_the_clean_result(inp
 
 @pytest.mark.slow
 @pytest.mark.parametrize("jobs", [1, 2, 3])
-@pytest.mark.parametrize("when", [{"delay_s": 0.5}, {"delay_s": 2.5}, {"lines": 1}, {"lines": 2}],
-                         ids=["at-start", "early", "first-result", "late"])
+@pytest.mark.parametrize(
+    "when",
+    [{"delay_s": 0.5}, {"delay_s": 2.5}, {"lines": 1}, {"lines": 2}],
+    ids=["at-start", "early", "first-result", "late"],
+)
 def test_kill_at_any_moment_with_any_jobs_resumes_to_the_clean_result(inputs, clean, tmp_path, jobs, when):
     ws = tmp_path / "ws"
     for command in COMMANDS:

@@ -98,9 +98,16 @@ def test_human_motion_is_immutable():
 def test_robot_motion_round_trip_and_joint_order(tmp_path):
     t = 6
     q = np.linspace(-1, 1, t * 29).reshape(t, 29)
-    motion = RobotMotion(np.zeros((t, 3)), _identity((t,)), q, fps=50.0,
-                         hand_joint_pos=np.zeros((t, 2)), hand_joint_names=("a", "b"),
-                         hand_joint_units=("rad", "normalized"), hand_model="dex3")
+    motion = RobotMotion(
+        np.zeros((t, 3)),
+        _identity((t,)),
+        q,
+        fps=50.0,
+        hand_joint_pos=np.zeros((t, 2)),
+        hand_joint_names=("a", "b"),
+        hand_joint_units=("rad", "normalized"),
+        hand_model="dex3",
+    )
     assert motion.joint_names == g1_joint_names()
     assert motion.joint_names[0] == "left_hip_pitch_joint" and motion.joint_names[14] == "waist_pitch_joint"
     np.testing.assert_allclose(motion.timestamps_s[-1], (t - 1) / 50.0)
@@ -117,8 +124,15 @@ def test_robot_motion_round_trip_and_joint_order(tmp_path):
 
 def test_robot_motion_hand_joints_need_a_unit_each():
     with pytest.raises(MotionValidationError, match="hand_joint_units"):
-        RobotMotion(np.zeros((3, 3)), _identity((3,)), np.zeros((3, 29)), fps=50.0,
-                    hand_joint_pos=np.zeros((3, 2)), hand_joint_names=("a", "b"), hand_joint_units=("rad", "deg"))
+        RobotMotion(
+            np.zeros((3, 3)),
+            _identity((3,)),
+            np.zeros((3, 29)),
+            fps=50.0,
+            hand_joint_pos=np.zeros((3, 2)),
+            hand_joint_names=("a", "b"),
+            hand_joint_units=("rad", "deg"),
+        )
 
 
 def test_robot_motion_rejects_wrong_joint_count():

@@ -140,12 +140,14 @@ def parse_geometry(elem: ET.Element, materials: dict, where: str) -> UGeom:
         filename = shape.get("filename", "")
         if not filename.startswith("meshes/") or shape.get("scale") is not None:
             raise ExtractError(f"{where}: unexpected mesh reference {shape.attrib}")
-        params = {"file": filename[len("meshes/"):]}
+        params = {"file": filename[len("meshes/") :]}
     elif shape.tag == "sphere":
         params = {"radius_m": fnum(shape.get("radius"), f"{where} radius")}
     elif shape.tag == "cylinder":
-        params = {"radius_m": fnum(shape.get("radius"), f"{where} radius"),
-                  "length_m": fnum(shape.get("length"), f"{where} length")}
+        params = {
+            "radius_m": fnum(shape.get("radius"), f"{where} radius"),
+            "length_m": fnum(shape.get("length"), f"{where} length"),
+        }
     elif shape.tag == "box":
         params = {"size_m": list(fvec(shape.get("size"), 3, f"{where} size"))}
     else:
@@ -179,7 +181,9 @@ def parse_urdf(path: Path) -> tuple[str, dict[str, ULink], dict[str, UJoint]]:
             inertial = {
                 "mass_kg": fnum(ie.find("mass").get("value"), where + " mass"),
                 "com_m": list(xyz),
-                "inertia_kgm2": [fnum(inertia.get(k), f"{where} {k}") for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")],
+                "inertia_kgm2": [
+                    fnum(inertia.get(k), f"{where} {k}") for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+                ],
             }
         link = ULink(name, inertial)
         for i, v in enumerate(elem.findall("visual")):
@@ -200,8 +204,17 @@ def parse_urdf(path: Path) -> tuple[str, dict[str, ULink], dict[str, UJoint]]:
             axis = fvec(elem.find("axis").get("xyz"), 3, where + " axis")
             le = elem.find("limit")
             limit = {k: fnum(le.get(k), f"{where} {k}") for k in ("lower", "upper", "velocity", "effort")}
-        joints[name] = UJoint(name, jtype, elem.find("parent").get("link"), elem.find("child").get("link"),
-                              xyz, rpy, axis, limit, elem.get("dont_collapse") == "true")
+        joints[name] = UJoint(
+            name,
+            jtype,
+            elem.find("parent").get("link"),
+            elem.find("child").get("link"),
+            xyz,
+            rpy,
+            axis,
+            limit,
+            elem.get("dont_collapse") == "true",
+        )
     return root.get("name"), links, joints
 
 
@@ -238,10 +251,19 @@ def parse_mjcf(path: Path) -> dict[str, MBody]:
                 "range": fvec(je.get("range"), 2, where + " range"),
                 "actuatorfrcrange": fvec(je.get("actuatorfrcrange"), 2, where + " actuatorfrcrange"),
             }
-        spheres = [(fvec(g.get("pos"), 3, where + " geom pos", (0.0, 0.0, 0.0)), fnum(g.get("size"), where + " size"))
-                   for g in elem.findall("geom") if g.get("type", "sphere") == "sphere"]
-        bodies[name] = MBody(name, parent, fvec(elem.get("pos"), 3, where + " pos", (0.0, 0.0, 0.0)),
-                             fvec(elem.get("quat"), 4, where + " quat", (1.0, 0.0, 0.0, 0.0)), joint, spheres)
+        spheres = [
+            (fvec(g.get("pos"), 3, where + " geom pos", (0.0, 0.0, 0.0)), fnum(g.get("size"), where + " size"))
+            for g in elem.findall("geom")
+            if g.get("type", "sphere") == "sphere"
+        ]
+        bodies[name] = MBody(
+            name,
+            parent,
+            fvec(elem.get("pos"), 3, where + " pos", (0.0, 0.0, 0.0)),
+            fvec(elem.get("quat"), 4, where + " quat", (1.0, 0.0, 0.0, 0.0)),
+            joint,
+            spheres,
+        )
         for child in elem.findall("body"):
             visit(child, name)
 
@@ -267,9 +289,13 @@ def rpy_matrix(rpy: tuple[float, ...]) -> np.ndarray:
 
 def quat_matrix(q: tuple[float, ...]) -> np.ndarray:
     w, x, y, z = np.asarray(q) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def check_mjcf_kinematics(joints: dict[str, UJoint], bodies: dict[str, MBody], mjcf_name: str) -> None:
@@ -307,7 +333,8 @@ def check_mjcf_kinematics(joints: dict[str, UJoint], bodies: dict[str, MBody], m
         if body.joint and tuple(printed(a) for a in joint.axis) != body.joint["axis"]:
             raise ExtractError(f"{mjcf_name}: joint {joint.name} axis differs from the URDF")
     missing = {j.name for j in joints.values() if j.type == "revolute"} - {
-        b.joint["name"] for b in bodies.values() if b.joint}
+        b.joint["name"] for b in bodies.values() if b.joint
+    }
     if missing:
         raise ExtractError(f"{mjcf_name}: joints {sorted(missing)} are missing")
 
@@ -385,14 +412,20 @@ def link_lines(link: ULink, indent: str) -> list[str]:
 
 
 def joint_lines(joint: UJoint, overrides: dict, indent: str) -> list[str]:
-    out = [f"{indent}- name: {joint.name}", f"{indent}  type: {joint.type}",
-           f"{indent}  parent: {joint.parent}", f"{indent}  child: {joint.child}",
-           f"{indent}  origin: {yval({'xyz_m': list(joint.xyz), 'rpy_rad': list(joint.rpy)})}"]
+    out = [
+        f"{indent}- name: {joint.name}",
+        f"{indent}  type: {joint.type}",
+        f"{indent}  parent: {joint.parent}",
+        f"{indent}  child: {joint.child}",
+        f"{indent}  origin: {yval({'xyz_m': list(joint.xyz), 'rpy_rad': list(joint.rpy)})}",
+    ]
     if joint.type == "revolute":
-        out += [f"{indent}  axis: {yval(list(joint.axis))}",
-                f"{indent}  position_limits_rad: {yval([joint.limit['lower'], joint.limit['upper']])}",
-                f"{indent}  velocity_limit_rad_s: {yval(joint.limit['velocity'])}",
-                f"{indent}  effort_limit_nm: {yval(joint.limit['effort'])}"]
+        out += [
+            f"{indent}  axis: {yval(list(joint.axis))}",
+            f"{indent}  position_limits_rad: {yval([joint.limit['lower'], joint.limit['upper']])}",
+            f"{indent}  velocity_limit_rad_s: {yval(joint.limit['velocity'])}",
+            f"{indent}  effort_limit_nm: {yval(joint.limit['effort'])}",
+        ]
         for key, value in overrides.get(joint.name, {}).items():
             out.append(f"{indent}  {key}: {yval(value)}")
     if joint.dont_collapse:
@@ -522,23 +555,37 @@ def generate(official_dir: Path) -> str:
     out += [f"  {k}: {v}" for k, v in SOURCE.items()]
     out.append("  sha256:")
     out += [f"    {name}: {sha256(path)}" for name, path in files.items()]
-    out += ["floating_base:", "  link: pelvis", "  joint: floating_base_joint",
-            f"  default_height_m: {yval(pelvis.pos[2])}  # {BASE}.xml <body name=\"pelvis\" pos>"]
+    out += [
+        "floating_base:",
+        "  link: pelvis",
+        "  joint: floating_base_joint",
+        f'  default_height_m: {yval(pelvis.pos[2])}  # {BASE}.xml <body name="pelvis" pos>',
+    ]
     out += tree_lines([links[n] for n in link_order], [joints[n] for n in joint_order], overrides, "")
     out += ["frames:", "  roles:"]
     out += [f"    {role}: {name}" for role, name in FRAME_ROLES.items()]
-    out += ["  extra:", f"    # GMR's virtual toe bodies, {list(TOE_OFFSET_M)} m from the ankle roll link (GMR's G1 model)."]
+    out += [
+        "  extra:",
+        f"    # GMR's virtual toe bodies, {list(TOE_OFFSET_M)} m from the ankle roll link (GMR's G1 model).",
+    ]
     for side in ("left", "right"):
         origin = {"xyz_m": list(TOE_OFFSET_M), "rpy_rad": [0.0, 0.0, 0.0]}
         out.append(f"    - {{name: {side}_toe_link, parent: {side}_ankle_roll_link, origin: {yval(origin)}}}")
-    out += ["foot_contacts:",
-            f"  # The <sphere> collisions of each ankle_roll_link in {BASE}.urdf (identical <geom size=radius pos=centre>",
-            f"  # sphere geoms in {BASE}.xml): heel pair at x = -0.05 m, toe pair at x = +0.12 m."]
+    out += [
+        "foot_contacts:",
+        f"  # The <sphere> collisions of each ankle_roll_link in {BASE}.urdf (identical <geom size=radius pos=centre>",
+        f"  # sphere geoms in {BASE}.xml): heel pair at x = -0.05 m, toe pair at x = +0.12 m.",
+    ]
     for side, foot in feet.items():
         out.append(f"  {side}: {yval(foot)}")
-    out += ["hands:", "  dex3:", f"    # Unitree Dex3-1 hands: the difference between {WITH_HAND}.urdf and {BASE}.urdf.",
-            f"    robot: {hand_robot}",
-            f"    replaces_links: {yval(replaced_links)}", f"    replaces_joints: {yval(replaced_joints)}"]
+    out += [
+        "hands:",
+        "  dex3:",
+        f"    # Unitree Dex3-1 hands: the difference between {WITH_HAND}.urdf and {BASE}.urdf.",
+        f"    robot: {hand_robot}",
+        f"    replaces_links: {yval(replaced_links)}",
+        f"    replaces_joints: {yval(replaced_joints)}",
+    ]
     out += tree_lines([hlinks[n] for n in hand_links], [hjoints[n] for n in hand_joints], hand_overrides, "    ")
     out += ["    frames:", "      roles:"]
     out += [f"        {role}: {name}" for role, name in HAND_FRAME_ROLES.items()]

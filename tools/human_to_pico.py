@@ -45,7 +45,9 @@ ZERO_POSE = "0,0,0,0,0,0,1"
 ZERO_MOTION = "0,0,0,0,0,0"
 
 
-def rest_correction_wxyz(source_config: str = "bvh_cmu_cgspeed", pico_config: str = "smpl24_pico") -> dict[str, np.ndarray]:
+def rest_correction_wxyz(
+    source_config: str = "bvh_cmu_cgspeed", pico_config: str = "smpl24_pico"
+) -> dict[str, np.ndarray]:
     """Human joint name -> (4,) wxyz rotation ``off_src (x) off_pico^-1`` (right-multiplied), for joints whose
     offsets differ between the two retarget configs (see the module docstring)."""
     from scipy.spatial.transform import Rotation
@@ -57,7 +59,9 @@ def rest_correction_wxyz(source_config: str = "bvh_cmu_cgspeed", pico_config: st
     out = {}
     for joint, off_src in src.items():
         if joint in dst and not np.allclose(off_src, dst[joint]):
-            rel = Rotation.from_quat(off_src, scalar_first=True) * Rotation.from_quat(dst[joint], scalar_first=True).inv()
+            rel = (
+                Rotation.from_quat(off_src, scalar_first=True) * Rotation.from_quat(dst[joint], scalar_first=True).inv()
+            )
             out[joint] = rel.as_quat(scalar_first=True)
     return out
 
@@ -112,8 +116,17 @@ def pico_lines(human, decimate: int = 2, raw: bool = False) -> list[str]:
         "cameraIntrinsics": "converted mocap: no camera",
     }
     lines = [json.dumps(header, separators=(",", ":"))]
-    controller = {"axisX": 0.0, "axisY": 0.0, "axisClick": False, "grip": 0.0, "trigger": 0.0,
-                  "primaryButton": False, "secondaryButton": False, "menuButton": False, "pose": ZERO_POSE}
+    controller = {
+        "axisX": 0.0,
+        "axisY": 0.0,
+        "axisClick": False,
+        "grip": 0.0,
+        "trigger": 0.0,
+        "primaryButton": False,
+        "secondaryButton": False,
+        "menuButton": False,
+        "pose": ZERO_POSE,
+    }
     for k in range(len(keep)):
         frame = {
             "predictTime": round(5412345678.0 + (stamps_ns[k] - stamps_ns[0]) * 1e-3, 1),

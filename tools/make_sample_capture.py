@@ -59,9 +59,30 @@ HAND_DECIMALS = 3
 
 # ---- skeleton (canonical frame: x forward, y left, z up; T-pose, standing on z = 0, facing +x) ----------------------
 JOINTS = (
-    "Pelvis", "Left_Hip", "Right_Hip", "Spine1", "Left_Knee", "Right_Knee", "Spine2", "Left_Ankle", "Right_Ankle",
-    "Spine3", "Left_Foot", "Right_Foot", "Neck", "Left_Collar", "Right_Collar", "Head", "Left_Shoulder",
-    "Right_Shoulder", "Left_Elbow", "Right_Elbow", "Left_Wrist", "Right_Wrist", "Left_Hand", "Right_Hand",
+    "Pelvis",
+    "Left_Hip",
+    "Right_Hip",
+    "Spine1",
+    "Left_Knee",
+    "Right_Knee",
+    "Spine2",
+    "Left_Ankle",
+    "Right_Ankle",
+    "Spine3",
+    "Left_Foot",
+    "Right_Foot",
+    "Neck",
+    "Left_Collar",
+    "Right_Collar",
+    "Head",
+    "Left_Shoulder",
+    "Right_Shoulder",
+    "Left_Elbow",
+    "Right_Elbow",
+    "Left_Wrist",
+    "Right_Wrist",
+    "Left_Hand",
+    "Right_Hand",
 )
 PARENTS = np.array([-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21])
 J = {name: i for i, name in enumerate(JOINTS)}
@@ -298,10 +319,12 @@ def upper_locals(t: np.ndarray) -> dict[str, np.ndarray]:
     out = {}
     for k, name in enumerate(("Spine1", "Spine2", "Spine3")):
         out[name] = rot("y", 0.03 + 0.3 * bend + 0.06 * reach + wobble(t, 10 + k, 0.01)) @ rot(
-            "z", -0.05 * walk * np.sin(phase) + wobble(t, 20 + k, 0.01))
+            "z", -0.05 * walk * np.sin(phase) + wobble(t, 20 + k, 0.01)
+        )
     out["Neck"] = rot("y", 0.05 - 0.4 * bend - 0.05 * reach + wobble(t, 30, 0.02))
     out["Head"] = rot("y", 0.08 - 0.2 * bend + wobble(t, 31, 0.03)) @ rot(
-        "z", 0.15 * ramp(t, 3.4, 3.9) - 0.15 * ramp(t, 4.5, 5.0) + wobble(t, 32, 0.04))
+        "z", 0.15 * ramp(t, 3.4, 3.9) - 0.15 * ramp(t, 4.5, 5.0) + wobble(t, 32, 0.04)
+    )
     flex_l = 0.12 + swing + 0.6 * bend
     flex_r = 0.12 - swing + 1.35 * bend + 1.45 * reach
     out["Left_Shoulder"] = rot("y", -flex_l + wobble(t, 40, 0.03)) @ rot("x", -1.33 + wobble(t, 41, 0.02))
@@ -340,7 +363,7 @@ def body_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for j in range(1, 24):
         name = JOINTS[j]
         prefix = "Left_" if name.startswith("Left_") else "Right_" if name.startswith("Right_") else ""
-        part = name[len(prefix):]
+        part = name[len(prefix) :]
         if prefix and part in ("Hip", "Knee", "Ankle", "Foot"):
             thigh, shin, foot_rot = legs[prefix]
             glob[:, j] = {"Hip": thigh, "Knee": shin, "Ankle": foot_rot, "Foot": foot_rot}[part]
@@ -360,11 +383,32 @@ def body_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # ---- hands (26 OpenXR joints, rigid finger model in the wrist frame) ------------------------------------------------
 HAND_JOINTS = (
-    "Palm", "Wrist", "ThumbMetacarpal", "ThumbProximal", "ThumbDistal", "ThumbTip",
-    "IndexMetacarpal", "IndexProximal", "IndexIntermediate", "IndexDistal", "IndexTip",
-    "MiddleMetacarpal", "MiddleProximal", "MiddleIntermediate", "MiddleDistal", "MiddleTip",
-    "RingMetacarpal", "RingProximal", "RingIntermediate", "RingDistal", "RingTip",
-    "LittleMetacarpal", "LittleProximal", "LittleIntermediate", "LittleDistal", "LittleTip",
+    "Palm",
+    "Wrist",
+    "ThumbMetacarpal",
+    "ThumbProximal",
+    "ThumbDistal",
+    "ThumbTip",
+    "IndexMetacarpal",
+    "IndexProximal",
+    "IndexIntermediate",
+    "IndexDistal",
+    "IndexTip",
+    "MiddleMetacarpal",
+    "MiddleProximal",
+    "MiddleIntermediate",
+    "MiddleDistal",
+    "MiddleTip",
+    "RingMetacarpal",
+    "RingProximal",
+    "RingIntermediate",
+    "RingDistal",
+    "RingTip",
+    "LittleMetacarpal",
+    "LittleProximal",
+    "LittleIntermediate",
+    "LittleDistal",
+    "LittleTip",
 )
 #: finger -> (metacarpal base (forward, outward), knuckle (forward, outward), phalanx lengths), m.
 FINGERS = {
@@ -535,8 +579,17 @@ def build_lines() -> list[str]:
             else:
                 locs = [{"p": ZERO_POSE, "s": 0, "r": 0} for _ in range(26)]
             hands_json[key] = {"isActive": int(active[k, h]), "count": 26, "scale": 1.0, "HandJointLocations": locs}
-        controller = {"axisX": 0.0, "axisY": 0.0, "axisClick": False, "grip": 0.0, "trigger": 0.0,
-                      "primaryButton": False, "secondaryButton": False, "menuButton": False, "pose": ZERO_POSE}
+        controller = {
+            "axisX": 0.0,
+            "axisY": 0.0,
+            "axisClick": False,
+            "grip": 0.0,
+            "trigger": 0.0,
+            "primaryButton": False,
+            "secondaryButton": False,
+            "menuButton": False,
+            "pose": ZERO_POSE,
+        }
         frame = {
             "predictTime": round(5412345678.0 + t[k] * 1e6 + 38000.0, 1),
             "appState": {"focus": True},

@@ -21,10 +21,6 @@ from wbdata.commands._errors import OneLineUsageGroup, OutputPath, fail, handle_
 DEFAULT_WS = "wbdata-ws"
 
 
-
-
-
-
 ws_option = click.option(
     "--ws",
     "ws_dir",
@@ -35,8 +31,7 @@ ws_option = click.option(
 )
 
 
-@click.group(cls=OneLineUsageGroup,
-             context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 110})
+@click.group(cls=OneLineUsageGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 110})
 @click.version_option(__version__, prog_name="wbdata")
 def cli() -> None:
     """wbdata: human whole-body motion captures -> Unitree G1 training data.
@@ -80,30 +75,75 @@ def _format_choice() -> click.Choice:
 @click.option("--format", "format_name", type=_format_choice(), default=None, help="Skip auto-detection.")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes [default: cores].")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object per input file on stdout.")
-@click.option("--config", "config_file", type=click.Path(dir_okay=False, exists=True, path_type=Path),
-              help="YAML file overriding schemas/capture/ingest.yaml.")
-@click.option("--target-fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Resample every capture to this rate (Hz).")
-@click.option("--max-gap-s", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Longest tracking gap (s) bridged by interpolation.")
-@click.option("--gap-policy", type=click.Choice(["split", "reject"]), default=None,
-              help="What a longer gap does to the capture.")
-@click.option("--trust-pickle", is_flag=True, default=None,
-              help="Allow pickle-based inputs (GMR pkl, object arrays). Only for files you trust.")
-@click.option("--smpl-models", type=click.Path(file_okay=False, exists=True), default=None,
-              help="Directory with licensed SMPL/SMPL-H/SMPL-X model files [$WBDATA_SMPL_MODELS].")
-@click.option("--csv-fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Frame rate of robot-motion CSV files (Hz).")
-@click.option("--instruction", default="",
-              help="Language instruction of captures without a sidecar <file>.json or manifest entry.")
-@click.option("--manifest", "manifest_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="CSV with columns path (relative to the CSV), instruction, tags (;-separated): per-file "
-                   "instructions (a sidecar <file>.json wins over it).")
+@click.option(
+    "--config",
+    "config_file",
+    type=click.Path(dir_okay=False, exists=True, path_type=Path),
+    help="YAML file overriding schemas/capture/ingest.yaml.",
+)
+@click.option(
+    "--target-fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Resample every capture to this rate (Hz).",
+)
+@click.option(
+    "--max-gap-s",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Longest tracking gap (s) bridged by interpolation.",
+)
+@click.option(
+    "--gap-policy", type=click.Choice(["split", "reject"]), default=None, help="What a longer gap does to the capture."
+)
+@click.option(
+    "--trust-pickle",
+    is_flag=True,
+    default=None,
+    help="Allow pickle-based inputs (GMR pkl, object arrays). Only for files you trust.",
+)
+@click.option(
+    "--smpl-models",
+    type=click.Path(file_okay=False, exists=True),
+    default=None,
+    help="Directory with licensed SMPL/SMPL-H/SMPL-X model files [$WBDATA_SMPL_MODELS].",
+)
+@click.option(
+    "--csv-fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Frame rate of robot-motion CSV files (Hz).",
+)
+@click.option(
+    "--instruction",
+    default="",
+    help="Language instruction of captures without a sidecar <file>.json or manifest entry.",
+)
+@click.option(
+    "--manifest",
+    "manifest_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="CSV with columns path (relative to the CSV), instruction, tags (;-separated): per-file "
+    "instructions (a sidecar <file>.json wins over it).",
+)
 @handle_errors
-def ingest(paths: tuple[Path, ...], ws_dir: Path, format_name: str | None, jobs: int | None, as_json: bool,
-           config_file: Path | None, target_fps: float | None, max_gap_s: float | None, gap_policy: str | None,
-           trust_pickle: bool | None, smpl_models: str | None, csv_fps: float | None, instruction: str,
-           manifest_file: Path | None) -> None:
+def ingest(
+    paths: tuple[Path, ...],
+    ws_dir: Path,
+    format_name: str | None,
+    jobs: int | None,
+    as_json: bool,
+    config_file: Path | None,
+    target_fps: float | None,
+    max_gap_s: float | None,
+    gap_policy: str | None,
+    trust_pickle: bool | None,
+    smpl_models: str | None,
+    csv_fps: float | None,
+    instruction: str,
+    manifest_file: Path | None,
+) -> None:
     """Ingest capture files (or directories of them) into the workspace.
 
     Formats are auto-detected: PICO/XRoboToolkit .txt, AMASS .npz, BVH, BeyondMimic .npz, GMR .pkl, robot CSV.
@@ -118,8 +158,15 @@ def ingest(paths: tuple[Path, ...], ws_dir: Path, format_name: str | None, jobs:
 
     from wbdata.capture.instructions import ManifestError, check_annotation, read_manifest
 
-    config = _ingest_config(config_file, target_fps=target_fps, max_gap_s=max_gap_s, gap_policy=gap_policy,
-                            trust_pickle=trust_pickle or None, smpl_model_dir=smpl_models, robot_csv_fps=csv_fps)
+    config = _ingest_config(
+        config_file,
+        target_fps=target_fps,
+        max_gap_s=max_gap_s,
+        gap_policy=gap_policy,
+        trust_pickle=trust_pickle or None,
+        smpl_model_dir=smpl_models,
+        robot_csv_fps=csv_fps,
+    )
     if instruction.strip():
         check_annotation(instruction, None, "--instruction", lambda field, why: fail(f"--instruction: {why}", 2))
     try:
@@ -129,8 +176,16 @@ def ingest(paths: tuple[Path, ...], ws_dir: Path, format_name: str | None, jobs:
     ws = Workspace.init(ws_dir)
     rejected = errors = 0
     with tqdm(desc="ingest", unit="file", file=sys.stderr, disable=None, leave=False) as bar:
-        for report in ingest_paths(ws, paths, config, format_name=format_name, jobs=jobs,
-                                   instruction=instruction, manifest=manifest, progress=bar.update):
+        for report in ingest_paths(
+            ws,
+            paths,
+            config,
+            format_name=format_name,
+            jobs=jobs,
+            instruction=instruction,
+            manifest=manifest,
+            progress=bar.update,
+        ):
             rejected += report.status == "rejected"
             errors += report.status == "error"
             if as_json:
@@ -140,16 +195,21 @@ def ingest(paths: tuple[Path, ...], ws_dir: Path, format_name: str | None, jobs:
     if not as_json:
         click.echo(f"workspace: {ws.root}", err=True)
     if errors:
-        click.echo(f"error: {errors} file(s) not ingested because of the machine, not the input (see 'error' lines);"
-                   " fix it and run again", err=True)
+        click.echo(
+            f"error: {errors} file(s) not ingested because of the machine, not the input (see 'error' lines);"
+            " fix it and run again",
+            err=True,
+        )
     sys.exit(1 if rejected or errors else 0)
 
 
 def _report_line(report: Any) -> str:
     if report.status in ("rejected", "error"):
         return f"{report.status:<10} {report.path}: {report.reason}"
-    line = (f"{report.status:<10} {report.path} -> {report.capture_id} ({report.format}, {report.frames} frames, "
-            f"{report.fps:g} fps, {report.duration_s:.2f} s")
+    line = (
+        f"{report.status:<10} {report.path} -> {report.capture_id} ({report.format}, {report.frames} frames, "
+        f"{report.fps:g} fps, {report.duration_s:.2f} s"
+    )
     if report.segments and report.segments > 1:
         line += f", {report.segments} segments"
     if report.status == "updated":
@@ -188,10 +248,14 @@ def captures_list(ws_dir: Path, as_json: bool, rejected: bool) -> None:
         if not rows:
             click.echo("no captures (add some with `wbdata ingest PATHS --ws WS`)")
             return
-        click.echo(f"{'capture_id':<17} {'format':<11} {'kind':<5} {'frames':>7} {'fps':>6} {'dur_s':>7} {'seg':>3}  path")
+        click.echo(
+            f"{'capture_id':<17} {'format':<11} {'kind':<5} {'frames':>7} {'fps':>6} {'dur_s':>7} {'seg':>3}  path"
+        )
         for r in rows:
-            click.echo(f"{r.capture_id:<17} {r.format:<11} {r.kind:<5} {r.frames:>7} {r.fps:>6g} {r.duration_s:>7.2f} "
-                       f"{r.num_segments:>3}  {r.path}")
+            click.echo(
+                f"{r.capture_id:<17} {r.format:<11} {r.kind:<5} {r.frames:>7} {r.fps:>6g} {r.duration_s:>7.2f} "
+                f"{r.num_segments:>3}  {r.path}"
+            )
 
 
 @captures.command("show")
@@ -221,22 +285,46 @@ def captures_show(capture_id: str, ws_dir: Path, as_json: bool) -> None:
         click.echo(json.dumps(info, indent=2))
         return
     info["tags"] = list(row.tags)
-    for key in ("capture_id", "path", "format", "kind", "frames", "fps", "duration_s", "raw_sha256", "artifact_dir",
-                "instruction", "tags", "instruction_source"):
+    for key in (
+        "capture_id",
+        "path",
+        "format",
+        "kind",
+        "frames",
+        "fps",
+        "duration_s",
+        "raw_sha256",
+        "artifact_dir",
+        "instruction",
+        "tags",
+        "instruction_source",
+    ):
         click.echo(f"{key:>13}: {info[key]}")
     for seg in info["segments"]:
-        click.echo(f"      segment {seg['segment_index']}: {seg['frames']} frames, {seg['duration_s']:.2f} s, "
-                   f"{100 * seg['valid_fraction']:.1f}% valid -> {seg['relpath']}")
+        click.echo(
+            f"      segment {seg['segment_index']}: {seg['frames']} frames, {seg['duration_s']:.2f} s, "
+            f"{100 * seg['valid_fraction']:.1f}% valid -> {seg['relpath']}"
+        )
     for repair in info["repairs"]:
         click.echo(f"       repair: {repair}")
 
 
 @cli.command("export-smpl")
 @click.argument("source")
-@click.option("-o", "--output", type=OutputPath(), required=True,
-              help="Output AMASS-style npz (poses (T,72), trans, skeleton, joints).")
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Workspace to look SOURCE up in as a capture id (when SOURCE is not a file).")
+@click.option(
+    "-o",
+    "--output",
+    type=OutputPath(),
+    required=True,
+    help="Output AMASS-style npz (poses (T,72), trans, skeleton, joints).",
+)
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Workspace to look SOURCE up in as a capture id (when SOURCE is not a file).",
+)
 @click.option("--segment", type=click.IntRange(min=0), default=0, show_default=True, help="Segment of the capture.")
 @handle_errors
 def export_smpl(source: str, output: Path, ws_dir: Path | None, segment: int) -> None:
@@ -259,8 +347,10 @@ def export_smpl(source: str, output: Path, ws_dir: Path | None, segment: int) ->
             row = catalog.find_capture(source)
             if row is None:
                 fail(f"no capture '{source}' in {ws.root}")
-            segments = [HumanMotion.load(ws.resolve(s["relpath"])) if row.kind == "human" else None
-                        for s in catalog.segments(row.capture_id)]
+            segments = [
+                HumanMotion.load(ws.resolve(s["relpath"])) if row.kind == "human" else None
+                for s in catalog.segments(row.capture_id)
+            ]
     else:
         fail(f"{source}: no such file (pass --ws WS to look it up as a capture id)")
     if segment >= len(segments):
@@ -278,12 +368,19 @@ def formats() -> None:
     from wbdata.capture.registry import readers
 
     for reader in readers():
-        click.echo(f"{reader.name:<12} {' '.join(reader.suffixes):<14} {(reader.__doc__ or '').strip().splitlines()[0]}")
+        click.echo(
+            f"{reader.name:<12} {' '.join(reader.suffixes):<14} {(reader.__doc__ or '').strip().splitlines()[0]}"
+        )
 
 
 @cli.command()
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Workspace to create [default: a fresh ./wbdata-demo-N].")
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Workspace to create [default: a fresh ./wbdata-demo-N].",
+)
 @handle_errors
 def demo(ws_dir: Path | None) -> None:
     """Run every stage on the bundled sample capture and print where the outputs are."""

@@ -154,7 +154,9 @@ class HumanMotion:
         if num_frames < 2:
             raise MotionValidationError(f"a motion needs at least 2 frames, got {num_frames}")
         _check_finite("joint_pos_world_m", pos)
-        quat = _unit_quats("joint_quat_world_wxyz", _array("joint_quat_world_wxyz", self.joint_quat_world_wxyz, (num_frames, j, 4)))
+        quat = _unit_quats(
+            "joint_quat_world_wxyz", _array("joint_quat_world_wxyz", self.joint_quat_world_wxyz, (num_frames, j, 4))
+        )
         ts = _array("timestamps_s", self.timestamps_s, (num_frames,))
         _check_finite("timestamps_s", ts)
         steps = np.diff(ts)
@@ -175,7 +177,9 @@ class HumanMotion:
             raise MotionValidationError("frame_valid: no valid frame")
         hands = (self.hand_joint_pos_world_m, self.hand_joint_quat_world_wxyz, self.hand_active)
         if any(h is not None for h in hands) and not all(h is not None for h in hands):
-            raise MotionValidationError("hand_joint_pos_world_m, hand_joint_quat_world_wxyz and hand_active go together")
+            raise MotionValidationError(
+                "hand_joint_pos_world_m, hand_joint_quat_world_wxyz and hand_active go together"
+            )
         set_ = object.__setattr__
         if self.hand_joint_pos_world_m is not None:
             h = hand26().num_joints
@@ -327,7 +331,9 @@ class RobotMotion:
         if num_frames < 2:
             raise MotionValidationError(f"a motion needs at least 2 frames, got {num_frames}")
         _check_finite("root_pos_world_m", pos)
-        quat = _unit_quats("root_quat_world_wxyz", _array("root_quat_world_wxyz", self.root_quat_world_wxyz, (num_frames, 4)))
+        quat = _unit_quats(
+            "root_quat_world_wxyz", _array("root_quat_world_wxyz", self.root_quat_world_wxyz, (num_frames, 4))
+        )
         q = _array("joint_pos_rad", self.joint_pos_rad, (num_frames, 29))
         _check_finite("joint_pos_rad", q)
         fps = float(self.fps)

@@ -39,8 +39,10 @@ def _parts_below(path: Path, root: Path) -> tuple[str, ...]:
 def _describe(root: Path, parts: tuple[str, ...], st: os.stat_result) -> str:
     where = Path(root, *parts)
     if stat.S_ISLNK(st.st_mode):
-        return (f"{where} is a symbolic link (to {os.readlink(where)}); wbdata never follows a link out of {root}: "
-                "replace it with a real directory")
+        return (
+            f"{where} is a symbolic link (to {os.readlink(where)}); wbdata never follows a link out of {root}: "
+            "replace it with a real directory"
+        )
     return f"{where} is not a directory"
 
 
@@ -70,8 +72,9 @@ def _open_dir(path: Path, root: Path, *, create: bool) -> Iterator[int]:
             except OSError as exc:
                 if exc.errno not in (errno.ELOOP, errno.ENOTDIR):  # ELOOP: a link (O_NOFOLLOW)
                     raise
-                raise UnsafePathError(_describe(root, parts[:i + 1],
-                                                os.stat(name, dir_fd=fd, follow_symlinks=False))) from None
+                raise UnsafePathError(
+                    _describe(root, parts[: i + 1], os.stat(name, dir_fd=fd, follow_symlinks=False))
+                ) from None
             os.close(fd)
             fd = child
         yield fd

@@ -18,8 +18,11 @@ from wbdata.skeleton import smpl24
 WIDTH = {"smpl": 72, "smplh": 156, "smplx": 165}
 FAMILIES = list(WIDTH)
 # SMPL-24 joint -> model joint name, written out independently of schemas/capture/smpl_families.yaml.
-HAND_NAMES = {"smpl": ("left_hand", "right_hand"), "smplh": ("left_middle1", "right_middle1"),
-              "smplx": ("left_middle1", "right_middle1")}
+HAND_NAMES = {
+    "smpl": ("left_hand", "right_hand"),
+    "smplh": ("left_middle1", "right_middle1"),
+    "smplx": ("left_middle1", "right_middle1"),
+}
 C = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]], float)  # canonical axes -> SMPL rest axes (frames.yaml amass_zup)
 READER = AmassReader()
 
@@ -132,13 +135,21 @@ def test_body_joints_equal_smplx_forward_on_a_full_size_model(tmp_path):
     t = lambda a: torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)  # noqa: E731
     with torch.no_grad():
         out = model.module(
-            betas=t(np.repeat(betas[None], n, 0)), global_orient=t(pose[:, :3]), body_pose=t(pose[:, 3:66]),
-            jaw_pose=t(pose[:, 66:69]), leye_pose=t(pose[:, 69:72]), reye_pose=t(pose[:, 72:75]),
-            left_hand_pose=t(pose[:, 75:120]), right_hand_pose=t(pose[:, 120:]), transl=t(trans),
+            betas=t(np.repeat(betas[None], n, 0)),
+            global_orient=t(pose[:, :3]),
+            body_pose=t(pose[:, 3:66]),
+            jaw_pose=t(pose[:, 66:69]),
+            leye_pose=t(pose[:, 69:72]),
+            reye_pose=t(pose[:, 72:75]),
+            left_hand_pose=t(pose[:, 75:120]),
+            right_hand_pose=t(pose[:, 120:]),
+            transl=t(trans),
             expression=torch.zeros(n, 10),
         )
     assert type(model.module).__name__ == "SMPLX"
-    np.testing.assert_allclose(ours, out.joints.numpy()[:, [*range(22), 28, 43]], atol=2e-6)  # its forward runs in float32
+    np.testing.assert_allclose(
+        ours, out.joints.numpy()[:, [*range(22), 28, 43]], atol=2e-6
+    )  # its forward runs in float32
 
 
 def test_family_hand_joints_are_the_middle_finger_bases():
@@ -171,8 +182,9 @@ def test_missing_frame_rate_names_the_field(models, tmp_path):
     assert err.value.field == "mocap_framerate" and "mocap_frame_rate" in str(err.value)
 
 
-@pytest.mark.parametrize("gender", ["male", b"male", np.array(b"male"), np.array([b"male"]), np.bytes_(b"MALE "),
-                                    "b'male'"])
+@pytest.mark.parametrize(
+    "gender", ["male", b"male", np.array(b"male"), np.array([b"male"]), np.bytes_(b"MALE "), "b'male'"]
+)
 def test_gender_as_str_or_bytes_selects_the_gendered_model(models, tmp_path, gender):
     root, written = models
     path = write_capture(tmp_path / "a.npz", **capture("smplh", gender=gender))
@@ -337,8 +349,9 @@ def test_truncated_garbled_and_non_npz_files_are_capture_errors(models, tmp_path
 
 def test_sniff(tmp_path):
     amass = write_capture(tmp_path / "a.npz", **capture("smpl"))
-    separate = write_capture(tmp_path / "b.npz", root_orient=np.zeros((2, 3)), pose_body=np.zeros((2, 63)),
-                             trans=np.zeros((2, 3)))
+    separate = write_capture(
+        tmp_path / "b.npz", root_orient=np.zeros((2, 3)), pose_body=np.zeros((2, 63)), trans=np.zeros((2, 3))
+    )
     beyond_mimic = write_capture(tmp_path / "c.npz", joint_pos=np.zeros((2, 29)), fps=np.array(50.0))
     text = tmp_path / "d.npz"
     text.write_text("poses.npy trans.npy")
@@ -355,8 +368,14 @@ def test_smplx_separate_keys_equal_the_poses_vector(models, tmp_path):
     arrays = capture("smplx", pose_scale=0.3, seed=4)
     poses = arrays.pop("poses")
     full = READER.read(write_capture(tmp_path / "a.npz", poses=poses, **arrays), config(root)).segments[0]
-    split = dict(root_orient=poses[:, :3], pose_body=poses[:, 3:66], pose_jaw=poses[:, 66:69],
-                 pose_eye=poses[:, 69:75], pose_hand=poses[:, 75:], surface_model_type="smplx")
+    split = dict(
+        root_orient=poses[:, :3],
+        pose_body=poses[:, 3:66],
+        pose_jaw=poses[:, 66:69],
+        pose_eye=poses[:, 69:75],
+        pose_hand=poses[:, 75:],
+        surface_model_type="smplx",
+    )
     arrays["mocap_frame_rate"] = arrays.pop("mocap_framerate")
     sep = READER.read(write_capture(tmp_path / "b.npz", **split, **arrays), config(root)).segments[0]
     np.testing.assert_allclose(sep.joint_pos_world_m, full.joint_pos_world_m, atol=1e-12)
@@ -369,8 +388,9 @@ def test_standing_amass_subject_faces_minus_y_with_left_on_plus_x(models, tmp_pa
     arrays["poses"][:, :3] = [np.pi / 2, 0.0, 0.0]  # Rx(+90 deg): SMPL Y-up -> Z-up, the subject faces -y
     motion = READER.read(write_capture(tmp_path / "a.npz", **arrays), config(root)).segments[0]
     rz = np.array([[0, 1, 0], [-1, 0, 0], [0, 0, 1]], float)  # Rz(-90 deg): canonical x (forward) = world -y
-    np.testing.assert_allclose(quat_wxyz_to_matrix(motion.joint_quat_world_wxyz), np.broadcast_to(rz, (40, 24, 3, 3)),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        quat_wxyz_to_matrix(motion.joint_quat_world_wxyz), np.broadcast_to(rz, (40, 24, 3, 3)), atol=1e-9
+    )
     skel = smpl24()
     pos = motion.joint_pos_world_m[0]
     assert pos[skel.index("Left_Hip"), 0] > pos[skel.index("Right_Hip"), 0]  # left = +x when facing -y
@@ -400,6 +420,11 @@ def test_registry_detects_amass_files(tmp_path):
     from wbdata.capture.registry import detect_format
 
     amass = write_capture(tmp_path / "a.npz", **capture("smplh"))
-    separate = write_capture(tmp_path / "b.npz", root_orient=np.zeros((2, 3)), pose_body=np.zeros((2, 63)),
-                             trans=np.zeros((2, 3)), mocap_frame_rate=np.array(30.0))
+    separate = write_capture(
+        tmp_path / "b.npz",
+        root_orient=np.zeros((2, 3)),
+        pose_body=np.zeros((2, 63)),
+        trans=np.zeros((2, 3)),
+        mocap_frame_rate=np.array(30.0),
+    )
     assert detect_format(amass).name == "amass" and detect_format(separate).name == "amass"

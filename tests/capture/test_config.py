@@ -16,8 +16,16 @@ def test_unknown_key_is_named():
         IngestConfig.from_mapping({"max_gap": 0.1}, "my.yaml")
 
 
-@pytest.mark.parametrize("key, value", [("gap_policy", "ignore"), ("max_gap_s", -1), ("target_fps", 0),
-                                        ("max_invalid_fraction", 2.0), ("pico_handedness", "up")])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("gap_policy", "ignore"),
+        ("max_gap_s", -1),
+        ("target_fps", 0),
+        ("max_invalid_fraction", 2.0),
+        ("pico_handedness", "up"),
+    ],
+)
 def test_bad_values_are_named(key, value):
     with pytest.raises(SchemaError, match=f"key '{key}'"):
         IngestConfig.from_mapping({key: value})

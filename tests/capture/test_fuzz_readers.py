@@ -35,9 +35,32 @@ SLOW_EXAMPLES = 1500
 CONFIG = IngestConfig(min_segment_s=0.0, max_joint_speed_m_s=1e9)
 
 #: Byte strings that broke parsers before (issue 9): overflowing numbers, denormals, non-ASCII digits, bad UTF-8.
-TOKENS = [b"1e400", b"-1e400", b"1e300", b"5e-324", b"18446744073709551615", b"9" * 40, b"nan", b"inf", b"-0",
-          "\u00b2".encode(), "\u0663".encode(), b"\xff\xfe", b"\x00", b"{", b"}", b"[", b"]", b",", b"\n", b'"',
-          b"CHANNELS 3 Xrotation Yrotation Zrotation\n", b"JOINT x\n{\n", b"Frames: 99999999999\n", b"0" * 20]
+TOKENS = [
+    b"1e400",
+    b"-1e400",
+    b"1e300",
+    b"5e-324",
+    b"18446744073709551615",
+    b"9" * 40,
+    b"nan",
+    b"inf",
+    b"-0",
+    "\u00b2".encode(),
+    "\u0663".encode(),
+    b"\xff\xfe",
+    b"\x00",
+    b"{",
+    b"}",
+    b"[",
+    b"]",
+    b",",
+    b"\n",
+    b'"',
+    b"CHANNELS 3 Xrotation Yrotation Zrotation\n",
+    b"JOINT x\n{\n",
+    b"Frames: 99999999999\n",
+    b"0" * 20,
+]
 
 
 def _pico_seed() -> bytes:
@@ -57,16 +80,29 @@ def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
 
 def _amass_seed() -> bytes:
     rng = np.random.default_rng(0)
-    return _npz_bytes({"poses": rng.normal(0, 0.1, (6, 156)), "trans": rng.normal(0, 0.1, (6, 3)),
-                       "betas": np.zeros(16), "gender": np.array("neutral"), "mocap_framerate": np.array(120.0)})
+    return _npz_bytes(
+        {
+            "poses": rng.normal(0, 0.1, (6, 156)),
+            "trans": rng.normal(0, 0.1, (6, 3)),
+            "betas": np.zeros(16),
+            "gender": np.array("neutral"),
+            "mocap_framerate": np.array(120.0),
+        }
+    )
 
 
 def _beyondmimic_seed() -> bytes:
     rng = np.random.default_rng(1)
     names = np.array(list(_csv_column_names())[7:])  # the 29 SDK joint names, in SDK order
-    return _npz_bytes({"joint_pos": rng.normal(0, 0.2, (6, 29)), "fps": np.array([50.0]), "joint_names": names,
-                       "body_pos_w": rng.normal(0, 0.1, (6, 2, 3)) + [0, 0, 0.8],
-                       "body_quat_w": np.tile([1.0, 0, 0, 0], (6, 2, 1))})
+    return _npz_bytes(
+        {
+            "joint_pos": rng.normal(0, 0.2, (6, 29)),
+            "fps": np.array([50.0]),
+            "joint_names": names,
+            "body_pos_w": rng.normal(0, 0.1, (6, 2, 3)) + [0, 0, 0.8],
+            "body_quat_w": np.tile([1.0, 0, 0, 0], (6, 2, 1)),
+        }
+    )
 
 
 def _csv_seed() -> bytes:
@@ -76,8 +112,13 @@ def _csv_seed() -> bytes:
     return ("\n".join(rows) + "\n").encode()
 
 
-SEEDS = {"pico.txt": _pico_seed, "clip.bvh": _bvh_seed, "amass.npz": _amass_seed, "bm.npz": _beyondmimic_seed,
-         "robot.csv": _csv_seed}
+SEEDS = {
+    "pico.txt": _pico_seed,
+    "clip.bvh": _bvh_seed,
+    "amass.npz": _amass_seed,
+    "bm.npz": _beyondmimic_seed,
+    "robot.csv": _csv_seed,
+}
 
 
 @st.composite
@@ -90,13 +131,13 @@ def mutations(draw: st.DrawFn, seed: bytes) -> bytes:
         if op == "flip" and data:
             data[pos] = draw(st.integers(0, 255))
         elif op == "delete":
-            del data[pos:pos + draw(st.integers(1, 64))]
+            del data[pos : pos + draw(st.integers(1, 64))]
         elif op == "insert":
             data[pos:pos] = draw(st.sampled_from(TOKENS) | st.binary(min_size=1, max_size=8))
         elif op == "dup_line":
             start = data.rfind(b"\n", 0, pos) + 1
             end = data.find(b"\n", pos)
-            line = bytes(data[start:(end + 1 if end >= 0 else len(data))])
+            line = bytes(data[start : (end + 1 if end >= 0 else len(data))])
             data[start:start] = line * draw(st.integers(1, 3))
         elif op == "truncate":
             del data[pos:]
@@ -121,8 +162,13 @@ def _fuzz(name: str, examples: int, tmp_path_factory: pytest.TempPathFactory) ->
     seed = SEEDS[name]()
     directory = tmp_path_factory.mktemp("fuzz")
 
-    @settings(max_examples=examples, deadline=None, derandomize=True, database=None,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @settings(
+        max_examples=examples,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
     @given(mutations(seed))
     def check(data: bytes) -> None:
         path = directory / name

@@ -12,8 +12,15 @@ from pathlib import Path
 
 import pytest
 
-from wbdata.capture.instructions import (Annotation, ManifestError, read_manifest, read_sidecar, resolve_annotation,
-                                         rules, sidecar_path)
+from wbdata.capture.instructions import (
+    Annotation,
+    ManifestError,
+    read_manifest,
+    read_sidecar,
+    resolve_annotation,
+    rules,
+    sidecar_path,
+)
 from wbdata.errors import CaptureError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -33,18 +40,21 @@ def test_sidecar_is_the_capture_file_name_plus_json(tmp_path):
     assert ann.instruction == "pick the cup" and ann.tags == ("pick", "kitchen") and "walk.txt.json" in ann.source
 
 
-@pytest.mark.parametrize("content, field, reason", [
-    ("{not json", "<file>", "unreadable JSON"),
-    ('["a"]', "<root>", "expected a JSON object"),
-    ('{"tags": ["a"]}', "instruction", "missing"),
-    ('{"instruction": "x", "task": "y"}', "task", "unknown key"),
-    ('{"instruction": 3}', "instruction", "expected a string"),
-    ('{"instruction": "   "}', "instruction", "empty"),
-    ('{"instruction": "a\\nb"}', "instruction", "control character"),
-    ('{"instruction": "x", "tags": "pick"}', "tags", "list of strings"),
-    ('{"instruction": "x", "tags": ["ok", "no spaces"]}', "tags[1]", "is not a tag"),
-    ('{"instruction": "x", "tags": ["a", "a"]}', "tags", "duplicate"),
-])
+@pytest.mark.parametrize(
+    "content, field, reason",
+    [
+        ("{not json", "<file>", "unreadable JSON"),
+        ('["a"]', "<root>", "expected a JSON object"),
+        ('{"tags": ["a"]}', "instruction", "missing"),
+        ('{"instruction": "x", "task": "y"}', "task", "unknown key"),
+        ('{"instruction": 3}', "instruction", "expected a string"),
+        ('{"instruction": "   "}', "instruction", "empty"),
+        ('{"instruction": "a\\nb"}', "instruction", "control character"),
+        ('{"instruction": "x", "tags": "pick"}', "tags", "list of strings"),
+        ('{"instruction": "x", "tags": ["ok", "no spaces"]}', "tags[1]", "is not a tag"),
+        ('{"instruction": "x", "tags": ["a", "a"]}', "tags", "duplicate"),
+    ],
+)
 def test_bad_sidecar_names_file_and_field(tmp_path, content, field, reason):
     cap = _capture(tmp_path)
     sidecar_path(cap).write_text(content)
@@ -58,7 +68,9 @@ def test_sidecar_limits(tmp_path):
     sidecar_path(cap).write_text(json.dumps({"instruction": "x" * (rules().max_instruction_chars + 1)}))
     with pytest.raises(CaptureError, match="at most"):
         read_sidecar(cap)
-    sidecar_path(cap).write_text(json.dumps({"instruction": "x", "tags": [f"t{i}" for i in range(rules().max_tags + 1)]}))
+    sidecar_path(cap).write_text(
+        json.dumps({"instruction": "x", "tags": [f"t{i}" for i in range(rules().max_tags + 1)]})
+    )
     with pytest.raises(CaptureError, match="tags, at most"):
         read_sidecar(cap)
     sidecar_path(cap).write_text(" " * (rules().max_sidecar_bytes + 1))
@@ -84,23 +96,28 @@ def _manifest(tmp_path: Path, text: str) -> Path:
 
 def test_manifest_rows_resolve_relative_to_the_manifest(tmp_path):
     (tmp_path / "a").mkdir()
-    m = read_manifest(_manifest(tmp_path, 'path,instruction,tags\na/walk.txt,"walk, then stop",walk; outdoor\n'
-                                          "b.bvh,jump,\n"))
-    assert m[(tmp_path / "a/walk.txt").resolve()] == Annotation("walk, then stop", ("walk", "outdoor"),
-                                                                  f"manifest {tmp_path / 'manifest.csv'}:2")
+    m = read_manifest(
+        _manifest(tmp_path, 'path,instruction,tags\na/walk.txt,"walk, then stop",walk; outdoor\nb.bvh,jump,\n')
+    )
+    assert m[(tmp_path / "a/walk.txt").resolve()] == Annotation(
+        "walk, then stop", ("walk", "outdoor"), f"manifest {tmp_path / 'manifest.csv'}:2"
+    )
     assert m[(tmp_path / "b.bvh").resolve()].tags == ()
 
 
-@pytest.mark.parametrize("text, message", [
-    ("file,instruction\nx,y\n", "line 1: column 'path' missing"),
-    ("path,instruction,extra\nx,y,z\n", "line 1: column 'extra': unknown"),
-    ("path,instruction\n../x.txt,y\n", "line 2: column 'path': '../x.txt' leaves the manifest's directory"),
-    ("path,instruction\n/etc/x.txt,y\n", "line 2: column 'path': must be relative"),
-    ("path,instruction\nx.txt,y\nx.txt,z\n", "line 3: column 'path': 'x.txt' is listed twice"),
-    ("path,instruction\nx.txt,\n", "line 2: column 'instruction': empty"),
-    ("path,instruction,tags\nx.txt,y,bad tag\n", r"line 2: column 'tags\[0\]'"),
-    ("path,instruction\nx.txt,y,z\n", "line 2: column '<row>': more fields than the header"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("file,instruction\nx,y\n", "line 1: column 'path' missing"),
+        ("path,instruction,extra\nx,y,z\n", "line 1: column 'extra': unknown"),
+        ("path,instruction\n../x.txt,y\n", "line 2: column 'path': '../x.txt' leaves the manifest's directory"),
+        ("path,instruction\n/etc/x.txt,y\n", "line 2: column 'path': must be relative"),
+        ("path,instruction\nx.txt,y\nx.txt,z\n", "line 3: column 'path': 'x.txt' is listed twice"),
+        ("path,instruction\nx.txt,\n", "line 2: column 'instruction': empty"),
+        ("path,instruction,tags\nx.txt,y,bad tag\n", r"line 2: column 'tags\[0\]'"),
+        ("path,instruction\nx.txt,y,z\n", "line 2: column '<row>': more fields than the header"),
+    ],
+)
 def test_bad_manifest_names_file_line_and_column(tmp_path, text, message):
     path = _manifest(tmp_path, text)
     with pytest.raises(ManifestError, match=message) as exc:
@@ -172,10 +189,12 @@ def test_old_catalog_gains_the_annotation_columns(tmp_path):
 
     db = tmp_path / "catalog.sqlite"
     conn = sqlite3.connect(db)
-    conn.execute("CREATE TABLE captures (capture_id TEXT PRIMARY KEY, raw_sha256 TEXT NOT NULL UNIQUE, path TEXT NOT "
-                 "NULL, format TEXT NOT NULL, kind TEXT NOT NULL, artifact_key TEXT NOT NULL, frames INTEGER NOT NULL,"
-                 " fps REAL NOT NULL, duration_s REAL NOT NULL, num_segments INTEGER NOT NULL, instruction TEXT NOT "
-                 "NULL DEFAULT '', updated REAL NOT NULL)")
+    conn.execute(
+        "CREATE TABLE captures (capture_id TEXT PRIMARY KEY, raw_sha256 TEXT NOT NULL UNIQUE, path TEXT NOT "
+        "NULL, format TEXT NOT NULL, kind TEXT NOT NULL, artifact_key TEXT NOT NULL, frames INTEGER NOT NULL,"
+        " fps REAL NOT NULL, duration_s REAL NOT NULL, num_segments INTEGER NOT NULL, instruction TEXT NOT "
+        "NULL DEFAULT '', updated REAL NOT NULL)"
+    )
     conn.execute("INSERT INTO captures VALUES ('c', 's', 'p', 'pico', 'human', 'k', 10, 50, 0.2, 1, 'walk', 0)")
     conn.commit()
     conn.close()
@@ -186,8 +205,9 @@ def test_old_catalog_gains_the_annotation_columns(tmp_path):
 
 # ------------------------------------------------------------------------------------------------- the CLI path
 def _cli(*args, cwd=REPO):
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=900)
+    return subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=900
+    )
 
 
 def test_cli_manifest_errors_are_usage_errors(tmp_path):
@@ -212,8 +232,10 @@ def test_cli_sidecar_instruction_reaches_the_tasks_table_and_the_card(tmp_path):
     proc = _cli("ingest", caps, "--ws", ws, "--json", "--jobs", "1", "--instruction", "overridden by the sidecar")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["instruction"] == "pick up the box"
-    for args in (("retarget", "--ws", ws, "-j", "1", "--hand-model", "dex3"),
-                 ("label-uwbc", "--ws", ws, "--profiles", "sonic")):
+    for args in (
+        ("retarget", "--ws", ws, "-j", "1", "--hand-model", "dex3"),
+        ("label-uwbc", "--ws", ws, "--profiles", "sonic"),
+    ):
         proc = _cli(*args)
         assert proc.returncode == 0, proc.stderr
     proc = _cli("publish", "--ws", ws, "--name", "pick", "--version", "1.0.0", "--root", tmp_path / "reg", "--json")

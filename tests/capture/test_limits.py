@@ -83,9 +83,14 @@ def _npz_declaring(path: Path, shape: tuple[int, ...], stored_bytes: int = 1 << 
     return path
 
 
-@pytest.mark.parametrize("shape, limit", [((2_000_000, 165), "max_declared_array_bytes"),  # 2.6 GB
-                                          ((10**12, 156), "max_declared_array_bytes"),    # terabytes
-                                          ((100_000, 165), "max_npz_expansion_ratio")])   # 132 MB from 1 MB
+@pytest.mark.parametrize(
+    "shape, limit",
+    [
+        ((2_000_000, 165), "max_declared_array_bytes"),  # 2.6 GB
+        ((10**12, 156), "max_declared_array_bytes"),  # terabytes
+        ((100_000, 165), "max_npz_expansion_ratio"),
+    ],
+)  # 132 MB from 1 MB
 def test_npz_declared_sizes_are_checked_before_decoding(tmp_path, shape, limit):
     path = _npz_declaring(tmp_path / "bomb.npz", shape, 1 << 20)
     exc, peak = _peak_error(path, "amass")
@@ -108,15 +113,22 @@ def _bvh(tmp_path: Path, old: str, new: str, count: int = 1) -> Path:
     return path
 
 
-@pytest.mark.parametrize("old, new, field, words", [
-    ("Frame Time: 0.033333", "Frame Time: 5e-324", "Frame Time", "outside"),  # denormal
-    ("Frame Time: 0.033333", "Frame Time: 1e300", "Frame Time", "outside"),  # fps 1e-300
-    ("Frames: 3", "Frames: \u00b2", "Frames", "not a frame count"),  # superscript two: isdigit() but not int()
-    ("CHANNELS 6", "CHANNELS \u0663", "HIERARCHY", "not a count"),  # Arabic-Indic three
-    ("CHANNELS 6", "CHANNELS 99999999999", "HIERARCHY", "not a count"),
-    ("CHANNELS 6 Xposition", "CHANNELS 3 Zrotation Yrotation Xrotation\nCHANNELS 6 Xposition", "HIERARCHY",
-     "second CHANNELS"),
-])
+@pytest.mark.parametrize(
+    "old, new, field, words",
+    [
+        ("Frame Time: 0.033333", "Frame Time: 5e-324", "Frame Time", "outside"),  # denormal
+        ("Frame Time: 0.033333", "Frame Time: 1e300", "Frame Time", "outside"),  # fps 1e-300
+        ("Frames: 3", "Frames: \u00b2", "Frames", "not a frame count"),  # superscript two: isdigit() but not int()
+        ("CHANNELS 6", "CHANNELS \u0663", "HIERARCHY", "not a count"),  # Arabic-Indic three
+        ("CHANNELS 6", "CHANNELS 99999999999", "HIERARCHY", "not a count"),
+        (
+            "CHANNELS 6 Xposition",
+            "CHANNELS 3 Zrotation Yrotation Xrotation\nCHANNELS 6 Xposition",
+            "HIERARCHY",
+            "second CHANNELS",
+        ),
+    ],
+)
 def test_bvh_header_edge_cases_are_field_errors(tmp_path, old, new, field, words):
     path = _bvh(tmp_path, old, new)
     exc, _ = _peak_error(path)
@@ -139,8 +151,13 @@ def test_pico_timestamps_outside_int64_are_field_errors(tmp_path, ts):
 
 
 def _amass(path: Path, **overrides: np.ndarray) -> Path:
-    arrays = {"poses": np.zeros((6, 156)), "trans": np.zeros((6, 3)), "betas": np.zeros(16),
-              "gender": np.array("neutral"), "mocap_framerate": np.array(120.0)}
+    arrays = {
+        "poses": np.zeros((6, 156)),
+        "trans": np.zeros((6, 3)),
+        "betas": np.zeros(16),
+        "gender": np.array("neutral"),
+        "mocap_framerate": np.array(120.0),
+    }
     np.savez(path, **{**arrays, **overrides})
     return path
 

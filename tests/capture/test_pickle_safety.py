@@ -29,8 +29,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=REPO)
+    return subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True, cwd=REPO
+    )
 
 
 def json_lines(stdout: str) -> list[dict]:
@@ -40,8 +41,14 @@ def json_lines(stdout: str) -> list[dict]:
 def crafted_dtype_pickle() -> bytes:
     """88 bytes naming only allow-listed globals: ``scalar(dtype('O') with its reference flags cleared, 8 raw
     bytes)``: numpy takes the bytes for an object pointer and segfaults (the red-team example of issue 9)."""
-    return (b"\x80\x04" + b"cnumpy.core.multiarray\nscalar\n" + b"cnumpy\ndtype\n" + b"\x8c\x01O\x89\x88\x87R"
-            + b"(K\x03\x8c\x01|NNNJ\xff\xff\xff\xffJ\xff\xff\xff\xffK\x00tb" + b"C\x08AAAAAAAA\x86R.")
+    return (
+        b"\x80\x04"
+        + b"cnumpy.core.multiarray\nscalar\n"
+        + b"cnumpy\ndtype\n"
+        + b"\x8c\x01O\x89\x88\x87R"
+        + b"(K\x03\x8c\x01|NNNJ\xff\xff\xff\xffJ\xff\xff\xff\xffK\x00tb"
+        + b"C\x08AAAAAAAA\x86R."
+    )
 
 
 def gmr_dict(num_frames: int = 40, seed: int = 0) -> dict:
@@ -76,8 +83,11 @@ def test_plain_pickle_really_segfaults_on_the_crafted_payload():
     """The test payload is live: plain pickle.loads of it kills the process with SIGSEGV."""
     payload = crafted_dtype_pickle()
     assert len(payload) < 100
-    proc = subprocess.run([sys.executable, "-c", "import pickle, sys; pickle.loads(sys.stdin.buffer.read())"],
-                          input=payload, capture_output=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", "import pickle, sys; pickle.loads(sys.stdin.buffer.read())"],
+        input=payload,
+        capture_output=True,
+    )
     assert proc.returncode == -11
 
 
@@ -94,7 +104,11 @@ def test_crafted_dtype_pickle_is_rejected_and_the_rest_of_a_parallel_batch_is_ac
     assert "Traceback" not in result.stderr + result.stdout
     reports = {Path(r["path"]).name: r for r in json_lines(result.stdout)}
     assert {name: r["status"] for name, r in reports.items()} == {
-        "crafted.pkl": "rejected", "clip0.pkl": "accepted", "clip1.pkl": "accepted", "clip2.pkl": "accepted"}
+        "crafted.pkl": "rejected",
+        "clip0.pkl": "accepted",
+        "clip1.pkl": "accepted",
+        "clip2.pkl": "accepted",
+    }
     reason = reports["crafted.pkl"]["reason"]
     assert "refused to unpickle" in reason and "dtype 'O' is not allowed" in reason and "\n" not in reason
     assert "worker process failed" not in result.stdout
@@ -105,15 +119,20 @@ def test_a_crashing_child_rejects_only_that_file_with_the_signal():
     crash = [sys.executable, "-c", "import pickle, sys; pickle.loads(sys.stdin.buffer.read())"]
     with pytest.raises(CaptureError) as err:
         trusted_loads(Path("crafted.pkl"), crafted_dtype_pickle(), field="fps", command=crash)
-    assert str(err.value) == ("crafted.pkl: field fps: trusted unpickling of crafted.pkl crashed (signal 11, SIGSEGV); "
-                              "the file is rejected")
+    assert str(err.value) == (
+        "crafted.pkl: field fps: trusted unpickling of crafted.pkl crashed (signal 11, SIGSEGV); the file is rejected"
+    )
 
 
 def test_a_child_out_of_memory_is_a_one_line_rejection():
     """The child limits its own address space (schemas/capture/trusted_unpickle.yaml): a hog fails, one line."""
-    hog = [sys.executable, "-c", "import json, sys; from wbdata.capture.trusted_unpickle import _limit_self; "
-           "o = json.loads(sys.argv[1]); _limit_self(o['memory_bytes'], o['parent_pid']); "
-           "sys.stdin.buffer.read(); b = bytearray(64 << 30)"]
+    hog = [
+        sys.executable,
+        "-c",
+        "import json, sys; from wbdata.capture.trusted_unpickle import _limit_self; "
+        "o = json.loads(sys.argv[1]); _limit_self(o['memory_bytes'], o['parent_pid']); "
+        "sys.stdin.buffer.read(); b = bytearray(64 << 30)",
+    ]
     with pytest.raises(CaptureError, match=r"big.pkl: trusted unpickling of big.pkl failed .*needs more than \d+ MiB"):
         trusted_loads(Path("big.pkl"), b"x", command=hog)
 
@@ -124,9 +143,15 @@ def test_a_child_out_of_memory_is_a_one_line_rejection():
 @pytest.mark.parametrize("protocol", [2, 3, 4, 5])
 def test_legit_gmr_content_round_trips_through_the_child(protocol):
     data = gmr_dict()
-    data.update(fps=np.float64(30.0), n=np.int64(-3), names=np.array(["a", "bc"]),
-                fortran=np.asfortranarray(np.arange(12.0).reshape(3, 4)), big_endian=np.arange(5, dtype=">i4"),
-                flags=np.array([True, False]), objects=np.array([1, "x", None], dtype=object))
+    data.update(
+        fps=np.float64(30.0),
+        n=np.int64(-3),
+        names=np.array(["a", "bc"]),
+        fortran=np.asfortranarray(np.arange(12.0).reshape(3, 4)),
+        big_endian=np.arange(5, dtype=">i4"),
+        flags=np.array([True, False]),
+        objects=np.array([1, "x", None], dtype=object),
+    )
     loaded = trusted_loads(Path("clip.pkl"), pickle.dumps(data, protocol=protocol))
     assert set(loaded) == set(data)
     for key, value in data.items():
@@ -255,8 +280,14 @@ def test_ingest_of_an_smplx_capture_with_a_malicious_model_is_one_line_and_runs_
     marker = tmp_path / "pwned"
     _smplx_model_with_object_member(tmp_path / "models", "extra", marker)
     capture = tmp_path / "walk_smplx.npz"
-    np.savez(capture, poses=np.zeros((40, 165)), trans=np.zeros((40, 3)), betas=np.zeros(16),
-             gender="neutral", mocap_frame_rate=np.array(30.0))
+    np.savez(
+        capture,
+        poses=np.zeros((40, 165)),
+        trans=np.zeros((40, 3)),
+        betas=np.zeros(16),
+        gender="neutral",
+        mocap_frame_rate=np.array(30.0),
+    )
     result = run_cli("ingest", capture, "--ws", tmp_path / "ws", "--smpl-models", tmp_path / "models", "--json")
     assert result.returncode == 1, result.stderr
     assert "Traceback" not in result.stderr + result.stdout

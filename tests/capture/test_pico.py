@@ -354,6 +354,7 @@ def test_wrong_number_of_values_in_a_pose(tmp_path, short_lines):
 
 def test_all_zero_joints_are_invalid_frames_filled_by_holding(tmp_path, short_lines):
     lines = list(short_lines)
+
     def zero(frame):
         for joint in frame["Body"]["joints"]:
             joint["p"] = "0,0,0,0,0,0,0"
@@ -362,8 +363,10 @@ def test_all_zero_joints_are_invalid_frames_filled_by_holding(tmp_path, short_li
         lines = edit(lines, n, zero)
     result = READER.read(write(tmp_path / "zeros.txt", lines), CONFIG)
     m = result.segments[0]
-    t_bad = [(int(json.loads(lines[n - 1])["timeStampNs"]) - int(json.loads(lines[1])["timeStampNs"])) * 1e-9
-             for n in (200, 209)]
+    t_bad = [
+        (int(json.loads(lines[n - 1])["timeStampNs"]) - int(json.loads(lines[1])["timeStampNs"])) * 1e-9
+        for n in (200, 209)
+    ]
     inside = (m.timestamps_s > t_bad[0] + 0.02) & (m.timestamps_s < t_bad[1] - 0.02)
     assert inside.sum() >= 5 and not m.frame_valid[inside].any()
     assert m.frame_valid.sum() > 0.95 * m.num_frames
@@ -482,7 +485,7 @@ def test_motion_mode_recording_is_rejected_with_a_clear_reason(tmp_path, short_l
 
 def _shift_after(lines: list[str], first_line: int, seconds: float) -> list[str]:
     ns = round(seconds * 1e9)
-    return lines[: first_line - 1] + [shift_timestamps(line, ns) for line in lines[first_line - 1:]]
+    return lines[: first_line - 1] + [shift_timestamps(line, ns) for line in lines[first_line - 1 :]]
 
 
 def test_long_gap_splits_the_capture_into_segments(tmp_path, short_lines, short_motion):

@@ -131,7 +131,8 @@ def test_beyondmimic_holosoma_layout_round_trips(tmp_path):
     bodies = np.zeros((NUM_FRAMES, 2, 3))
     bodies[:, 1] = known.root_pos_m  # body 0 is MuJoCo's world body in holosoma's converter
     path = _holosoma_npz(
-        tmp_path / "walk.npz", known,
+        tmp_path / "walk.npz",
+        known,
         joint_names=np.array(g1_joint_names()),
         body_names=np.array(["world", "pelvis"]),
         body_pos_w=bodies,
@@ -190,8 +191,12 @@ def test_beyondmimic_isaaclab_layout_without_body_names_uses_body_zero(tmp_path)
     body_pos[:, 0] = known.root_pos_m
     body_quat[:, 0] = known.root_quat_wxyz
     path = _write_npz(
-        tmp_path / "bm.npz", fps=np.array([50]), joint_pos=known.columns(ISAACLAB_ORDER),
-        joint_names=np.array(ISAACLAB_ORDER), body_pos_w=body_pos, body_quat_w=body_quat,
+        tmp_path / "bm.npz",
+        fps=np.array([50]),
+        joint_pos=known.columns(ISAACLAB_ORDER),
+        joint_names=np.array(ISAACLAB_ORDER),
+        body_pos_w=body_pos,
+        body_quat_w=body_quat,
     )
     _assert_motion_equals(_only_motion(BeyondMimicReader().read(path, _config())), known, fps=50.0)
 
@@ -199,8 +204,11 @@ def test_beyondmimic_isaaclab_layout_without_body_names_uses_body_zero(tmp_path)
 def test_beyondmimic_29_joints_without_joint_names_is_refused(tmp_path):
     known = _known()
     path = _write_npz(
-        tmp_path / "bm.npz", fps=np.array([50]), joint_pos=known.joint_pos_rad,
-        body_pos_w=known.root_pos_m[:, None], body_quat_w=known.root_quat_wxyz[:, None],
+        tmp_path / "bm.npz",
+        fps=np.array([50]),
+        joint_pos=known.joint_pos_rad,
+        body_pos_w=known.root_pos_m[:, None],
+        body_quat_w=known.root_quat_wxyz[:, None],
     )
     with pytest.raises(CaptureError, match="joint order is unknown") as err:
         BeyondMimicReader().read(path, _config())
@@ -222,7 +230,10 @@ def test_beyondmimic_root_disagreeing_with_pelvis_body_is_refused(tmp_path):
     bodies = known.root_pos_m[:, None].copy()
     bodies[7:, 0, 2] += 0.2
     path = _holosoma_npz(
-        tmp_path / "m.npz", known, body_names=np.array(["pelvis"]), body_pos_w=bodies,
+        tmp_path / "m.npz",
+        known,
+        body_names=np.array(["pelvis"]),
+        body_pos_w=bodies,
         body_quat_w=known.root_quat_wxyz[:, None],
     )
     with pytest.raises(CaptureError, match="from body 'pelvis'") as err:
@@ -240,10 +251,16 @@ def test_beyondmimic_wrong_width_names_field_and_shape(tmp_path):
 def test_beyondmimic_bad_body_arrays_name_field_and_shape(tmp_path):
     known = _known()
     path = _write_npz(
-        tmp_path / "bm.npz", fps=np.array([50]), joint_pos=known.joint_pos_rad, joint_names=np.array(g1_joint_names()),
-        body_pos_w=np.zeros((NUM_FRAMES, 3, 2)), body_quat_w=np.zeros((NUM_FRAMES, 3, 4)),
+        tmp_path / "bm.npz",
+        fps=np.array([50]),
+        joint_pos=known.joint_pos_rad,
+        joint_names=np.array(g1_joint_names()),
+        body_pos_w=np.zeros((NUM_FRAMES, 3, 2)),
+        body_quat_w=np.zeros((NUM_FRAMES, 3, 4)),
     )
-    with pytest.raises(CaptureError, match=rf"expected shape \({NUM_FRAMES}, N, 3\), got \({NUM_FRAMES}, 3, 2\)") as err:
+    with pytest.raises(
+        CaptureError, match=rf"expected shape \({NUM_FRAMES}, N, 3\), got \({NUM_FRAMES}, 3, 2\)"
+    ) as err:
         BeyondMimicReader().read(path, _config())
     assert err.value.field == "body_pos_w"
     flat = _write_npz(tmp_path / "flat.npz", fps=np.array([50]), joint_pos=np.zeros(36))
@@ -291,7 +308,9 @@ def _npz_with_raw_member(path: Path, arrays: dict, name: str, dtype: np.dtype, s
     """An npz whose member ``name`` is a hand-built .npy (header for ``dtype``/``shape``, then ``payload``)."""
     _write_npz(path, **arrays)
     npy = io.BytesIO()
-    np.lib.format.write_array_header_1_0(npy, {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": shape})
+    np.lib.format.write_array_header_1_0(
+        npy, {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": shape}
+    )
     with zipfile.ZipFile(path, "a") as zf:
         zf.writestr(f"{name}.npy", npy.getvalue() + payload)
     return path
@@ -302,8 +321,12 @@ def test_beyondmimic_malicious_object_array_refused_even_with_trust(tmp_path):
     known = _known()
     joint_pos = np.concatenate([known.root_pos_m, known.root_quat_wxyz, known.joint_pos_rad], axis=1)
     path = _npz_with_raw_member(
-        tmp_path / "evil.npz", {"fps": np.array([50]), "joint_pos": joint_pos}, "joint_names",
-        np.dtype(object), (29,), pickle.dumps(_Evil(marker), protocol=4),
+        tmp_path / "evil.npz",
+        {"fps": np.array([50]), "joint_pos": joint_pos},
+        "joint_names",
+        np.dtype(object),
+        (29,),
+        pickle.dumps(_Evil(marker), protocol=4),
     )
     with pytest.raises(CaptureError, match="refused to unpickle") as err:
         BeyondMimicReader().read(path, _config(trust_pickle=True))
@@ -316,8 +339,12 @@ def test_beyondmimic_unused_object_member_is_never_read(tmp_path):
     known = _known()
     joint_pos = np.concatenate([known.root_pos_m, known.root_quat_wxyz, known.joint_pos_rad], axis=1)
     path = _npz_with_raw_member(
-        tmp_path / "m.npz", {"fps": np.array([50]), "joint_pos": joint_pos}, "joint_vel",
-        np.dtype(object), (1,), pickle.dumps(_Evil(marker), protocol=4),
+        tmp_path / "m.npz",
+        {"fps": np.array([50]), "joint_pos": joint_pos},
+        "joint_vel",
+        np.dtype(object),
+        (1,),
+        pickle.dumps(_Evil(marker), protocol=4),
     )
     _assert_motion_equals(_only_motion(BeyondMimicReader().read(path, _config())), known, fps=50.0)
     assert not marker.exists()
@@ -453,11 +480,15 @@ def test_gmr_nan_quaternion_and_degrees(tmp_path):
     rot = known.root_quat_xyzw.copy()
     rot[5, 3] = np.nan  # w of frame 5
     with pytest.raises(CaptureError) as err:
-        GmrPickleReader().read(_write_pickle(tmp_path / "a.pkl", _gmr_dict(known, root_rot=rot)), _config(trust_pickle=True))
+        GmrPickleReader().read(
+            _write_pickle(tmp_path / "a.pkl", _gmr_dict(known, root_rot=rot)), _config(trust_pickle=True)
+        )
     assert (err.value.frame, err.value.field) == (5, "root_rot[w]")
     degrees = np.rad2deg(known.joint_pos_rad)
     with pytest.raises(CaptureError, match="look like degrees") as err:
-        GmrPickleReader().read(_write_pickle(tmp_path / "b.pkl", _gmr_dict(known, dof_pos=degrees)), _config(trust_pickle=True))
+        GmrPickleReader().read(
+            _write_pickle(tmp_path / "b.pkl", _gmr_dict(known, dof_pos=degrees)), _config(trust_pickle=True)
+        )
     assert err.value.frame == 0 and err.value.field.startswith("dof_pos[")
 
 
@@ -625,8 +656,12 @@ def test_target_fps_resamples_linearly_with_slerp(tmp_path):
     motion = _only_motion(result)
     assert motion.fps == 60.0 and motion.num_frames == 2 * NUM_FRAMES - 1
     np.testing.assert_allclose(motion.joint_pos_rad[::2], known.joint_pos_rad, atol=1e-12)
-    np.testing.assert_allclose(motion.joint_pos_rad[1::2], 0.5 * (known.joint_pos_rad[:-1] + known.joint_pos_rad[1:]), atol=1e-12)
-    np.testing.assert_allclose(motion.root_pos_world_m[1::2], 0.5 * (known.root_pos_m[:-1] + known.root_pos_m[1:]), atol=1e-12)
+    np.testing.assert_allclose(
+        motion.joint_pos_rad[1::2], 0.5 * (known.joint_pos_rad[:-1] + known.joint_pos_rad[1:]), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        motion.root_pos_world_m[1::2], 0.5 * (known.root_pos_m[:-1] + known.root_pos_m[1:]), atol=1e-12
+    )
     # slerp hits the source rotations at the source times (up to the sign of q)
     dots = np.abs(np.sum(motion.root_quat_world_wxyz[::2] * known.root_quat_wxyz, axis=1))
     np.testing.assert_allclose(dots, 1.0, atol=1e-12)

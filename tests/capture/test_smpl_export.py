@@ -36,8 +36,9 @@ def motion_from_chain(local_rot: np.ndarray, rest: np.ndarray, trans: np.ndarray
     pos = joint_positions(glob, PARENTS, rest, trans)
     quat = matrix_to_quat_wxyz(CONV.rotations(glob))
     n = len(trans)
-    return HumanMotion(pos, quat, np.arange(n) / FPS, FPS, kw.pop("height", 1.7), kw.pop("valid", np.ones(n, bool)),
-                       **kw)
+    return HumanMotion(
+        pos, quat, np.arange(n) / FPS, FPS, kw.pop("height", 1.7), kw.pop("valid", np.ones(n, bool)), **kw
+    )
 
 
 def random_smooth_motion(seed: int = 0, num_frames: int = 90) -> tuple[HumanMotion, np.ndarray]:
@@ -82,8 +83,9 @@ def test_export_file_is_amass_style_and_pickle_free(tmp_path):
     # AMASS convention: pelvis world position = rest pelvis + trans.
     np.testing.assert_allclose(data["skeleton_rest_joints_m"][0] + data["trans"], motion.joint_pos_world_m[:, 0])
     # The fitted rest skeleton has the source bone offsets (the rest root is placed at the origin).
-    np.testing.assert_allclose(data["skeleton_rest_joints_m"] - data["skeleton_rest_joints_m"][0], rest - rest[0],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        data["skeleton_rest_joints_m"] - data["skeleton_rest_joints_m"][0], rest - rest[0], atol=1e-9
+    )
     assert all(v.dtype != object for v in data.values())
 
 
@@ -106,9 +108,13 @@ def test_invalid_frames_do_not_count_against_rigidity_and_round_trip(tmp_path):
     pos[10:15, SKEL.index("Head")] += 0.3  # garbage while tracking was lost
     valid = np.ones(motion.num_frames, bool)
     valid[10:15] = False
-    back = AmassReader().read(
-        export_smpl_sequence(motion.replace(joint_pos_world_m=pos, frame_valid=valid), tmp_path / "s.npz"), CONFIG
-    ).segments[0]
+    back = (
+        AmassReader()
+        .read(
+            export_smpl_sequence(motion.replace(joint_pos_world_m=pos, frame_valid=valid), tmp_path / "s.npz"), CONFIG
+        )
+        .segments[0]
+    )
     np.testing.assert_array_equal(back.frame_valid, valid)
     assert np.abs(back.joint_pos_world_m[valid] - pos[valid]).max() < 1e-3
 
@@ -137,8 +143,9 @@ def test_t_pose_facing_world_x_exports_only_the_root_turn(tmp_path):
     with np.load(export_smpl_sequence(motion, tmp_path / "t.npz")) as npz:
         poses = npz["poses"]
     np.testing.assert_allclose(poses[:, 3:], 0.0, atol=1e-12)
-    np.testing.assert_allclose(axis_angle_to_matrix(poses[:, :3]), np.broadcast_to(canonical_identity, (10, 3, 3)),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        axis_angle_to_matrix(poses[:, :3]), np.broadcast_to(canonical_identity, (10, 3, 3)), atol=1e-12
+    )
 
 
 def test_body_model_capture_exports_and_reads_back_without_the_model(tmp_path):
@@ -146,11 +153,18 @@ def test_body_model_capture_exports_and_reads_back_without_the_model(tmp_path):
     rng = np.random.default_rng(6)
     poses = rng.normal(0.0, 0.3, (45, 156))
     poses[:, :3] += [np.pi / 2, 0.0, 0.0]
-    np.savez(tmp_path / "amass.npz", poses=poses, trans=rng.normal(0, 0.2, (45, 3)), betas=rng.normal(0, 1, 16),
-             gender="male", mocap_framerate=np.array(60.0))
+    np.savez(
+        tmp_path / "amass.npz",
+        poses=poses,
+        trans=rng.normal(0, 0.2, (45, 3)),
+        betas=rng.normal(0, 1, 16),
+        gender="male",
+        mocap_framerate=np.array(60.0),
+    )
     reader = AmassReader()
-    original = reader.read(tmp_path / "amass.npz", IngestConfig(smpl_model_dir=str(tmp_path / "models"),
-                                                               min_segment_s=0.0)).segments[0]
+    original = reader.read(
+        tmp_path / "amass.npz", IngestConfig(smpl_model_dir=str(tmp_path / "models"), min_segment_s=0.0)
+    ).segments[0]
     back = reader.read(export_smpl_sequence(original, tmp_path / "out.npz"), CONFIG).segments[0]
     assert np.abs(back.joint_pos_world_m - original.joint_pos_world_m).max() < 1e-6
     assert rotation_error(back.joint_quat_world_wxyz, original.joint_quat_world_wxyz) < 1e-9

@@ -22,17 +22,22 @@ def robot_motion(num_frames: int, seed: int, *, fps: float = FPS, hands: bool = 
     mid, half = limits.mean(axis=1), 0.4 * (limits[:, 1] - limits[:, 0]) / 2
     q = mid + half * np.sin(2 * np.pi * rng.uniform(0.2, 1.5, 29) * t[:, None] + rng.uniform(0, 2 * np.pi, 29))
     pos = np.stack([0.3 * t + rng.uniform(-1, 1), 0.2 * np.sin(0.7 * t), 0.75 + 0.03 * np.sin(2 * t)], axis=1)
-    rot = euler_to_matrix("ZYX", np.stack([0.4 * np.sin(0.5 * t) + rng.uniform(-3, 3), 0.1 * np.sin(1.3 * t),
-                                           0.05 * np.cos(0.9 * t)], axis=-1))
+    rot = euler_to_matrix(
+        "ZYX",
+        np.stack([0.4 * np.sin(0.5 * t) + rng.uniform(-3, 3), 0.1 * np.sin(1.3 * t), 0.05 * np.cos(0.9 * t)], axis=-1),
+    )
     kwargs = {}
     if hands:
         from wbdata.robot.hands import hand_model
 
         model = hand_model("dex3")
         frac = 0.5 + 0.5 * np.sin(2 * np.pi * 0.8 * t[:, None] + rng.uniform(0, 2 * np.pi, model.num_joints))
-        kwargs = {"hand_joint_pos": model.lower + frac * (model.upper - model.lower),
-                  "hand_joint_names": model.joint_names, "hand_joint_units": ("rad",) * model.num_joints,
-                  "hand_model": "dex3"}
+        kwargs = {
+            "hand_joint_pos": model.lower + frac * (model.upper - model.lower),
+            "hand_joint_names": model.joint_names,
+            "hand_joint_units": ("rad",) * model.num_joints,
+            "hand_model": "dex3",
+        }
     valid = np.ones(num_frames, bool)
     valid[num_frames // 3] = False
     return RobotMotion(pos, matrix_to_quat_wxyz(rot), q, fps, frame_valid=valid, **kwargs)
@@ -52,39 +57,65 @@ def labels_for(motion: RobotMotion, seed: int, *, gate_parts: bool = True, profi
     manipulation = np.concatenate([arm, hand], axis=1).astype(np.float32)
     names = spec.arm_joints + tuple(motion.hand_joint_names)
     gate = rng.random(num_frames).astype(np.float32)
-    gate[: 3] = np.nan  # not defined at the start (no task direction yet)
+    gate[:3] = np.nan  # not defined at the start (no task direction yet)
     masks = {p: np.random.default_rng(len(p)).random(56) > 0.4 for p in profiles}
     width = 56 - spec.residual_start
     residuals = {p: rng.integers(0, 2, size=(num_frames, width)).astype(np.float32) for p in profiles}
     residuals_valid = {p: rng.random((num_frames, width)) > 0.1 for p in profiles}
     # as the labeller stores them: the residual slots of uwbc hold the first profile's (by name) derivation
     first = sorted(profiles)[0]
-    uwbc[:, spec.residual_start:], valid[:, spec.residual_start:] = residuals[first], residuals_valid[first]
+    uwbc[:, spec.residual_start :], valid[:, spec.residual_start :] = residuals[first], residuals_valid[first]
     parts = {}
     if gate_parts:
-        parts = {"g_arm": rng.random((num_frames, 2)), "c_arm": rng.random((num_frames, 2)),
-                 "c_ref_arm": 1 + rng.random((num_frames, 2))}
+        parts = {
+            "g_arm": rng.random((num_frames, 2)),
+            "c_arm": rng.random((num_frames, 2)),
+            "c_ref_arm": 1 + rng.random((num_frames, 2)),
+        }
         parts["g_arm"][:3] = np.nan
     return EpisodeLabels(
-        uwbc=uwbc, uwbc_valid=valid, masks=masks, manipulation=manipulation, manipulation_names=names, gate=gate,
-        fps=motion.fps, manipulation_valid=np.ones(manipulation.shape, bool), gate_parts=parts,
-        residuals=residuals, residuals_valid=residuals_valid,
-        slot_names=spec.slot_names, meta={"format": "wbdata.uwbc_labels/1", "spec": spec.name,
-                                          "spec_hash": spec.content_hash, "smoothing": "none"},
+        uwbc=uwbc,
+        uwbc_valid=valid,
+        masks=masks,
+        manipulation=manipulation,
+        manipulation_names=names,
+        gate=gate,
+        fps=motion.fps,
+        manipulation_valid=np.ones(manipulation.shape, bool),
+        gate_parts=parts,
+        residuals=residuals,
+        residuals_valid=residuals_valid,
+        slot_names=spec.slot_names,
+        meta={"format": "wbdata.uwbc_labels/1", "spec": spec.name, "spec_hash": spec.content_hash, "smoothing": "none"},
         source=f"<synthetic labels {seed}>",
     )
 
 
-def episode(seed: int, num_frames: int = 60, *, task: str | None = None, hands: bool = True, gate_parts: bool = True,
-            fps: float = FPS, source_format: str = "pico", quality: dict | None = None) -> EpisodeInput:
+def episode(
+    seed: int,
+    num_frames: int = 60,
+    *,
+    task: str | None = None,
+    hands: bool = True,
+    gate_parts: bool = True,
+    fps: float = FPS,
+    source_format: str = "pico",
+    quality: dict | None = None,
+) -> EpisodeInput:
     motion = robot_motion(num_frames, seed, fps=fps, hands=hands)
     return EpisodeInput(
-        episode_id=f"capture{seed:04d}/0", motion=motion, labels=labels_for(motion, seed, gate_parts=gate_parts),
+        episode_id=f"capture{seed:04d}/0",
+        motion=motion,
+        labels=labels_for(motion, seed, gate_parts=gate_parts),
         task=f"task {seed % 3}" if task is None else task,
         lineage={"raw_sha256": f"{seed:064x}", "artifact_keys": {"label": f"{seed + 7:064x}"}},
         source_format=source_format,
-        quality=quality if quality is not None else {"verdict": "ok" if seed % 4 else "suspect",
-                                                     "metrics": {"keypoint_pos_err_m.mean": 0.01 * (1 + seed % 5)}},
+        quality=quality
+        if quality is not None
+        else {
+            "verdict": "ok" if seed % 4 else "suspect",
+            "metrics": {"keypoint_pos_err_m.mean": 0.01 * (1 + seed % 5)},
+        },
     )
 
 

@@ -28,13 +28,31 @@ def main(root, query_path, out_path):
     query = json.load(open(query_path))
     ds = LeRobotDataset(query["repo_id"], root=root, delta_timestamps=query["delta_timestamps"])
     out = {
-        "len": len(ds), "num_episodes": ds.num_episodes, "fps": ds.fps,
-        "codebase_version": ds.meta.info.codebase_version, "robot_type": ds.meta.robot_type,
-        "features": {k: {"dtype": v["dtype"], "shape": list(v["shape"]), "names": v["names"]}
-                     for k, v in ds.meta.features.items()},
+        "len": len(ds),
+        "num_episodes": ds.num_episodes,
+        "fps": ds.fps,
+        "codebase_version": ds.meta.info.codebase_version,
+        "robot_type": ds.meta.robot_type,
+        "features": {
+            k: {"dtype": v["dtype"], "shape": list(v["shape"]), "names": v["names"]}
+            for k, v in ds.meta.features.items()
+        },
         "tasks": [str(t) for t in ds.meta.tasks.index],
-        "episodes": [{k: ep[k] for k in ("episode_index", "length", "dataset_from_index", "dataset_to_index",
-                                          "data/chunk_index", "data/file_index", "tasks")} for ep in ds.meta.episodes],
+        "episodes": [
+            {
+                k: ep[k]
+                for k in (
+                    "episode_index",
+                    "length",
+                    "dataset_from_index",
+                    "dataset_to_index",
+                    "data/chunk_index",
+                    "data/file_index",
+                    "tasks",
+                )
+            }
+            for ep in ds.meta.episodes
+        ],
         "stats": {k: {s: v.tolist() for s, v in st.items()} for k, st in ds.meta.stats.items()},
         "items": {str(i): {k: plain(v) for k, v in ds[i].items()} for i in query["indices"]},
         "policy_features": {k: str(v.type) for k, v in dataset_to_policy_features(ds.meta.features).items()},
@@ -59,27 +77,42 @@ def probe_video(query):
     for i in query["indices"]:
         item = ds[i]
         frame = item[key]
-        items[str(i)] = {"shape": list(frame.shape), "dtype": str(frame.dtype).replace("torch.", ""),
-                         "mean_rgb": frame.mean(dim=(1, 2)).tolist(), "timestamp": float(item["timestamp"]),
-                         "episode_index": int(item["episode_index"])}
-    return {"len": len(ds), "video_keys": list(ds.meta.video_keys), "camera_keys": list(ds.meta.camera_keys),
-            "items": items, "stats_shape": list(ds.meta.stats[key]["mean"].shape),
-            "policy_features": {k: str(v.type) for k, v in dataset_to_policy_features(ds.meta.features).items()}}
+        items[str(i)] = {
+            "shape": list(frame.shape),
+            "dtype": str(frame.dtype).replace("torch.", ""),
+            "mean_rgb": frame.mean(dim=(1, 2)).tolist(),
+            "timestamp": float(item["timestamp"]),
+            "episode_index": int(item["episode_index"]),
+        }
+    return {
+        "len": len(ds),
+        "video_keys": list(ds.meta.video_keys),
+        "camera_keys": list(ds.meta.camera_keys),
+        "items": items,
+        "stats_shape": list(ds.meta.stats[key]["mean"].shape),
+        "policy_features": {k: str(v.type) for k, v in dataset_to_policy_features(ds.meta.features).items()},
+    }
 
 
 def write_with_lerobot(root):
     """Two episodes written by lerobot itself; returns the frames given to it."""
-    features = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["a", "b", "c"]},
-                "action": {"dtype": "float32", "shape": (2,), "names": ["x", "y"]},
-                "label.flag": {"dtype": "bool", "shape": (1,), "names": None}}
-    ds = LeRobotDataset.create("probe/written", fps=30, features=features, root=root, robot_type="probe",
-                               use_videos=False)
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (3,), "names": ["a", "b", "c"]},
+        "action": {"dtype": "float32", "shape": (2,), "names": ["x", "y"]},
+        "label.flag": {"dtype": "bool", "shape": (1,), "names": None},
+    }
+    ds = LeRobotDataset.create(
+        "probe/written", fps=30, features=features, root=root, robot_type="probe", use_videos=False
+    )
     frames = []
     for ep in range(2):
         for i in range(5 + ep):
-            frame = {"observation.state": torch.arange(3, dtype=torch.float32).numpy() + 0.25 * i + 10 * ep,
-                     "action": torch.tensor([i, -i], dtype=torch.float32).numpy() / 8,
-                     "label.flag": torch.tensor([i % 2 == 0]).numpy(), "task": f"written task {ep}"}
+            frame = {
+                "observation.state": torch.arange(3, dtype=torch.float32).numpy() + 0.25 * i + 10 * ep,
+                "action": torch.tensor([i, -i], dtype=torch.float32).numpy() / 8,
+                "label.flag": torch.tensor([i % 2 == 0]).numpy(),
+                "task": f"written task {ep}",
+            }
             ds.add_frame(frame)
             frames.append({k: v.tolist() if hasattr(v, "tolist") else v for k, v in frame.items()})
         ds.save_episode()

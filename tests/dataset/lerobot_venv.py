@@ -49,8 +49,12 @@ def venv_ready(venv: Path | None = None) -> bool:
 
 def _works(python: str) -> bool:
     try:
-        out = subprocess.run([python, "-c", "import sys; print(sys.version_info[:2] >= (3, 12))"],
-                             capture_output=True, text=True, timeout=60)
+        out = subprocess.run(
+            [python, "-c", "import sys; print(sys.version_info[:2] >= (3, 12))"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     except (OSError, subprocess.SubprocessError):
         return False
     return out.returncode == 0 and out.stdout.strip() == "True"
@@ -90,8 +94,10 @@ def ensure_venv() -> Path:
             raise RuntimeError("no Python >= 3.12 found (python3.12 on PATH or $(pyenv root)/versions/3.12*)")
         partial = Path(tempfile.mkdtemp(prefix=f".{venv.name}.partial-", dir=venv.parent))
         try:
-            for cmd in ([python, "-m", "venv", str(partial)],
-                        [str(partial / "bin" / "python"), "-m", "pip", "install", "--quiet", LEROBOT_REQUIREMENT]):
+            for cmd in (
+                [python, "-m", "venv", str(partial)],
+                [str(partial / "bin" / "python"), "-m", "pip", "install", "--quiet", LEROBOT_REQUIREMENT],
+            ):
                 proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
                 if proc.returncode != 0:
                     raise RuntimeError(f"{' '.join(cmd)} failed:\n{(proc.stdout + proc.stderr)[-3000:]}")

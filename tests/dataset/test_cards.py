@@ -16,8 +16,15 @@ def test_card_sections(tmp_path):
     eps = episodes(5)
     eps[1] = dataclasses.replace(eps[1], task="", source_format="amass")
     eps[2] = dataclasses.replace(eps[2], quality=None, lineage={**eps[2].lineage, "licence": "CC-BY-4.0"})
-    v = publish("g1", "1.0.0", eps, tmp_path / "reg", description="Walks and picks.",
-                known_issues=["capture 3 has a wobbly headset"], cards_dir=tmp_path / "cards")
+    v = publish(
+        "g1",
+        "1.0.0",
+        eps,
+        tmp_path / "reg",
+        description="Walks and picks.",
+        known_issues=["capture 3 has a wobbly headset"],
+        cards_dir=tmp_path / "cards",
+    )
     card = (v.path / "README.md").read_text()
     assert card == (tmp_path / "cards" / "g1@1.0.0.md").read_text()
     assert card.startswith("---\nlicense: other\n") and "- LeRobot" in card

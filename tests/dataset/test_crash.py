@@ -31,8 +31,14 @@ def _publish_killed_after(root: Path, count: int | None, version: str = "1.1.0")
     env.pop(KILL_AFTER_ENV, None)
     if count is not None:
         env[KILL_AFTER_ENV] = str(count)
-    proc = subprocess.run([sys.executable, "-c", PUBLISH_SCRIPT, str(root), version], cwd=REPO, env=env,
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", PUBLISH_SCRIPT, str(root), version],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     return proc.returncode
 
 

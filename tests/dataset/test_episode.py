@@ -81,9 +81,15 @@ def test_episode_dir_layout(tmp_path):
 
 
 def _arrays(labels):
-    arrays = {"uwbc": labels.uwbc, "uwbc_valid": labels.uwbc_valid, "manipulation": labels.manipulation,
-              "manipulation_names": np.array(labels.manipulation_names), "gate": labels.gate,
-              "fps": np.array(labels.fps), "slot_names": np.array(labels.slot_names)}
+    arrays = {
+        "uwbc": labels.uwbc,
+        "uwbc_valid": labels.uwbc_valid,
+        "manipulation": labels.manipulation,
+        "manipulation_names": np.array(labels.manipulation_names),
+        "gate": labels.gate,
+        "fps": np.array(labels.fps),
+        "slot_names": np.array(labels.slot_names),
+    }
     arrays.update({f"mask_{k}": v for k, v in labels.masks.items()})
     arrays.update({f"gate_{k}": v for k, v in labels.gate_parts.items()})
     return arrays

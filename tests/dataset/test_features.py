@@ -27,15 +27,22 @@ SPEC_PATH = schemas_root() / "dataset/lerobot_g1.yaml"
 def test_feature_keys_start_with_their_role_and_labels_are_not_model_inputs():
     spec = load_feature_spec()
     keys = [f.key for f in spec.features]
-    inputs = ["observation.state", "observation.joint_vel_rad_s", "observation.imu_gravity_pelvis",
-              "observation.imu_ang_vel_pelvis_rad_s", "observation.odometry_heading_episode",
-              "observation.odometry_pelvis_xy_episode_m", "action.uwbc", "action.manipulation"]
-    assert keys[:len(inputs)] == inputs
+    inputs = [
+        "observation.state",
+        "observation.joint_vel_rad_s",
+        "observation.imu_gravity_pelvis",
+        "observation.imu_ang_vel_pelvis_rad_s",
+        "observation.odometry_heading_episode",
+        "observation.odometry_pelvis_xy_episode_m",
+        "action.uwbc",
+        "action.manipulation",
+    ]
+    assert keys[: len(inputs)] == inputs
     for f in spec.features:
         assert f.key.startswith(f.role + ".")
         if f.role in ("label", "reference"):
             assert not f.key.startswith(("observation", "action"))
-    assert all(k.startswith(("label.", "reference.")) for k in keys[len(inputs):])
+    assert all(k.startswith(("label.", "reference.")) for k in keys[len(inputs) :])
     assert not set(keys) & set(DEFAULT_FEATURES)
 
 
@@ -93,8 +100,9 @@ def test_columns_are_the_sources_in_order():
     np.testing.assert_array_equal(cols["observation.state"][:, :29], ep.motion.joint_pos_rad.astype(np.float32))
     np.testing.assert_array_equal(cols["observation.state"][:, 29:], ep.motion.hand_joint_pos.astype(np.float32))
     np.testing.assert_array_equal(cols["action.uwbc"], ep.labels.uwbc)
-    np.testing.assert_array_equal(cols["reference.root_quat_world_wxyz"],
-                                  ep.motion.root_quat_world_wxyz.astype(np.float32))
+    np.testing.assert_array_equal(
+        cols["reference.root_quat_world_wxyz"], ep.motion.root_quat_world_wxyz.astype(np.float32)
+    )
     # NaN gate (not defined) is written as the spec's fill value, its validity stays False
     assert np.isnan(ep.labels.gate[:3]).all() and (cols["label.gate"][:3] == 0).all()
     assert not cols["label.gate_valid"][:3].any() and cols["label.gate_valid"][3:].all()
@@ -145,8 +153,15 @@ def test_modality_groups_cover_state_and_action():
     schema = resolve_schema(load_feature_spec(), episode(0))
     mod = modality_json(schema)
     state = mod["state"]
-    assert [(g["start"], g["end"]) for g in state.values()] == [(0, 6), (6, 12), (12, 15), (15, 22), (22, 29),
-                                                                (29, 36), (36, 43)]
+    assert [(g["start"], g["end"]) for g in state.values()] == [
+        (0, 6),
+        (6, 12),
+        (12, 15),
+        (15, 22),
+        (22, 29),
+        (29, 36),
+        (36, 43),
+    ]
     assert list(state)[-2:] == ["left_hand", "right_hand"]
     uspec = default_spec()
     assert mod["action"]["pelvis_height"] == {"start": 10, "end": 11, "original_key": "action.uwbc"}
@@ -161,7 +176,12 @@ def test_every_source_has_its_roles():
     assert set(SOURCES) == set(SOURCE_ROLES)
     # only what the robot observes of itself at run time: joints, pelvis IMU, odometry in the episode frame
     assert [s for s, roles in SOURCE_ROLES.items() if "observation" in roles] == [
-        "robot.joint_pos_rad", "robot.hand_joint_pos", "robot.joint_vel_rad_s", "robot.imu_gravity_pelvis",
-        "robot.imu_ang_vel_pelvis_rad_s", "robot.odometry_heading_sin_cos_episode",
-        "robot.odometry_pelvis_xy_episode_m"]
+        "robot.joint_pos_rad",
+        "robot.hand_joint_pos",
+        "robot.joint_vel_rad_s",
+        "robot.imu_gravity_pelvis",
+        "robot.imu_ang_vel_pelvis_rad_s",
+        "robot.odometry_heading_sin_cos_episode",
+        "robot.odometry_pelvis_xy_episode_m",
+    ]
     assert all("observation" not in SOURCE_ROLES[s] for s in SOURCES if s.startswith("labels."))

@@ -139,8 +139,11 @@ def test_meta_files(written):
     assert [e["episode_id"] for e in lineage["episodes"]] == [e.episode_id for e in eps]
     assert lineage["episodes"][2]["lineage"]["raw_sha256"] == eps[2].lineage["raw_sha256"]
     assert lineage["dataset"]["episodes"] == 7 and len(lineage["dataset"]["robot_model_hash"]) == 64
-    assert reader.meta_json("meta/modality.json")["state"]["waist"] == {"start": 12, "end": 15,
-                                                                       "original_key": "observation.state"}
+    assert reader.meta_json("meta/modality.json")["state"]["waist"] == {
+        "start": 12,
+        "end": 15,
+        "original_key": "observation.state",
+    }
     assert summary.tasks == {"task 0": 3, "task 1": 2, "task 2": 1, load_feature_spec().default_task: 1}
     assert summary.quality["verdicts"] == {"suspect": 2, "ok": 5} and summary.episodes_without_task == 1
 
@@ -152,13 +155,17 @@ def test_data_and_episode_files_roll_over_by_size(tmp_path):
     write_dataset(root, eps, spec)
     reader = LeRobotReader(root)
     files = sorted(p.relative_to(root).as_posix() for p in reader.data_files())
-    assert files[:3] == ["data/chunk-000/file-000.parquet", "data/chunk-000/file-001.parquet",
-                         "data/chunk-001/file-000.parquet"]
+    assert files[:3] == [
+        "data/chunk-000/file-000.parquet",
+        "data/chunk-000/file-001.parquet",
+        "data/chunk-001/file-000.parquet",
+    ]
     assert all((root / f).stat().st_size < 1.1 * 1024 * 1024 for f in files)
     start = 0
     for i, row in enumerate(reader.episodes):
-        path = root / reader.info["data_path"].format(chunk_index=row["data/chunk_index"],
-                                                      file_index=row["data/file_index"])
+        path = root / reader.info["data_path"].format(
+            chunk_index=row["data/chunk_index"], file_index=row["data/file_index"]
+        )
         idx = pq.read_table(path, columns=["episode_index", "index"]).to_pydict()
         assert idx["index"][idx["episode_index"].index(i)] == start == row["dataset_from_index"]
         start += row["length"]

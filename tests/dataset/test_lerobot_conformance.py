@@ -31,15 +31,21 @@ pytestmark = pytest.mark.skipif(
     reason=f"set {CONFORMANCE_ENV}=1 to install lerobot 0.6.1 into a Python 3.12 venv and run the conformance test",
 )
 
-DELTAS = {"observation.state": [-2 / FPS, -1 / FPS, 0.0], "action.uwbc": [0.0, 1 / FPS, 2 / FPS, 3 / FPS],
-          "action.manipulation": [0.0, 1 / FPS], "label.gate": [-1 / FPS, 0.0]}
+DELTAS = {
+    "observation.state": [-2 / FPS, -1 / FPS, 0.0],
+    "action.uwbc": [0.0, 1 / FPS, 2 / FPS, 3 / FPS],
+    "action.manipulation": [0.0, 1 / FPS],
+    "label.gate": [-1 / FPS, 0.0],
+}
 
 
 @pytest.fixture(scope="module")
 def probed(tmp_path_factory):
     if os.environ.get(CONFORMANCE_ENV) != "1" and not venv_ready():
-        pytest.skip(f"the lerobot venv at {venv_python().parent.parent} does not import lerobot 0.6.1; set "
-                    f"{CONFORMANCE_ENV}=1 to rebuild it")
+        pytest.skip(
+            f"the lerobot venv at {venv_python().parent.parent} does not import lerobot 0.6.1; set "
+            f"{CONFORMANCE_ENV}=1 to rebuild it"
+        )
     try:
         venv = ensure_venv()
     except RuntimeError as exc:
@@ -50,18 +56,39 @@ def probed(tmp_path_factory):
     version = publish("g1_conformance", "1.0.0", eps, tmp / "reg", spec=spec)
     starts = np.cumsum([0] + [e.num_frames for e in eps])
     indices = [0, 1, int(starts[1]) - 1, int(starts[1]), int(starts[2]) + 45, int(starts[3]) + 1, int(starts[-1]) - 1]
-    query = {"repo_id": REPO_ID, "delta_timestamps": DELTAS, "indices": indices, "episodes": [1, 2],
-             "hub_tag": hub_tag("1.0.0"), "write_root": str(tmp / "written_by_lerobot")}
+    query = {
+        "repo_id": REPO_ID,
+        "delta_timestamps": DELTAS,
+        "indices": indices,
+        "episodes": [1, 2],
+        "hub_tag": hub_tag("1.0.0"),
+        "write_root": str(tmp / "written_by_lerobot"),
+    }
     video_eps = _video_episodes(tmp)
     video_version = publish("g1_video", "1.0.0", video_eps, tmp / "reg", spec=load_feature_spec())
     video_indices = [0, 7, 59, 60, 61, 100]
-    query["video"] = {"root": str(video_version.path), "repo_id": "wbdata/g1_video", "key": VIDEO_KEY,
-                      "indices": video_indices}
+    query["video"] = {
+        "root": str(video_version.path),
+        "repo_id": "wbdata/g1_video",
+        "key": VIDEO_KEY,
+        "indices": video_indices,
+    }
     (tmp / "query.json").write_text(json.dumps(query))
-    env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1", "HF_HOME": str(tmp / "hf"),
-           "HF_LEROBOT_HOME": str(tmp / "lerobot"), "PYTHONPATH": ""}
-    proc = subprocess.run([str(venv_python(venv)), str(PROBE), str(version.path), str(tmp / "query.json"),
-                           str(tmp / "out.json")], capture_output=True, text=True, env=env, timeout=900)
+    env = {
+        **os.environ,
+        "HF_HUB_OFFLINE": "1",
+        "HF_DATASETS_OFFLINE": "1",
+        "HF_HOME": str(tmp / "hf"),
+        "HF_LEROBOT_HOME": str(tmp / "lerobot"),
+        "PYTHONPATH": "",
+    }
+    proc = subprocess.run(
+        [str(venv_python(venv)), str(PROBE), str(version.path), str(tmp / "query.json"), str(tmp / "out.json")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert proc.returncode == 0, proc.stderr[-4000:]
     out = json.loads((tmp / "out.json").read_text())
     out["write_root"] = query["write_root"]
@@ -78,8 +105,10 @@ def _video_episodes(tmp):
     import dataclasses
 
     refs = [write_index_video(tmp / "a.mp4", 60), write_index_video(tmp / "b.mp4", 60, blue=200)]
-    return [dataclasses.replace(episode(i, n), videos={"head": dataclasses.replace(r, offset_s=o)})
-            for i, (n, r, o) in enumerate(zip((60, 50), refs, VIDEO_OFFSETS_S))]
+    return [
+        dataclasses.replace(episode(i, n), videos={"head": dataclasses.replace(r, offset_s=o)})
+        for i, (n, r, o) in enumerate(zip((60, 50), refs, VIDEO_OFFSETS_S))
+    ]
 
 
 def _ours(version):
@@ -93,9 +122,11 @@ def test_metadata(probed):
     assert out["codebase_version"] == "v3.0" and out["robot_type"] == "Unitree_G1_Dex3"
     assert out["tasks"] == reader.tasks == ["task 0", "pick up the box", "task 2"]
     assert {k: (v["dtype"], v["shape"], v["names"]) for k, v in out["features"].items()} == {
-        k: (v["dtype"], v["shape"], v["names"]) for k, v in reader.features.items()}
-    assert [(e["dataset_from_index"], e["dataset_to_index"]) for e in out["episodes"]] == list(zip(starts[:-1],
-                                                                                                   starts[1:]))
+        k: (v["dtype"], v["shape"], v["names"]) for k, v in reader.features.items()
+    }
+    assert [(e["dataset_from_index"], e["dataset_to_index"]) for e in out["episodes"]] == list(
+        zip(starts[:-1], starts[1:])
+    )
     assert len({(e["data/chunk_index"], e["data/file_index"]) for e in out["episodes"]}) > 1  # several data files
     assert [e["tasks"] for e in out["episodes"]] == [[t] for t in ("task 0", "pick up the box", "task 2", "task 0")]
     for key, stats in reader.stats.items():
@@ -138,19 +169,24 @@ def test_frames_equal_the_input_episodes(probed):
         np.testing.assert_array_equal(np.asarray(item["action.uwbc"]["data"], np.float32)[0], ep.labels.uwbc[t])
         np.testing.assert_array_equal(item["label.uwbc_valid"]["data"], ep.labels.uwbc_valid[t])
         obs = ep.observation
-        for key, value in (("observation.joint_vel_rad_s", obs.joint_vel_rad_s),
-                           ("observation.imu_gravity_pelvis", obs.gravity_pelvis),
-                           ("observation.imu_ang_vel_pelvis_rad_s", obs.ang_vel_pelvis_rad_s),
-                           ("observation.odometry_heading_episode", obs.heading_sin_cos_episode),
-                           ("observation.odometry_pelvis_xy_episode_m", obs.pelvis_xy_episode_m)):
-            np.testing.assert_array_equal(np.asarray(item[key]["data"], np.float32), value[t].astype(np.float32),
-                                          err_msg=key)
+        for key, value in (
+            ("observation.joint_vel_rad_s", obs.joint_vel_rad_s),
+            ("observation.imu_gravity_pelvis", obs.gravity_pelvis),
+            ("observation.imu_ang_vel_pelvis_rad_s", obs.ang_vel_pelvis_rad_s),
+            ("observation.odometry_heading_episode", obs.heading_sin_cos_episode),
+            ("observation.odometry_pelvis_xy_episode_m", obs.pelvis_xy_episode_m),
+        ):
+            np.testing.assert_array_equal(
+                np.asarray(item[key]["data"], np.float32), value[t].astype(np.float32), err_msg=key
+            )
         residuals = np.concatenate([ep.labels.residuals[p] for p in sorted(ep.labels.residuals)], axis=1)
         np.testing.assert_array_equal(np.asarray(item["label.uwbc_residuals"]["data"], np.float32), residuals[t])
         gate = ep.labels.gate[t]
         assert np.float32(item["label.gate"]["data"][-1]) == (gate if np.isfinite(gate) else 0.0)
-        np.testing.assert_array_equal(np.asarray(item["reference.root_quat_world_wxyz"]["data"], np.float32),
-                                      ep.motion.root_quat_world_wxyz[t].astype(np.float32))
+        np.testing.assert_array_equal(
+            np.asarray(item["reference.root_quat_world_wxyz"]["data"], np.float32),
+            ep.motion.root_quat_world_wxyz[t].astype(np.float32),
+        )
     assert schema.feature("observation.state").names == tuple(out["features"]["observation.state"]["names"])
 
 
@@ -160,11 +196,19 @@ def test_episode_subset_dataloader_and_policy_features(probed):
     assert out["subset"]["first"]["index"]["data"] == starts[1]
     assert out["batch_shapes"]["action.uwbc"] == [16, 4, 56] and out["batch_shapes"]["observation.state"] == [16, 3, 43]
     # LeRobot's policy typing: observation.* -> STATE, action.* -> ACTION, and none of our label/reference columns
-    observed = ("observation.state", "observation.joint_vel_rad_s", "observation.imu_gravity_pelvis",
-                "observation.imu_ang_vel_pelvis_rad_s", "observation.odometry_heading_episode",
-                "observation.odometry_pelvis_xy_episode_m")
-    assert out["policy_features"] == {**{k: "FeatureType.STATE" for k in observed},
-                                      "action.uwbc": "FeatureType.ACTION", "action.manipulation": "FeatureType.ACTION"}
+    observed = (
+        "observation.state",
+        "observation.joint_vel_rad_s",
+        "observation.imu_gravity_pelvis",
+        "observation.imu_ang_vel_pelvis_rad_s",
+        "observation.odometry_heading_episode",
+        "observation.odometry_pelvis_xy_episode_m",
+    )
+    assert out["policy_features"] == {
+        **{k: "FeatureType.STATE" for k in observed},
+        "action.uwbc": "FeatureType.ACTION",
+        "action.manipulation": "FeatureType.ACTION",
+    }
     assert out["tag_is_codebase_version"] == {hub_tag("1.0.0"): False, "v3.0": True}
 
 
@@ -177,8 +221,9 @@ def test_our_reader_reads_a_dataset_lerobot_wrote(probed):
     assert reader.num_episodes == 2 and reader.num_frames == len(frames) == 11 and reader.fps == 30
     assert reader.tasks == ["written task 0", "written task 1"]
     data = reader.read_all()
-    np.testing.assert_array_equal(data["observation.state"], np.array([f["observation.state"] for f in frames],
-                                                                      np.float32))
+    np.testing.assert_array_equal(
+        data["observation.state"], np.array([f["observation.state"] for f in frames], np.float32)
+    )
     np.testing.assert_array_equal(data["label.flag"], [f["label.flag"][0] for f in frames])
     np.testing.assert_array_equal(reader.episode(1)["index"], np.arange(5, 11))
 

@@ -15,8 +15,7 @@ KEYS = ("q01", "q10", "q50", "q90", "q99")
 def _episodes(seed=0):
     rng = np.random.default_rng(seed)
     # different lengths, offsets and spreads per episode, so pooled != mean of per-episode numbers
-    return [(rng.normal(size=(n, 4)) * (1 + i) + 3 * i).astype(np.float32)
-            for i, n in enumerate([5, 120, 37, 2, 300])]
+    return [(rng.normal(size=(n, 4)) * (1 + i) + 3 * i).astype(np.float32) for i, n in enumerate([5, 120, 37, 2, 300])]
 
 
 def test_episode_stats_equal_numpy():
@@ -64,8 +63,15 @@ def test_running_stats_need_an_episode():
 
 
 # ------------------------------------------------------------------------------------------------- validity, types
-from wbdata.dataset.stats import (CodeCounts, ColumnPlan, DatasetStats, load_normalization,  # noqa: E402
-                                  masked_episode_stats, masked_quantiles, uwbc_slot_types)
+from wbdata.dataset.stats import (
+    CodeCounts,
+    ColumnPlan,
+    DatasetStats,
+    load_normalization,  # noqa: E402
+    masked_episode_stats,
+    masked_quantiles,
+    uwbc_slot_types,
+)
 
 
 def test_masked_stats_known_answer():
@@ -131,7 +137,7 @@ def test_uwbc_slot_types_follow_the_residual_registry():
 
     spec = default_spec()
     types = uwbc_slot_types(spec)
-    assert len(types) == spec.dim and all(t == ("continuous", None) for t in types[:spec.residual_start])
+    assert len(types) == spec.dim and all(t == ("continuous", None) for t in types[: spec.residual_start])
     for r in spec.residuals:
         assert types[r.slot][0] == r.type
     assert types[spec.residual("locomotion_mode").slot][1] == dict(spec.residual("locomotion_mode").codes)
@@ -141,8 +147,12 @@ def test_uwbc_slot_types_follow_the_residual_registry():
 
 def _plan():
     # component 0 continuous, 1 binary, 2 categorical
-    return ColumnPlan("action.x", "label.x_valid", ("continuous", "binary", "categorical"),
-                      (None, {"0": 0, "1": 1}, {"idle": 0, "walk": 1, "run": 2}))
+    return ColumnPlan(
+        "action.x",
+        "label.x_valid",
+        ("continuous", "binary", "categorical"),
+        (None, {"0": 0, "1": 1}, {"idle": 0, "walk": 1, "run": 2}),
+    )
 
 
 def test_code_counts_over_valid_frames():

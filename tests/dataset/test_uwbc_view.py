@@ -39,15 +39,19 @@ def _labelled_ws(tmp, order: str):
     config = IngestConfig.defaults().with_overrides(robot_csv_fps=CSV_FPS)
     csv = turning_csv(tmp / "slow.csv")
     assert [r.status for r in ingest_paths(ws, [csv], config, jobs=1, instruction="walk slowly")] == ["accepted"]
-    out = CliRunner().invoke(label_uwbc, ["--ws", str(ws.root), "--profiles", order, "--no-gate"],
-                             catch_exceptions=False)
+    out = CliRunner().invoke(
+        label_uwbc, ["--ws", str(ws.root), "--profiles", order, "--no-gate"], catch_exceptions=False
+    )
     assert out.exit_code == 0, out.output
     return ws
 
 
 def _publish(ws, root, version, *extra):
-    out = CliRunner().invoke(publish, ["--ws", str(ws.root), "--name", "slow", "--version", version, "--root",
-                                       str(root), "--parent", "none", *extra], catch_exceptions=False)
+    out = CliRunner().invoke(
+        publish,
+        ["--ws", str(ws.root), "--name", "slow", "--version", version, "--root", str(root), "--parent", "none", *extra],
+        catch_exceptions=False,
+    )
     assert out.exit_code == 0, out.output
     return open_version(f"slow@{version}", root)
 
@@ -106,8 +110,21 @@ def test_an_explicit_target_profile_fills_action_uwbc(published):
     action = gear.reader().episode(0, ["action.uwbc"])["action.uwbc"]
     want, _, _ = default.reader().uwbc_for_profile("gear_wbc", 0)
     np.testing.assert_array_equal(action, want)
-    out = CliRunner().invoke(publish, ["--ws", str(ws.root), "--name", "slow", "--version", "2.0.0", "--root",
-                                       str(tmp / "reg3"), "--target-profile", "sonic"])
+    out = CliRunner().invoke(
+        publish,
+        [
+            "--ws",
+            str(ws.root),
+            "--name",
+            "slow",
+            "--version",
+            "2.0.0",
+            "--root",
+            str(tmp / "reg3"),
+            "--target-profile",
+            "sonic",
+        ],
+    )
     assert out.exit_code == 1 and "target profile 'sonic'" in out.output and "Traceback" not in out.output
 
 

@@ -52,8 +52,9 @@ def _flip_byte(path: Path, *, keep_mtime: bool = False) -> None:
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=REPO, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True, cwd=REPO, timeout=300
+    )
 
 
 def test_the_record_lists_every_file_with_size_hash_and_mtime(registry):
@@ -143,8 +144,9 @@ def test_format_1_records_stay_readable(registry):
     v = open_version("g1@1.1.0", registry)
     record = json.loads((v.path / RECORD_FILE).read_text())
     record["format"] = "wbdata.dataset_version/1"
-    record["files"] = {rel: {"bytes": e["bytes"], "sha256": e["sha256"]} for rel, e in record["files"].items()
-                       if rel != CARD_FILE}
+    record["files"] = {
+        rel: {"bytes": e["bytes"], "sha256": e["sha256"]} for rel, e in record["files"].items() if rel != CARD_FILE
+    }
     (v.path / RECORD_FILE).chmod(0o644)
     (v.path / RECORD_FILE).write_text(json.dumps(record))
     _flip_byte(v.path / CARD_FILE)

@@ -67,8 +67,13 @@ def test_parents(tmp_path):
         publish("g1", "1.5.0", episodes(1), root)
     with pytest.raises(VersionNotFoundError, match=r"no version g1@9.9.9.*published g1 versions: 1.0.0, 1.1.0, 2.0.0"):
         publish("g1", "3.0.0", episodes(1), root, parent="9.9.9")
-    assert [str(v.ref) for v in list_versions(root)] == ["g1@1.0.0", "g1@1.1.0", "g1@2.0.0", "g1_fresh@1.0.0",
-                                                         "g1_small@0.1.0"]
+    assert [str(v.ref) for v in list_versions(root)] == [
+        "g1@1.0.0",
+        "g1@1.1.0",
+        "g1@2.0.0",
+        "g1_fresh@1.0.0",
+        "g1_small@0.1.0",
+    ]
     assert [v.version for v in list_versions(root, "g1")] == ["1.0.0", "1.1.0", "2.0.0"]
 
 

@@ -8,8 +8,15 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tests.dataset.helpers import (FPS, VIDEO_SIZE, colour_index, decode_video, episode,
-                                   expected_source_frames, write_index_video)
+from tests.dataset.helpers import (
+    FPS,
+    VIDEO_SIZE,
+    colour_index,
+    decode_video,
+    episode,
+    expected_source_frames,
+    write_index_video,
+)
 from wbdata.dataset.errors import DatasetError
 from wbdata.dataset.features import load_feature_spec, parse_feature_spec
 from wbdata.dataset.lerobot import LeRobotReader, write_dataset
@@ -31,8 +38,11 @@ def written(tmp_path_factory):
     ref_b = write_index_video(tmp / "b.mp4", 90, blue=192)
     # 50 fps episodes over 30 fps videos: episode 0 from 0.2 s of a.mp4, episode 1 from 0 s of b.mp4,
     # episode 2 again a.mp4 (from 0.5 s)
-    eps = [with_video(episode(0, 60), ref_a, 0.2), with_video(episode(1, 67), ref_b, 0.0),
-           with_video(episode(2, 40), ref_a, 0.5)]
+    eps = [
+        with_video(episode(0, 60), ref_a, 0.2),
+        with_video(episode(1, 67), ref_b, 0.0),
+        with_video(episode(2, 40), ref_a, 0.5),
+    ]
     root = tmp / "ds"
     summary = write_dataset(root, eps, load_feature_spec())
     return root, eps, summary
@@ -50,7 +60,7 @@ def test_video_file_holds_every_episode_frame_nearest_source_frame(written):
     for i, ep in enumerate(eps):
         offset = ep.videos["head"].offset_s
         want = expected_source_frames(ep.num_frames, FPS, offset)
-        got = [colour_index(f) for f in frames[start:start + ep.num_frames]]
+        got = [colour_index(f) for f in frames[start : start + ep.num_frames]]
         assert got == want.tolist(), f"episode {i}"
         assert abs(frames[start][..., 2].mean() - blues[i]) < 6
         start += ep.num_frames
@@ -72,10 +82,28 @@ def test_episodes_parquet_video_columns_and_info(written):
     feat = info["features"][KEY]
     assert feat["dtype"] == "video" and feat["shape"] == [*VIDEO_SIZE, 3]
     assert feat["names"] == ["height", "width", "channels"]
-    assert {k: feat["info"][k] for k in ("video.codec", "video.pix_fmt", "video.fps", "video.height", "video.width",
-                                         "video.channels", "has_audio", "is_depth_map")} == {
-        "video.codec": "h264", "video.pix_fmt": "yuv420p", "video.fps": 50, "video.height": 48, "video.width": 64,
-        "video.channels": 3, "has_audio": False, "is_depth_map": False}
+    assert {
+        k: feat["info"][k]
+        for k in (
+            "video.codec",
+            "video.pix_fmt",
+            "video.fps",
+            "video.height",
+            "video.width",
+            "video.channels",
+            "has_audio",
+            "is_depth_map",
+        )
+    } == {
+        "video.codec": "h264",
+        "video.pix_fmt": "yuv420p",
+        "video.fps": 50,
+        "video.height": 48,
+        "video.width": 64,
+        "video.channels": 3,
+        "has_audio": False,
+        "is_depth_map": False,
+    }
     assert KEY not in reader.read_all()  # frames are in the mp4, not the data files
     assert reader.meta_json("meta/modality.json")["video"] == {"head": {"original_key": KEY}}
     lineage = reader.meta_json("meta/lineage.json")["episodes"][2]["videos"][KEY]
@@ -88,8 +116,9 @@ def test_video_stats_are_lerobots_per_channel_image_stats(written):
 
     reader = LeRobotReader(root)
     stats = reader.stats[KEY]
-    assert np.asarray(stats["mean"]).shape == (3, 1, 1) and stats["count"] == [sum(len(sample_indices(e.num_frames))
-                                                                                    for e in eps)]
+    assert np.asarray(stats["mean"]).shape == (3, 1, 1) and stats["count"] == [
+        sum(len(sample_indices(e.num_frames)) for e in eps)
+    ]
     # expected from the source colours of the sampled frames (flat frames: every pixel has the frame's colour)
     colours = []
     for e in eps:
@@ -192,8 +221,11 @@ def test_publish_a_pico_capture_with_its_headset_video(tmp_path):
     motion = src.load().motion
     assert ref.offset_s == human.video.offset_s
     assert ref.path == str(capture.with_suffix(".mp4").resolve())
-    out = CliRunner().invoke(publish, ["--ws", str(ws.root), "--name", "pico", "--version", "1.0.0", "--root",
-                                       str(tmp_path / "reg")], catch_exceptions=False)
+    out = CliRunner().invoke(
+        publish,
+        ["--ws", str(ws.root), "--name", "pico", "--version", "1.0.0", "--root", str(tmp_path / "reg")],
+        catch_exceptions=False,
+    )
     assert out.exit_code == 0, out.output
     reader = open_version("pico@1.0.0", tmp_path / "reg", verify=True).reader()
     path, lo, hi = reader.video_file(0, KEY)

@@ -78,8 +78,20 @@ def test_plan_finds_labelled_segments(labelled_ws):
 
 def test_publish_from_workspace_cli(labelled_ws, tmp_path):
     root = tmp_path / "reg"
-    out = invoke(publish, "--ws", labelled_ws.root, "--name", "g1_walks", "--version", "1.0.0", "--root", root,
-                 "--profiles", "sonic,amo", "--json")
+    out = invoke(
+        publish,
+        "--ws",
+        labelled_ws.root,
+        "--name",
+        "g1_walks",
+        "--version",
+        "1.0.0",
+        "--root",
+        root,
+        "--profiles",
+        "sonic,amo",
+        "--json",
+    )
     assert out.exit_code == 0, out.output
     line = json.loads(out.output)
     assert {"name", "version", "path", "episodes", "frames", "content_hash"} <= set(line)
@@ -99,8 +111,19 @@ def test_publish_from_workspace_cli(labelled_ws, tmp_path):
     again = invoke(publish, "--ws", labelled_ws.root, "--name", "g1_walks", "--version", "1.0.0", "--root", root)
     assert again.exit_code == 1 and "published already" in again.stderr and "Traceback" not in again.output
 
-    one = invoke(publish, "--ws", labelled_ws.root, "--name", "g1_walks", "--version", "1.1.0", "--root", root,
-                 "--select", reader.meta_json("meta/lineage.json")["episodes"][0]["lineage"]["capture_id"])
+    one = invoke(
+        publish,
+        "--ws",
+        labelled_ws.root,
+        "--name",
+        "g1_walks",
+        "--version",
+        "1.1.0",
+        "--root",
+        root,
+        "--select",
+        reader.meta_json("meta/lineage.json")["episodes"][0]["lineage"]["capture_id"],
+    )
     assert one.exit_code == 0, one.output
     listing = invoke(datasets, "list", "--root", root, "--json")
     assert [json.loads(x)["version"] for x in listing.output.splitlines()] == ["1.0.0", "1.1.0"]
@@ -116,8 +139,21 @@ def test_publish_from_workspace_cli(labelled_ws, tmp_path):
 
 def test_cli_usage_and_bad_input(tmp_path, labelled_ws):
     root = tmp_path / "reg"
-    both = CliRunner().invoke(publish, ["--ws", str(labelled_ws.root), "--episodes", str(tmp_path), "--name", "x",
-                                        "--version", "1.0.0", "--root", str(root)])
+    both = CliRunner().invoke(
+        publish,
+        [
+            "--ws",
+            str(labelled_ws.root),
+            "--episodes",
+            str(tmp_path),
+            "--name",
+            "x",
+            "--version",
+            "1.0.0",
+            "--root",
+            str(root),
+        ],
+    )
     assert both.exit_code == 2 and "exactly one of --ws WS or --episodes DIR" in both.stderr
     empty = invoke(publish, "--episodes", tmp_path, "--name", "x", "--version", "1.0.0", "--root", root)
     assert empty.exit_code == 1 and "no episode files" in empty.stderr
@@ -156,8 +192,9 @@ def test_publish_a_retargeted_human_capture(tmp_path):
     quality = src.load().quality
     assert quality["verdict"] in ("ok", "suspect", "reject") and set(quality["metrics"]) <= set(metric_names())
 
-    out = invoke(publish, "--ws", ws.root, "--name", "sample", "--version", "1.0.0", "--root", tmp_path / "reg",
-                 "--json")
+    out = invoke(
+        publish, "--ws", ws.root, "--name", "sample", "--version", "1.0.0", "--root", tmp_path / "reg", "--json"
+    )
     assert out.exit_code == 0, out.output
     v = open_version("sample@1.0.0", tmp_path / "reg", verify=True)
     reader = v.reader()

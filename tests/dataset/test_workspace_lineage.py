@@ -41,8 +41,7 @@ def labelled_ws(tmp_path):
     from wbdata.workspace import Workspace
 
     ws = Workspace.init(tmp_path / "ws")
-    assert [r.status for r in ingest_paths(ws, [robot_csv(tmp_path / "a.csv")], _csv_config(), jobs=1)] == \
-        ["accepted"]
+    assert [r.status for r in ingest_paths(ws, [robot_csv(tmp_path / "a.csv")], _csv_config(), jobs=1)] == ["accepted"]
     assert [r.status for r in label_workspace(ws, ["sonic"], jobs=1)] == ["labelled"]
     return ws
 
@@ -54,9 +53,26 @@ def _label_artifact(ws):
 
 
 def _publish_cli(ws, root):
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", "publish", "--ws", str(ws.root), "--name", "w",
-                           "--version", "1.0.0", "--root", str(root)], capture_output=True, text=True, cwd=REPO,
-                          timeout=300)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wbdata.cli",
+            "publish",
+            "--ws",
+            str(ws.root),
+            "--name",
+            "w",
+            "--version",
+            "1.0.0",
+            "--root",
+            str(root),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
 
 
 def test_an_absolute_label_path_in_the_catalog_is_refused(labelled_ws, tmp_path):
@@ -111,12 +127,30 @@ def test_cli_publish_with_a_symlinked_registry_staging_refuses_in_one_line(label
     assert _publish_cli(labelled_ws, root).returncode == 0
     (root / ".staging").rmdir()
     (root / ".staging").symlink_to(outside, target_is_directory=True)
-    proc = subprocess.run([sys.executable, "-m", "wbdata.cli", "publish", "--ws", str(labelled_ws.root), "--name",
-                           "w", "--version", "1.1.0", "--root", str(root)], capture_output=True, text=True, cwd=REPO,
-                          timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wbdata.cli",
+            "publish",
+            "--ws",
+            str(labelled_ws.root),
+            "--name",
+            "w",
+            "--version",
+            "1.1.0",
+            "--root",
+            str(root),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert proc.returncode == 1 and proc.stderr.count("\n") == 1 and ".staging is a symbolic link" in proc.stderr
-    assert (outside / "keep.txt").read_text() == "mine" and oct((outside / "keep.txt").stat().st_mode & 0o777) == \
-        "0o444"
+    assert (outside / "keep.txt").read_text() == "mine" and oct(
+        (outside / "keep.txt").stat().st_mode & 0o777
+    ) == "0o444"
 
 
 def test_a_file_rewritten_after_hashing_is_not_stored_under_the_old_hash(tmp_path):
@@ -168,8 +202,9 @@ def test_a_retarget_of_an_earlier_ingest_is_not_published(tmp_path):
     from wbdata.workspace import Workspace
 
     ws = Workspace.init(tmp_path / "ws")
-    assert [r.status for r in ingest_paths(ws, [sample_capture_path()], IngestConfig.defaults(), jobs=1)] == \
-        ["accepted"]
+    assert [r.status for r in ingest_paths(ws, [sample_capture_path()], IngestConfig.defaults(), jobs=1)] == [
+        "accepted"
+    ]
     assert all(r.status == "done" for r in retarget_workspace(ws, jobs=1))
     assert all(r.status == "labelled" for r in label_workspace(ws, ["sonic"], jobs=1))
     (src,), _ = plan_workspace_episodes(ws)
@@ -181,13 +216,32 @@ def test_a_retarget_of_an_earlier_ingest_is_not_published(tmp_path):
     from wbdata.io import sha256_file
 
     # the retarget records the sha256 of the exact segment bytes it read
-    assert json.loads(retarget["summary_json"])["input_sha256"] == {"human": sha256_file(ws.resolve(segment["relpath"]))}
+    assert json.loads(retarget["summary_json"])["input_sha256"] == {
+        "human": sha256_file(ws.resolve(segment["relpath"]))
+    }
 
     at_30 = IngestConfig.defaults().with_overrides(target_fps=30.0)
     assert [r.status for r in ingest_paths(ws, [sample_capture_path()], at_30, jobs=1)] == ["accepted"]
     sources, skipped = plan_workspace_episodes(ws)
     assert not sources and "retarget is of an earlier ingest" in skipped[0]["reason"]
-    proc = subprocess.run([sys.executable, "-m", "wbdata.cli", "publish", "--ws", str(ws.root), "--name", "s",
-                           "--version", "1.0.0", "--root", str(tmp_path / "reg")], capture_output=True, text=True,
-                          cwd=REPO, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wbdata.cli",
+            "publish",
+            "--ws",
+            str(ws.root),
+            "--name",
+            "s",
+            "--version",
+            "1.0.0",
+            "--root",
+            str(tmp_path / "reg"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert proc.returncode == 1 and "earlier ingest" in proc.stderr and not (tmp_path / "reg" / "s").exists()

@@ -17,8 +17,14 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _wbdata(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "wbdata.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or REPO, timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)})
+    return subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd or REPO,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
 
 
 def test_a_full_disk_is_an_environment_failure_not_a_rejection(tmp_path, monkeypatch):
@@ -39,8 +45,11 @@ def test_a_full_disk_is_an_environment_failure_not_a_rejection(tmp_path, monkeyp
     assert report.status == "error" and "environment failure" in report.reason and "ENOSPC" in report.reason
     with ws.catalog() as catalog:
         assert catalog.rejections() == [] and catalog.captures() == []
-    assert not any(p for p in (ws.artifacts_dir / "ingest").rglob("*") if p.is_file()) \
-        if (ws.artifacts_dir / "ingest").exists() else True
+    assert (
+        not any(p for p in (ws.artifacts_dir / "ingest").rglob("*") if p.is_file())
+        if (ws.artifacts_dir / "ingest").exists()
+        else True
+    )
     monkeypatch.setattr(ingest, "INGEST_STAGE", real)  # the disk has room again: the same file goes in
     [again] = list(ingest.ingest_paths(ws, [csv], config, jobs=1))
     assert again.status == "accepted"

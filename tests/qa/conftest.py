@@ -53,6 +53,7 @@ def sample_qa(tmp_path_factory) -> SampleQa:
     params = GateParams.defaults().with_overrides(num_samples=GATE_MAP_SAMPLES)
     labels = label_motion(robot, load_profiles(PROFILES), gate_map=build_gate_map(params), gate_params=params)
     arrays = label_arrays(labels, default_spec().slot_names)
-    path = write_qa_recording(tmp_path_factory.mktemp("qa") / "sample.rrd", robot, human=human, labels=arrays,
-                              quality=report, targets=targets)
+    path = write_qa_recording(
+        tmp_path_factory.mktemp("qa") / "sample.rrd", robot, human=human, labels=arrays, quality=report, targets=targets
+    )
     return SampleQa(human, robot, report, targets, arrays, path)

@@ -19,15 +19,23 @@ def slice_human(human: HumanMotion, start: int, stop: int) -> HumanMotion:
     part = slice(start, stop)
     hands = {}
     if human.has_hands:
-        hands = {"hand_joint_pos_world_m": human.hand_joint_pos_world_m[part],
-                 "hand_joint_quat_world_wxyz": human.hand_joint_quat_world_wxyz[part],
-                 "hand_active": human.hand_active[part]}
-    devices = {name: PoseTrack(t.pos_world_m[part], t.quat_world_wxyz[part], t.valid[part])
-               for name, t in human.devices.items()}
-    return human.replace(joint_pos_world_m=human.joint_pos_world_m[part],
-                         joint_quat_world_wxyz=human.joint_quat_world_wxyz[part],
-                         timestamps_s=human.timestamps_s[part] - human.timestamps_s[start],
-                         frame_valid=human.frame_valid[part], devices=devices, **hands)
+        hands = {
+            "hand_joint_pos_world_m": human.hand_joint_pos_world_m[part],
+            "hand_joint_quat_world_wxyz": human.hand_joint_quat_world_wxyz[part],
+            "hand_active": human.hand_active[part],
+        }
+    devices = {
+        name: PoseTrack(t.pos_world_m[part], t.quat_world_wxyz[part], t.valid[part])
+        for name, t in human.devices.items()
+    }
+    return human.replace(
+        joint_pos_world_m=human.joint_pos_world_m[part],
+        joint_quat_world_wxyz=human.joint_quat_world_wxyz[part],
+        timestamps_s=human.timestamps_s[part] - human.timestamps_s[start],
+        frame_valid=human.frame_valid[part],
+        devices=devices,
+        **hands,
+    )
 
 
 def random_robot_motion(description: RobotDescription, num_frames: int, seed: int, fps: float = 50.0) -> RobotMotion:
@@ -42,8 +50,12 @@ def random_robot_motion(description: RobotDescription, num_frames: int, seed: in
 
 def standing_robot_motion(num_frames: int, fps: float = 50.0) -> RobotMotion:
     """The zero pose at 0.79 m, facing +x."""
-    return RobotMotion(np.tile([0.0, 0.0, 0.79], (num_frames, 1)), np.tile([1.0, 0.0, 0.0, 0.0], (num_frames, 1)),
-                       np.zeros((num_frames, 29)), fps)
+    return RobotMotion(
+        np.tile([0.0, 0.0, 0.79], (num_frames, 1)),
+        np.tile([1.0, 0.0, 0.0, 0.0], (num_frames, 1)),
+        np.zeros((num_frames, 29)),
+        fps,
+    )
 
 
 def _matrix(quat_xyzw, translation) -> np.ndarray:
@@ -64,8 +76,10 @@ def compose_world_poses(static_rows: list[dict], frame_rows: list[dict]) -> dict
     edges = {}
     for row in list(static_rows) + list(frame_rows):
         child = row["Transform3D:child_frame"][0]
-        edges[child] = (row["Transform3D:parent_frame"][0],
-                        _matrix(row["Transform3D:quaternion"][0], row["Transform3D:translation"][0]))
+        edges[child] = (
+            row["Transform3D:parent_frame"][0],
+            _matrix(row["Transform3D:quaternion"][0], row["Transform3D:translation"][0]),
+        )
     world: dict[str, np.ndarray] = {"tf#/": np.eye(4)}
 
     def pose(frame: str) -> np.ndarray:

@@ -33,8 +33,17 @@ def invoke(*args):
 
 def test_robot_csv_is_labelled_and_recorded(tmp_path):
     out = tmp_path / "walk.rrd"
-    result = invoke(robot_csv(tmp_path / "walk.csv"), "-o", out, "--csv-fps", CSV_FPS, "--no-gate",
-                    "--profiles", "sonic,homie", "--json")
+    result = invoke(
+        robot_csv(tmp_path / "walk.csv"),
+        "-o",
+        out,
+        "--csv-fps",
+        CSV_FPS,
+        "--no-gate",
+        "--profiles",
+        "sonic,homie",
+        "--json",
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.output.strip().splitlines()[-1])
     assert summary["output"] == str(out) and summary["kind"] == "robot" and summary["verdict"] is None

@@ -29,17 +29,23 @@ def test_packaged_config_loads_with_the_panels_the_brief_asks_for():
     assert all(r > 0 for r in (config.style.robot_link_radius_m, config.style.human_joint_radius_m))
 
 
-@pytest.mark.parametrize(("edit", "key", "reason"), [
-    (lambda d: d["style"].update(human_joint_radius_m=-0.01), "style.human_joint_radius_m", "positive number"),
-    (lambda d: d["style"].update(target_rgba=[0, 0, 300, 255]), "style.target_rgba", "0..255"),
-    (lambda d: d["style"].pop("error_rgba"), "style.error_rgba", "missing"),
-    (lambda d: d["panels"][2]["series"].__setitem__(0, "uwbc/pelvis_hieght"), "panels[2].series[0]",
-     "names no shared UWBC field"),
-    (lambda d: d["tabs"][0]["series"].append("robot/whatever"), "tabs[0].series[1]", "unknown series"),
-    (lambda d: d["panels"][0].update(colour="red"), "panels[0].colour", "unknown key"),
-    (lambda d: d.update(schema="wbdata.something"), "schema", "expected 'wbdata.qa_recording'"),
-    (lambda d: d.update(frame_timeline=d["timeline"]), "frame_timeline", "must differ"),
-])
+@pytest.mark.parametrize(
+    ("edit", "key", "reason"),
+    [
+        (lambda d: d["style"].update(human_joint_radius_m=-0.01), "style.human_joint_radius_m", "positive number"),
+        (lambda d: d["style"].update(target_rgba=[0, 0, 300, 255]), "style.target_rgba", "0..255"),
+        (lambda d: d["style"].pop("error_rgba"), "style.error_rgba", "missing"),
+        (
+            lambda d: d["panels"][2]["series"].__setitem__(0, "uwbc/pelvis_hieght"),
+            "panels[2].series[0]",
+            "names no shared UWBC field",
+        ),
+        (lambda d: d["tabs"][0]["series"].append("robot/whatever"), "tabs[0].series[1]", "unknown series"),
+        (lambda d: d["panels"][0].update(colour="red"), "panels[0].colour", "unknown key"),
+        (lambda d: d.update(schema="wbdata.something"), "schema", "expected 'wbdata.qa_recording'"),
+        (lambda d: d.update(frame_timeline=d["timeline"]), "frame_timeline", "must differ"),
+    ],
+)
 def test_a_bad_value_names_the_file_and_key(packaged, edit, key, reason):
     data = copy.deepcopy(packaged)
     edit(data)

@@ -29,14 +29,26 @@ def test_recording_holds_robot_human_errors_labels_and_gate(sample_qa):
     paths = index.entity_paths
     robot_name = g1("dex3").robot
     expected = {
-        f"/{entities.ROBOT_LINKS}", f"/{entities.ROBOT_BONES}", f"/{entities.ROBOT_ROOT_TRANSFORM}",
-        f"/{entities.ROBOT_TF_STATIC}", f"/{entities.ROBOT_ROOT_POS}", f"/{entities.ROBOT_HAND_Q}",
+        f"/{entities.ROBOT_LINKS}",
+        f"/{entities.ROBOT_BONES}",
+        f"/{entities.ROBOT_ROOT_TRANSFORM}",
+        f"/{entities.ROBOT_TF_STATIC}",
+        f"/{entities.ROBOT_ROOT_POS}",
+        f"/{entities.ROBOT_HAND_Q}",
         f"/robot/{robot_name}",
-        f"/{entities.HUMAN_JOINTS}", f"/{entities.HUMAN_BONES}",
-        "/human/hands/left/joints", "/human/hands/right/bones",
-        f"/{entities.RETARGET_TARGETS}", f"/{entities.RETARGET_ERRORS}", f"/{entities.KEYPOINT_POS_ERR}",
-        "/gate/g", "/gate/g_arm", "/gate/c_arm_m_s", "/gate/c_ref_arm_m_s",
-        f"/{entities.QUALITY_REPORT}", f"/{entities.LABEL_MASKS}",
+        f"/{entities.HUMAN_JOINTS}",
+        f"/{entities.HUMAN_BONES}",
+        "/human/hands/left/joints",
+        "/human/hands/right/bones",
+        f"/{entities.RETARGET_TARGETS}",
+        f"/{entities.RETARGET_ERRORS}",
+        f"/{entities.KEYPOINT_POS_ERR}",
+        "/gate/g",
+        "/gate/g_arm",
+        "/gate/c_arm_m_s",
+        "/gate/c_ref_arm_m_s",
+        f"/{entities.QUALITY_REPORT}",
+        f"/{entities.LABEL_MASKS}",
     }
     expected |= {f"/uwbc/{f.name}" for f in default_spec().fields}
     expected |= {f"/robot/joints/{j.name}" for j in g1("dex3").actuated_joints}  # 29 body + 14 Dex3 joints
@@ -113,8 +125,9 @@ def test_human_skeleton_is_the_motions_joints_and_untracked_frames_are_empty(sam
     left_hand = entity_rows(path, entities.hand_entity("left", "joints"))
     assert len(joints) == len(bones) == len(left_hand) == human.num_frames
     for frame in (0, 4, 40):
-        np.testing.assert_allclose(np.array(joints[frame]["Points3D:positions"]), human.joint_pos_world_m[frame],
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            np.array(joints[frame]["Points3D:positions"]), human.joint_pos_world_m[frame], atol=1e-6
+        )
         assert len(bones[frame]["LineStrips3D:strips"]) == 23  # SMPL-24: every joint but the root has a parent
     assert joints[5]["Points3D:positions"] == [] and bones[6]["LineStrips3D:strips"] == []
     assert left_hand[12]["Points3D:positions"] == [] and len(left_hand[30]["Points3D:positions"]) == 26
@@ -129,16 +142,19 @@ def test_uwbc_and_gate_series_are_the_labels(sample_qa):
     rows = entity_rows(sample_qa.path, "uwbc/pelvis_height")
     valid = labels["uwbc_valid"][:, height.start]
     assert len(rows) == int(valid.sum())
-    np.testing.assert_allclose([r["Scalars:scalars"][0] for r in rows], labels["uwbc"][valid, height.start],
-                               rtol=1e-6)
+    np.testing.assert_allclose([r["Scalars:scalars"][0] for r in rows], labels["uwbc"][valid, height.start], rtol=1e-6)
     velocity = spec.field("base_lin_vel")
     rows = entity_rows(sample_qa.path, "uwbc/base_lin_vel")
-    np.testing.assert_allclose(np.array([r["Scalars:scalars"] for r in rows]),
-                               labels["uwbc"][labels["uwbc_valid"][:, velocity.start], velocity.start:velocity.stop],
-                               rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(
+        np.array([r["Scalars:scalars"] for r in rows]),
+        labels["uwbc"][labels["uwbc_valid"][:, velocity.start], velocity.start : velocity.stop],
+        rtol=1e-6,
+        atol=1e-7,
+    )
     gate_rows = entity_rows(sample_qa.path, "gate/g")
-    np.testing.assert_allclose([r["Scalars:scalars"][0] for r in gate_rows], labels["gate"][labels["gate_valid"]],
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        [r["Scalars:scalars"][0] for r in gate_rows], labels["gate"][labels["gate_valid"]], rtol=1e-6
+    )
     names = entity_rows(sample_qa.path, "uwbc/base_lin_vel", static=True)[0]["SeriesLines:names"]
     assert names == ["x [m/s]", "y [m/s]", "z [m/s]"]
     masks = entity_rows(sample_qa.path, entities.LABEL_MASKS, static=True)[0]["TextDocument:text"][0]
@@ -181,8 +197,10 @@ def test_robot_only_recording_says_there_is_no_report(tmp_path):
 
 def test_labels_that_do_not_fit_are_refused_and_leave_no_file(sample_qa, tmp_path):
     out = tmp_path / "bad.rrd"
-    short = {k: (v[:-1] if getattr(v, "ndim", 0) and len(v) == sample_qa.robot.num_frames else v)
-             for k, v in sample_qa.labels.items()}
+    short = {
+        k: (v[:-1] if getattr(v, "ndim", 0) and len(v) == sample_qa.robot.num_frames else v)
+        for k, v in sample_qa.labels.items()
+    }
     with pytest.raises(QaError, match="key 'uwbc': expected shape"):
         write_qa_recording(out, sample_qa.robot, labels=short)
     wrong_fps = {**sample_qa.labels, "fps": np.array(30.0)}
@@ -218,10 +236,16 @@ def test_a_hand_the_description_cannot_draw_is_plotted(tmp_path):
 
     inspire = hand_model("inspire")
     base = standing_robot_motion(6)
-    robot = RobotMotion(base.root_pos_world_m, base.root_quat_world_wxyz, base.joint_pos_rad, base.fps,
-                        hand_joint_pos=np.tile(inspire.open_pose, (6, 1)), hand_joint_names=inspire.joint_names,
-                        hand_joint_units=tuple(j.unit for j in inspire.joints),
-                        hand_model=inspire.name)
+    robot = RobotMotion(
+        base.root_pos_world_m,
+        base.root_quat_world_wxyz,
+        base.joint_pos_rad,
+        base.fps,
+        hand_joint_pos=np.tile(inspire.open_pose, (6, 1)),
+        hand_joint_names=inspire.joint_names,
+        hand_joint_units=tuple(j.unit for j in inspire.joints),
+        hand_model=inspire.name,
+    )
     path = write_qa_recording(tmp_path / "inspire.rrd", robot)
     paths = read_recording_index(path).entity_paths
     assert f"/robot/{g1().robot}" in paths and not any("hand_" in p for p in paths if p.startswith("/robot/joints"))

@@ -18,9 +18,19 @@ class Gait:
     fps: float
 
 
-def walking_gait(*, fps: float = 100.0, cycles: int = 4, stance_s: float = 0.6, swing_s: float = 0.4,
-                 step_m: float = 0.5, lift_m: float = 0.12, floor_m: float = 0.0, ankle_height_m: float = 0.08,
-                 noise_m: float = 0.0, seed: int = 0) -> Gait:
+def walking_gait(
+    *,
+    fps: float = 100.0,
+    cycles: int = 4,
+    stance_s: float = 0.6,
+    swing_s: float = 0.4,
+    step_m: float = 0.5,
+    lift_m: float = 0.12,
+    floor_m: float = 0.0,
+    ankle_height_m: float = 0.08,
+    noise_m: float = 0.0,
+    seed: int = 0,
+) -> Gait:
     cycle_s = stance_s + swing_s
     num_frames = round(cycles * cycle_s * fps)
     t = np.arange(num_frames) / fps

@@ -88,8 +88,9 @@ def hand_local(side: int, finger_flexion: np.ndarray, finger_spread: np.ndarray,
     return pos
 
 
-def synthetic_hands(finger_flexion: np.ndarray, finger_spread: np.ndarray, thumb: np.ndarray,
-                    seed: int | None = 0) -> tuple[np.ndarray, np.ndarray]:
+def synthetic_hands(
+    finger_flexion: np.ndarray, finger_spread: np.ndarray, thumb: np.ndarray, seed: int | None = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """Both hands, each placed in the world by a seeded random rigid transform per frame.
 
     Args:
@@ -118,5 +119,6 @@ def synthetic_hands(finger_flexion: np.ndarray, finger_spread: np.ndarray, thumb
 
 def flat_hands(num_frames: int, seed: int | None = 0) -> tuple[np.ndarray, np.ndarray]:
     """Both hands flat and open (every bend, spread and opposition 0)."""
-    return synthetic_hands(np.zeros((num_frames, 2, 4, 3)), np.zeros((num_frames, 2, 4)),
-                           np.zeros((num_frames, 2, 3)), seed)
+    return synthetic_hands(
+        np.zeros((num_frames, 2, 4, 3)), np.zeros((num_frames, 2, 4)), np.zeros((num_frames, 2, 3)), seed
+    )

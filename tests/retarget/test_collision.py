@@ -46,8 +46,14 @@ def test_zero_pose_is_free(checker):
 def test_arms_crossed_through_the_torso_collide(checker):
     # shoulder roll 0.6 rad inwards (and arms crossing in front) sweeps the upper arms into the torso
     inward = pose(left_shoulder_roll=-0.6, right_shoulder_roll=0.6)
-    crossed = pose(left_shoulder_pitch=-0.3, left_shoulder_roll=-1.0, left_elbow=1.0,
-                   right_shoulder_pitch=-0.3, right_shoulder_roll=1.0, right_elbow=1.0)
+    crossed = pose(
+        left_shoulder_pitch=-0.3,
+        left_shoulder_roll=-1.0,
+        left_elbow=1.0,
+        right_shoulder_pitch=-0.3,
+        right_shoulder_roll=1.0,
+        right_elbow=1.0,
+    )
     result = check(checker, inward, crossed)
     assert np.all(result.depth_m > 0.05)  # several centimetres deep
     assert all("torso_link" in pair or "elbow" in "".join(pair) for pair in result.pair)

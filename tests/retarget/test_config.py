@@ -24,8 +24,9 @@ def rotation_angle_deg(quat_a, quat_b) -> float:
 
 def tpose_orientations(config):
     """G1 link orientations (wxyz) in the config's reference pose (its T-pose), root at identity."""
-    poses = forward_kinematics(g1(), np.zeros(3), [1.0, 0.0, 0.0, 0.0],
-                               np.array(config.scaling.robot_reference_pose_rad)[None])
+    poses = forward_kinematics(
+        g1(), np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.array(config.scaling.robot_reference_pose_rad)[None]
+    )
     return {t.frame: poses.quat_wxyz(t.frame)[0] for t in config.targets}
 
 
@@ -41,12 +42,15 @@ def test_packaged_configs_load_and_are_named_by_their_file():
         assert config.feet.left_frame in config.frame_names
 
 
-@pytest.mark.parametrize("source, expected", [
-    ({"format": "pico"}, "smpl24_pico"),
-    ({"format": "amass", "family": "smplx"}, "smpl24_pico"),
-    ({"format": "bvh", "skeleton": "cmu_cgspeed"}, "bvh_cmu_cgspeed"),
-    ({"format": "bvh", "skeleton": "lafan1"}, "bvh_lafan1"),
-])
+@pytest.mark.parametrize(
+    "source, expected",
+    [
+        ({"format": "pico"}, "smpl24_pico"),
+        ({"format": "amass", "family": "smplx"}, "smpl24_pico"),
+        ({"format": "bvh", "skeleton": "cmu_cgspeed"}, "bvh_cmu_cgspeed"),
+        ({"format": "bvh", "skeleton": "lafan1"}, "bvh_lafan1"),
+    ],
+)
 def test_config_is_chosen_by_source_format_and_skeleton(source, expected):
     assert config_for_source(source).name == expected
 
@@ -68,8 +72,9 @@ def test_smpl24_rotation_offsets_are_the_g1_tpose_orientations():
     for entry in config.targets:
         assert rotation_angle_deg(entry.rotation_offset_wxyz, expected[entry.frame]) < 0.01, entry.frame
     # The T-pose really is a T-pose: wrists straight out to the sides at shoulder height.
-    poses = forward_kinematics(g1(), np.zeros(3), [1.0, 0.0, 0.0, 0.0],
-                               np.array(config.scaling.robot_reference_pose_rad)[None])
+    poses = forward_kinematics(
+        g1(), np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.array(config.scaling.robot_reference_pose_rad)[None]
+    )
     arm = poses.pos("left_wrist_yaw_link")[0] - poses.pos("left_shoulder_roll_link")[0]
     assert arm[1] > 0.35 and abs(arm[0]) < 0.02 and abs(arm[2]) < 0.02
 
@@ -90,10 +95,13 @@ def test_cmu_rest_bone_direction_claim_holds_on_the_real_clip():
     human = cmu_human()
     skeleton = smpl24()
     rot = quat_wxyz_to_matrix(human.joint_quat_world_wxyz[:, skeleton.index("Left_Hip")])
-    bone = human.joint_pos_world_m[:, skeleton.index("Left_Knee")] - human.joint_pos_world_m[:, skeleton.index("Left_Hip")]
+    bone = (
+        human.joint_pos_world_m[:, skeleton.index("Left_Knee")] - human.joint_pos_world_m[:, skeleton.index("Left_Hip")]
+    )
     local = np.einsum("tji,tj->ti", rot, bone / np.linalg.norm(bone, axis=1, keepdims=True))
-    np.testing.assert_allclose(local, np.tile([0.0, np.sin(np.radians(20)), -np.cos(np.radians(20))], (len(local), 1)),
-                               atol=2e-3)
+    np.testing.assert_allclose(
+        local, np.tile([0.0, np.sin(np.radians(20)), -np.cos(np.radians(20))], (len(local), 1)), atol=2e-3
+    )
 
 
 def _write(tmp_path, data, name="custom.yaml"):
@@ -106,26 +114,35 @@ def _packaged_data(name="smpl24_pico"):
     return yaml.safe_load((config_dir() / f"{name}.yaml").read_text())
 
 
-@pytest.mark.parametrize("mutate, key", [
-    (lambda d: d["targets"][0].update(frame="no_such_link"), "targets[0].frame"),
-    (lambda d: d["targets"][1].update(human="Left_Tail"), "targets[1].human"),
-    (lambda d: d["targets"][2].update(position_cost=[1, 2, 3]), "targets[2].position_cost"),
-    (lambda d: d["targets"][3].update(rotation_offset={"wxyz": [1, 1, 0, 0]}), "targets[3].rotation_offset.wxyz"),
-    (lambda d: d["targets"][3].update(rotation_offset={"rpy_rad": [0, 0]}), "targets[3].rotation_offset.rpy_rad"),
-    (lambda d: d["scaling"]["joint_groups"]["arms"].remove("Left_Hand"), "scaling.joint_groups"),
-    (lambda d: d["scaling"].update(method="by_magic"), "scaling.method"),
-    (lambda d: d["solver"].update(velocity_limit_scale=1.5), "solver.velocity_limit_scale"),
-    (lambda d: d["solver"]["adaptive_damping"].update(reversal_factor=0.5), "solver.adaptive_damping.reversal_factor"),
-    (lambda d: d["solver"]["adaptive_damping"].pop("max_factor"), "solver.adaptive_damping.max_factor"),
-    (lambda d: d["solver"]["adaptive_damping"].update(enabled="yes"), "solver.adaptive_damping.enabled"),
-    (lambda d: d["solver"].update(max_iterations_per_frame=[1, 0]), "solver.max_iterations_per_frame[1]"),
-    (lambda d: d["solver"].update(warm_start="extrapolate"), "solver.warm_start"),
-    (lambda d: d["initial_pose"]["joint_pos_rad"].update(left_knee_joint=5.0), "initial_pose.joint_pos_rad.left_knee_joint"),
-    (lambda d: d["feet"].update(left="torso_link2"), "feet.left"),
-    (lambda d: d.update(extra_key=1), "extra_key"),
-    (lambda d: d.pop("solver"), "solver"),
-    (lambda d: d.update(robot="h1"), "robot"),
-])
+@pytest.mark.parametrize(
+    "mutate, key",
+    [
+        (lambda d: d["targets"][0].update(frame="no_such_link"), "targets[0].frame"),
+        (lambda d: d["targets"][1].update(human="Left_Tail"), "targets[1].human"),
+        (lambda d: d["targets"][2].update(position_cost=[1, 2, 3]), "targets[2].position_cost"),
+        (lambda d: d["targets"][3].update(rotation_offset={"wxyz": [1, 1, 0, 0]}), "targets[3].rotation_offset.wxyz"),
+        (lambda d: d["targets"][3].update(rotation_offset={"rpy_rad": [0, 0]}), "targets[3].rotation_offset.rpy_rad"),
+        (lambda d: d["scaling"]["joint_groups"]["arms"].remove("Left_Hand"), "scaling.joint_groups"),
+        (lambda d: d["scaling"].update(method="by_magic"), "scaling.method"),
+        (lambda d: d["solver"].update(velocity_limit_scale=1.5), "solver.velocity_limit_scale"),
+        (
+            lambda d: d["solver"]["adaptive_damping"].update(reversal_factor=0.5),
+            "solver.adaptive_damping.reversal_factor",
+        ),
+        (lambda d: d["solver"]["adaptive_damping"].pop("max_factor"), "solver.adaptive_damping.max_factor"),
+        (lambda d: d["solver"]["adaptive_damping"].update(enabled="yes"), "solver.adaptive_damping.enabled"),
+        (lambda d: d["solver"].update(max_iterations_per_frame=[1, 0]), "solver.max_iterations_per_frame[1]"),
+        (lambda d: d["solver"].update(warm_start="extrapolate"), "solver.warm_start"),
+        (
+            lambda d: d["initial_pose"]["joint_pos_rad"].update(left_knee_joint=5.0),
+            "initial_pose.joint_pos_rad.left_knee_joint",
+        ),
+        (lambda d: d["feet"].update(left="torso_link2"), "feet.left"),
+        (lambda d: d.update(extra_key=1), "extra_key"),
+        (lambda d: d.pop("solver"), "solver"),
+        (lambda d: d.update(robot="h1"), "robot"),
+    ],
+)
 def test_a_bad_config_names_the_file_and_the_key(tmp_path, mutate, key):
     data = _packaged_data()
     mutate(data)

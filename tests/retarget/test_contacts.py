@@ -40,7 +40,9 @@ def test_synthetic_gait_phases_are_found(noise_m):
 def test_contacts_are_relative_to_the_clip_floor():
     gait = walking_gait(noise_m=0.002, seed=2)
     lifted = gait.foot_pos_world_m + np.array([3.0, -1.0, 1.25])  # another floor height and place in the world
-    np.testing.assert_array_equal(detect_foot_contacts(lifted, gait.fps), detect_foot_contacts(gait.foot_pos_world_m, gait.fps))
+    np.testing.assert_array_equal(
+        detect_foot_contacts(lifted, gait.fps), detect_foot_contacts(gait.foot_pos_world_m, gait.fps)
+    )
 
 
 def test_standing_still_is_contact_throughout():

@@ -18,7 +18,7 @@ def skating_gait(noise_m: float = 0.003):
     for foot in range(2):
         slide_per_frame = np.zeros(len(feet))
         for s, e in true_runs(gait.stance[:, foot]):
-            slide_per_frame[s + 1:e] = 0.03 / (e - s - 1)
+            slide_per_frame[s + 1 : e] = 0.03 / (e - s - 1)
         feet[:, foot, 0] += np.cumsum(slide_per_frame)  # continuous: each swing starts where the slide ended
     return gait, feet
 

@@ -23,8 +23,11 @@ def _active(num_frames: int) -> np.ndarray:
 
 def _random_pose(num_frames: int, seed: int, flexion=(-0.3, 1.5), spread=(-0.3, 0.3), thumb=(0.0, 1.2)):
     rng = np.random.default_rng(seed)
-    return (rng.uniform(*flexion, size=(num_frames, 2, 4, 3)), rng.uniform(*spread, size=(num_frames, 2, 4)),
-            rng.uniform(*thumb, size=(num_frames, 2, 3)))
+    return (
+        rng.uniform(*flexion, size=(num_frames, 2, 4, 3)),
+        rng.uniform(*spread, size=(num_frames, 2, 4)),
+        rng.uniform(*thumb, size=(num_frames, 2, 3)),
+    )
 
 
 def _column(model, name: str) -> int:
@@ -56,8 +59,9 @@ def test_dex3_derived_angles_equal_the_bone_rotations():
             np.testing.assert_allclose(mcp, flexion[:, side, f, 0], atol=1e-9)
             np.testing.assert_allclose(distal, flexion[:, side, f, 1:].mean(axis=1), atol=1e-9)
         for k in range(3):
-            np.testing.assert_allclose(angles[:, _column(model, f"{prefix}_hand_thumb_{k}_joint")], thumb[:, side, k],
-                                       atol=1e-9)
+            np.testing.assert_allclose(
+                angles[:, _column(model, f"{prefix}_hand_thumb_{k}_joint")], thumb[:, side, k], atol=1e-9
+            )
 
 
 def test_known_answers_of_the_three_hands():
@@ -188,8 +192,9 @@ def _mean_over(values: np.ndarray, times_s: np.ndarray, start_s: float, end_s: f
 def test_sample_right_hand_closes_during_the_pick(sample, name):
     # Sample README: the right hand opens (5.2-5.8 s) and closes around the object (5.95-6.35 s).
     model = hand_model(name)
-    values, _ = finger_angles(sample.hand_joint_pos_world_m, sample.hand_joint_quat_world_wxyz, sample.hand_active,
-                              model)
+    values, _ = finger_angles(
+        sample.hand_joint_pos_world_m, sample.hand_joint_quat_world_wxyz, sample.hand_active, model
+    )
     t = sample.timestamps_s
     opened, closed = _mean_over(values, t, 5.7, 5.8), _mean_over(values, t, 6.4, 6.5)
     right = model.side_index == 1
@@ -204,8 +209,9 @@ def test_sample_right_hand_closes_during_the_pick(sample, name):
 
 def test_sample_dex3_right_finger_angles_increase(sample):
     model = hand_model("dex3")
-    values, _ = finger_angles(sample.hand_joint_pos_world_m, sample.hand_joint_quat_world_wxyz,
-                              sample.hand_active, model)
+    values, _ = finger_angles(
+        sample.hand_joint_pos_world_m, sample.hand_joint_quat_world_wxyz, sample.hand_active, model
+    )
     t = sample.timestamps_s
     columns = [_column(model, f"right_hand_{f}_{k}_joint") for f in ("index", "middle") for k in (0, 1)]
     opened, closed = _mean_over(values, t, 5.7, 5.8)[columns], _mean_over(values, t, 6.4, 6.5)[columns]
@@ -214,8 +220,9 @@ def test_sample_dex3_right_finger_angles_increase(sample):
 
 def test_sample_left_hand_gap_is_flagged(sample):
     model = hand_model("dex3")
-    _, valid = finger_angles(sample.hand_joint_pos_world_m, sample.hand_joint_quat_world_wxyz, sample.hand_active,
-                             model)
+    _, valid = finger_angles(
+        sample.hand_joint_pos_world_m, sample.hand_joint_quat_world_wxyz, sample.hand_active, model
+    )
     t = sample.timestamps_s
     gap = ~sample.hand_active[:, 0]
     assert t[gap].min() == pytest.approx(1.9, abs=0.03) and t[gap].max() == pytest.approx(2.5, abs=0.03)  # README

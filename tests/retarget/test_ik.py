@@ -30,8 +30,9 @@ def smooth_g1_trajectory(num_frames: int, seed: int, amplitude: float = 0.35):
     centre = middle + rng.uniform(-0.5, 0.5, size=29) * (0.5 * (UPPER - LOWER) - half)
     freq = rng.uniform(0.2, 0.8, size=(2, 29))
     phase = rng.uniform(0, 2 * np.pi, size=(2, 29))
-    q = centre + half * 0.5 * (np.sin(2 * np.pi * freq[0] * t[:, None] + phase[0])
-                               + np.sin(2 * np.pi * freq[1] * t[:, None] + phase[1]))
+    q = centre + half * 0.5 * (
+        np.sin(2 * np.pi * freq[0] * t[:, None] + phase[0]) + np.sin(2 * np.pi * freq[1] * t[:, None] + phase[1])
+    )
     assert np.all(np.abs(np.diff(q, axis=0)) * FPS < 0.5 * VELOCITY)
     yaw = 0.4 * np.sin(0.5 * t) + 1.0
     root_pos = np.stack([0.5 * t + 3.0, -2.0 + 0.1 * np.sin(t), 0.75 + 0.03 * np.sin(2 * t)], axis=1)
@@ -47,9 +48,12 @@ def fk_targets(config, root_pos, root_quat, q) -> RetargetTargets:
     from wbdata.rotations import matrix_to_quat_wxyz
 
     return RetargetTargets(
-        frame_names=config.frame_names, pos_world_m=poses.pos_world_m[:, idx],
+        frame_names=config.frame_names,
+        pos_world_m=poses.pos_world_m[:, idx],
         quat_world_wxyz=matrix_to_quat_wxyz(poses.rot_world[:, idx]),
-        pos_weight=config.stage_costs(1)[0], ori_weight=config.stage_costs(1)[1], fps=FPS,
+        pos_weight=config.stage_costs(1)[0],
+        ori_weight=config.stage_costs(1)[1],
+        fps=FPS,
     )
 
 
@@ -74,8 +78,9 @@ def test_ik_recovers_known_configurations_from_their_fk_keypoints(config, seed):
 
 def test_tight_tolerance_recovers_the_joints_to_a_microradian(config):
     root_pos, root_quat, q = smooth_g1_trajectory(30, 3)
-    tight = dataclasses.replace(config, solver=dataclasses.replace(config.solver, convergence_tol=1e-9,
-                                                                   max_iterations_per_frame=(0, 30)))
+    tight = dataclasses.replace(
+        config, solver=dataclasses.replace(config.solver, convergence_tol=1e-9, max_iterations_per_frame=(0, 30))
+    )
     result = PlacoRetargetSolver(tight, FPS).solve(fk_targets(config, root_pos, root_quat, q))
     assert np.abs(result.joint_pos_rad - q).max() < 1e-5
 
@@ -127,8 +132,14 @@ def test_first_frame_starts_standing_under_the_pelvis_with_its_heading(config):
 
 def test_targets_for_other_frames_are_refused(config):
     targets = fk_targets(config, *smooth_g1_trajectory(3, 7))
-    other = RetargetTargets(targets.frame_names[:-1], targets.pos_world_m[:, :-1], targets.quat_world_wxyz[:, :-1],
-                            targets.pos_weight[:-1], targets.ori_weight[:-1], FPS)
+    other = RetargetTargets(
+        targets.frame_names[:-1],
+        targets.pos_world_m[:, :-1],
+        targets.quat_world_wxyz[:, :-1],
+        targets.pos_weight[:-1],
+        targets.ori_weight[:-1],
+        FPS,
+    )
     with pytest.raises(RetargetError, match="frames"):
         PlacoRetargetSolver(config, FPS).solve(other)
     with pytest.raises(RetargetError, match="fps"):
@@ -154,8 +165,9 @@ def _unreachable_ankle_targets(config, stretch_m: float) -> RetargetTargets:
         hip = poses.pos(f"{side}_hip_pitch_link")
         away = pos[:, k] - hip
         pos[:, k] = hip + away * (1.0 + stretch_m / np.linalg.norm(away, axis=1, keepdims=True))
-    return RetargetTargets(targets.frame_names, pos, targets.quat_world_wxyz, targets.pos_weight,
-                           targets.ori_weight, FPS)
+    return RetargetTargets(
+        targets.frame_names, pos, targets.quat_world_wxyz, targets.pos_weight, targets.ori_weight, FPS
+    )
 
 
 def test_adaptive_damping_converges_where_plain_steps_jump_across_a_straight_knee(config):
@@ -164,8 +176,12 @@ def test_adaptive_damping_converges_where_plain_steps_jump_across_a_straight_kne
     from wbdata.retarget.config import ADAPTIVE_DAMPING_OFF
 
     targets = _unreachable_ankle_targets(config, 0.03)
-    plain = dataclasses.replace(config, solver=dataclasses.replace(
-        config.solver, adaptive_damping=ADAPTIVE_DAMPING_OFF, max_iterations_per_frame=(0, 8)))
+    plain = dataclasses.replace(
+        config,
+        solver=dataclasses.replace(
+            config.solver, adaptive_damping=ADAPTIVE_DAMPING_OFF, max_iterations_per_frame=(0, 8)
+        ),
+    )
     knee = g1().actuated_joint_names.index("left_knee_joint")
     old = PlacoRetargetSolver(plain, FPS).solve(targets)
     new = PlacoRetargetSolver(config, FPS).solve(targets)

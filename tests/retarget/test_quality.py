@@ -64,15 +64,22 @@ def targets_of(robot: RobotMotion, *, pos_offset_m=None, ori_offset_wxyz=None, p
     if ori_offset_wxyz is not None:
         quat = quat_multiply_wxyz(quat, ori_offset_wxyz)
     k = len(TARGETS)
-    return RetargetTargets(TARGETS, pos, quat, np.ones(k) if pos_weight is None else pos_weight,
-                           np.array([1.0, 0.0, 0.0, 1.0, 1.0]), FPS)
+    return RetargetTargets(
+        TARGETS, pos, quat, np.ones(k) if pos_weight is None else pos_weight, np.array([1.0, 0.0, 0.0, 1.0, 1.0]), FPS
+    )
 
 
 def report(robot, targets=None, contacts=None, *, converged=None, official_dir=None, params=None, solve_seconds=0.5):
     n = robot.num_frames
-    return quality_report(targets or targets_of(robot), robot, np.ones((n, 2), bool) if contacts is None else contacts,
-                          solve_seconds=solve_seconds, ik_converged=np.ones(n, bool) if converged is None else converged,
-                          params=params, official_dir=official_dir)
+    return quality_report(
+        targets or targets_of(robot),
+        robot,
+        np.ones((n, 2), bool) if contacts is None else contacts,
+        solve_seconds=solve_seconds,
+        ik_converged=np.ones(n, bool) if converged is None else converged,
+        params=params,
+        official_dir=official_dir,
+    )
 
 
 def test_a_perfect_standing_clip_is_ok(official):
@@ -93,8 +100,9 @@ def test_known_foot_slide_gives_that_skating_speed():
     rep = report(robot)
     assert rep.foot_skating_m_s.mean == pytest.approx(0.3, rel=1e-9)
     assert rep.foot_skating_m_s.p95 == pytest.approx(0.3, rel=1e-9)
-    assert any("foot_skating_m_s.p95" in r and r.startswith("reject") for r in [
-        *report(robot_motion(speed_m_s=0.5)).reasons])
+    assert any(
+        "foot_skating_m_s.p95" in r and r.startswith("reject") for r in [*report(robot_motion(speed_m_s=0.5)).reasons]
+    )
     # only planted samples count: with no contact there is no skating at all
     none = report(robot, contacts=np.zeros((100, 2), bool))
     assert none.foot_skating_m_s.mean is None and none.contact_fraction == 0.0
@@ -120,8 +128,10 @@ def test_known_keypoint_errors():
     yaw = 0.4
     rot = np.tile(IDENTITY, (len(TARGETS), 1))
     rot[0] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]  # pelvis target yawed 0.4 rad
-    rep = report(robot, targets_of(robot, pos_offset_m=offset, ori_offset_wxyz=rot,
-                                   pos_weight=np.array([1.0, 1.0, 1.0, 1.0, 0.0])))
+    rep = report(
+        robot,
+        targets_of(robot, pos_offset_m=offset, ori_offset_wxyz=rot, pos_weight=np.array([1.0, 1.0, 1.0, 1.0, 0.0])),
+    )
     assert rep.keypoint_pos_err_m.mean == pytest.approx(0.08 / 4, abs=1e-12)  # 4 position targets
     assert rep.keypoint_pos_err_by_target_m["left_wrist_yaw_link"] == pytest.approx(0.08)
     assert "right_wrist_yaw_link" not in rep.keypoint_pos_err_by_target_m
@@ -186,8 +196,9 @@ def test_judge_thresholds():
 def test_quality_params_validation():
     base = quality_params()
     assert isinstance(base, QualityParams) and set(base.thresholds) <= set(metric_names())
-    custom = quality_params({"thresholds": {"jitter_mean_abs_jerk_rad_s3": None,
-                                            "keypoint_pos_err_m.p95": {"suspect": 0.1, "reject": 0.2}}})
+    custom = quality_params(
+        {"thresholds": {"jitter_mean_abs_jerk_rad_s3": None, "keypoint_pos_err_m.p95": {"suspect": 0.1, "reject": 0.2}}}
+    )
     assert "jitter_mean_abs_jerk_rad_s3" not in custom.thresholds
     assert custom.thresholds["keypoint_pos_err_m.p95"] == Threshold(0.1, 0.2)
     with pytest.raises(SchemaError, match=r"thresholds\.bogus.*unknown metric"):
@@ -213,8 +224,14 @@ def test_bad_input_is_a_typed_error():
     with pytest.raises(MotionValidationError, match="frames"):
         report(robot, targets_of(robot_motion(90)))
     wrong = targets_of(robot)
-    wrong = RetargetTargets(("pelvis", "no_such_link", *TARGETS[2:]), wrong.pos_world_m, wrong.quat_world_wxyz,
-                            wrong.pos_weight, wrong.ori_weight, FPS)
+    wrong = RetargetTargets(
+        ("pelvis", "no_such_link", *TARGETS[2:]),
+        wrong.pos_world_m,
+        wrong.quat_world_wxyz,
+        wrong.pos_weight,
+        wrong.ori_weight,
+        FPS,
+    )
     with pytest.raises(MotionValidationError, match="no_such_link"):
         report(robot, wrong)
     with pytest.raises(MotionValidationError, match="ik_converged"):

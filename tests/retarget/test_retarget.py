@@ -166,8 +166,9 @@ def test_cli_usage_and_input_errors_are_one_line(tmp_path):
     assert runner.invoke(retarget, [str(sample_capture_path())]).exit_code == 2  # no -o
     missing = runner.invoke(retarget, [str(tmp_path / "nope.bvh"), "-o", str(tmp_path / "x.npz")])
     assert missing.exit_code == 1 and missing.output.startswith("error: ") and "Traceback" not in missing.output
-    bad_config = runner.invoke(retarget, [str(sample_capture_path()), "-o", str(tmp_path / "x.npz"),
-                                          "--config", "nope"])
+    bad_config = runner.invoke(
+        retarget, [str(sample_capture_path()), "-o", str(tmp_path / "x.npz"), "--config", "nope"]
+    )
     assert bad_config.exit_code == 1 and "no packaged retarget config 'nope'" in bad_config.output
 
 
@@ -183,7 +184,9 @@ def test_workspace_mode_is_idempotent_and_resumable(tmp_path):
     from wbdata.workspace import Workspace
 
     ws = Workspace.init(tmp_path / "ws")
-    assert [r.status for r in ingest_paths(ws, [sample_capture_path()], IngestConfig.defaults(), jobs=1)] == ["accepted"]
+    assert [r.status for r in ingest_paths(ws, [sample_capture_path()], IngestConfig.defaults(), jobs=1)] == [
+        "accepted"
+    ]
     runner = CliRunner()
     first = runner.invoke(retarget, ["--ws", str(ws.root), "--json", "--jobs", "1"])
     assert first.exit_code == 0, first.output
@@ -201,4 +204,3 @@ def test_workspace_mode_is_idempotent_and_resumable(tmp_path):
     # Another config makes a new artifact beside the old one.
     (other,) = list(retarget_workspace(ws, "bvh_cmu_cgspeed", jobs=1))
     assert other.status == "done" and other.artifact_dir != done["artifact_dir"]
-

@@ -50,8 +50,9 @@ def test_each_bone_keeps_its_direction_and_gets_its_groups_length():
     out = scale_joint_positions(pos, parents, scale, 0.8)
     np.testing.assert_allclose(out[:, 0], 0.8 * pos[:, 0])
     for j in range(1, 24):
-        np.testing.assert_allclose(out[:, j] - out[:, parents[j]], scale[j] * (pos[:, j] - pos[:, parents[j]]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            out[:, j] - out[:, parents[j]], scale[j] * (pos[:, j] - pos[:, parents[j]]), atol=1e-12
+        )
 
 
 def test_arm_scaling_moves_the_hands_but_not_the_shoulders():
@@ -67,7 +68,9 @@ def test_arm_scaling_moves_the_hands_but_not_the_shoulders():
     b = scale_joint_positions(human.joint_pos_world_m, skeleton.parents, arms, root)
     for name in ("Left_Shoulder", "Right_Shoulder", "Head", "Left_Ankle"):
         np.testing.assert_allclose(a[:, skeleton.index(name)], b[:, skeleton.index(name)])
-    assert np.all(np.linalg.norm(a[:, skeleton.index("Left_Wrist")] - b[:, skeleton.index("Left_Wrist")], axis=1) > 0.05)
+    assert np.all(
+        np.linalg.norm(a[:, skeleton.index("Left_Wrist")] - b[:, skeleton.index("Left_Wrist")], axis=1) > 0.05
+    )
 
 
 def test_subject_height_scaling_shrinks_a_taller_subject():
@@ -93,8 +96,9 @@ def test_segment_length_scaling_makes_the_scaled_chains_the_robots():
     skeleton = smpl24()
     scale, root, groups = bone_scales(config, human)
     scaled = scale_joint_positions(human.joint_pos_world_m[:50], skeleton.parents, scale, root)
-    poses = forward_kinematics(g1(), np.zeros(3), [1.0, 0.0, 0.0, 0.0],
-                               np.array(config.scaling.robot_reference_pose_rad)[None])
+    poses = forward_kinematics(
+        g1(), np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.array(config.scaling.robot_reference_pose_rad)[None]
+    )
     for group in ("legs", "arms"):
         for joints, frames in config.scaling.reference_chains[group]:
             idx = [skeleton.index(j) for j in joints]
@@ -122,7 +126,8 @@ def test_targets_apply_offsets_as_gmr():
     want_quat = quat_multiply_wxyz(human.joint_quat_world_wxyz[:, joint], np.array(entry.rotation_offset_wxyz))
     np.testing.assert_allclose(np.abs(np.sum(plain.quat_world_wxyz[:, k] * want_quat, axis=1)), 1.0, atol=1e-12)
     rot = quat_wxyz_to_matrix(plain.quat_world_wxyz[:, k])
-    np.testing.assert_allclose(shifted.pos_world_m[:, k] - plain.pos_world_m[:, k], rot @ np.array(offset_m),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        shifted.pos_world_m[:, k] - plain.pos_world_m[:, k], rot @ np.array(offset_m), atol=1e-12
+    )
     assert plain.frame_names == config.frame_names and plain.fps == human.fps
     np.testing.assert_array_equal(plain.pos_weight, [t.position_cost[-1] for t in config.targets])

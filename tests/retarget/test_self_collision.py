@@ -32,8 +32,9 @@ DEPTH_M = 0.005
 
 
 def _stretch(targets: RetargetTargets, frames: slice) -> RetargetTargets:
-    return dataclasses.replace(targets, pos_world_m=targets.pos_world_m[frames],
-                               quat_world_wxyz=targets.quat_world_wxyz[frames])
+    return dataclasses.replace(
+        targets, pos_world_m=targets.pos_world_m[frames], quat_world_wxyz=targets.quat_world_wxyz[frames]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -98,8 +99,8 @@ def test_pairs_exclude_adjacent_and_listed_links():
     link = lambda i: robot.model.frames[int(geoms[i].parentFrame)].name  # noqa: E731
     pairs = {tuple(sorted((link(a), link(b)))) for a, b in solver.collision_pairs}
     assert ("left_hip_yaw_link", "left_shoulder_yaw_link") in pairs
-    assert ("left_hip_pitch_link", "pelvis") not in pairs          # parent and child
-    assert ("pelvis", "torso_link") not in pairs                    # nearest ancestors with geometry (waist)
+    assert ("left_hip_pitch_link", "pelvis") not in pairs  # parent and child
+    assert ("pelvis", "torso_link") not in pairs  # nearest ancestors with geometry (waist)
     assert ("left_knee_link", "left_hip_yaw_link") not in pairs
     for excluded in config.solver.self_collision.excluded_pairs:
         assert tuple(sorted(excluded)) not in pairs
@@ -115,11 +116,17 @@ def test_needs_the_official_directory(monkeypatch, tmp_path):
 def test_bad_parameters_name_the_key():
     config = load_config("smpl24_pico")
     data = load_yaml(config.path)
-    bad = dict(data, solver=dict(data["solver"], self_collision=dict(data["solver"]["self_collision"],
-                                                                    excluded_pairs=[["pelvis", "no_such_link"]])))
+    bad = dict(
+        data,
+        solver=dict(
+            data["solver"],
+            self_collision=dict(data["solver"]["self_collision"], excluded_pairs=[["pelvis", "no_such_link"]]),
+        ),
+    )
     with pytest.raises(SchemaError, match=r"solver\.self_collision\.excluded_pairs\[0\]\[1\]"):
         parse_config(bad, config.path)
-    bad = dict(data, solver=dict(data["solver"], self_collision=dict(data["solver"]["self_collision"],
-                                                                    trigger_m=0.001)))
+    bad = dict(
+        data, solver=dict(data["solver"], self_collision=dict(data["solver"]["self_collision"], trigger_m=0.001))
+    )
     with pytest.raises(SchemaError, match=r"solver\.self_collision\.trigger_m"):
         parse_config(bad, config.path)

@@ -32,8 +32,10 @@ def human_like(num_frames: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     t = np.arange(num_frames)[:, None] / FPS
     mid, half = (lower + upper) / 2, (upper - lower) / 2
-    wave = sum(rng.uniform(0.1, 0.3, 29) * np.sin(2 * np.pi * rng.uniform(0.2, 1.2, 29) * t + rng.uniform(0, 6, 29))
-               for _ in range(2))
+    wave = sum(
+        rng.uniform(0.1, 0.3, 29) * np.sin(2 * np.pi * rng.uniform(0.2, 1.2, 29) * t + rng.uniform(0, 6, 29))
+        for _ in range(2)
+    )
     return mid + 0.6 * half * np.clip(wave / 0.6, -1, 1)
 
 
@@ -88,14 +90,22 @@ def test_positions_outside_the_limits_are_brought_inside():
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), num_frames=st.integers(2, 400), num_joints=st.integers(1, 8),
-       noise=st.floats(0.0, 0.5), spikes=st.integers(0, 5), max_dev=st.floats(0.0, 0.5))
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    num_frames=st.integers(2, 400),
+    num_joints=st.integers(1, 8),
+    noise=st.floats(0.0, 0.5),
+    spikes=st.integers(0, 5),
+    max_dev=st.floats(0.0, 0.5),
+)
 def test_limits_hold_exactly_for_any_input(seed, num_frames, num_joints, noise, spikes, max_dev):
     rng = np.random.default_rng(seed)
     lower = rng.uniform(-3.0, 0.0, num_joints)
     upper = lower + rng.uniform(0.0, 4.0, num_joints)
     velocity = rng.uniform(0.1, 40.0, num_joints)
-    q = np.cumsum(rng.normal(scale=0.05, size=(num_frames, num_joints)), axis=0) + rng.normal(scale=noise, size=(num_frames, num_joints))
+    q = np.cumsum(rng.normal(scale=0.05, size=(num_frames, num_joints)), axis=0) + rng.normal(
+        scale=noise, size=(num_frames, num_joints)
+    )
     for _ in range(spikes):
         q[rng.integers(num_frames), rng.integers(num_joints)] += rng.normal(scale=3.0)
     out = smooth_joint_trajectory(q, FPS, lower, upper, velocity, {"max_deviation_rad": max_dev})

@@ -22,8 +22,9 @@ def random_configurations(description, count: int, seed: int, *, mujoco_limits: 
     """(root_pos (T, 3), root_quat_wxyz (T, 4), joint_pos (T, J)): seeded; joints uniform within their limits
     (the URDF's, or the MuJoCo model's)."""
     rng = np.random.default_rng(seed)
-    limits = np.array([j.mujoco_position_limits_rad if mujoco_limits else j.position_limits_rad
-                       for j in description.actuated_joints])
+    limits = np.array(
+        [j.mujoco_position_limits_rad if mujoco_limits else j.position_limits_rad for j in description.actuated_joints]
+    )
     joint_pos = rng.uniform(limits[:, 0], limits[:, 1], size=(count, len(limits)))
     root_pos = rng.uniform(-2.0, 2.0, size=(count, 3))
     root_quat = rng.normal(size=(count, 4))

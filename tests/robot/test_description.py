@@ -52,9 +52,10 @@ def test_dex3_hands_follow_their_arms_and_replace_the_rubber_hands():
     names = hand.actuated_joint_names
     assert len(names) == 43 and hand.robot == "g1_29dof_with_hand_rev_1_0"
     left = [n for n in names if n.startswith("left_hand_")]
-    assert names[names.index("left_wrist_yaw_joint") + 1: names.index("right_shoulder_pitch_joint")] == tuple(left)
-    assert left == [f"left_hand_{f}_joint" for f in
-                    ("thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1")]
+    assert names[names.index("left_wrist_yaw_joint") + 1 : names.index("right_shoulder_pitch_joint")] == tuple(left)
+    assert left == [
+        f"left_hand_{f}_joint" for f in ("thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1")
+    ]
     assert [n for n in names if not n.startswith(("left_hand_", "right_hand_"))] == list(base.actuated_joint_names)
     link_names = {link.name for link in hand.links}
     assert "left_rubber_hand" not in link_names and "left_hand_palm_link" in link_names
@@ -100,40 +101,70 @@ def test_recorded_source_hashes_match_the_official_files(official_dir):
 
 MUTATIONS = {
     "missing axis": (lambda d: entry(d["joints"], "left_knee_joint").pop("axis"), "joints[left_knee_joint].axis"),
-    "axis not unit": (lambda d: entry(d["joints"], "left_knee_joint").update(axis=[0.0, 2.0, 0.0]),
-                      "joints[left_knee_joint].axis"),
-    "number as string": (lambda d: entry(d["joints"], "left_knee_joint")["origin"].update(xyz_m=[0, "0.1", 0]),
-                         "joints[left_knee_joint].origin.xyz_m[1]"),
-    "limits reversed": (lambda d: entry(d["joints"], "waist_yaw_joint").update(position_limits_rad=[1.0, -1.0]),
-                        "joints[waist_yaw_joint].position_limits_rad"),
-    "zero velocity limit": (lambda d: entry(d["joints"], "waist_yaw_joint").update(velocity_limit_rad_s=0),
-                            "joints[waist_yaw_joint].velocity_limit_rad_s"),
-    "unknown joint type": (lambda d: entry(d["joints"], "waist_yaw_joint").update(type="prismatic"),
-                           "joints[waist_yaw_joint].type"),
-    "unknown parent": (lambda d: entry(d["joints"], "waist_yaw_joint").update(parent="chest"),
-                       "joints[waist_yaw_joint].parent"),
-    "unknown key": (lambda d: entry(d["joints"], "waist_yaw_joint").update(damping=0.1),
-                    "joints[waist_yaw_joint].damping"),
-    "fixed joint with limits": (lambda d: entry(d["joints"], "head_joint").update(effort_limit_nm=1.0),
-                                "joints[head_joint].effort_limit_nm"),
-    "duplicate joint": (lambda d: d["joints"].append(copy.deepcopy(entry(d["joints"], "head_joint"))),
-                        "joints[head_joint]"),
+    "axis not unit": (
+        lambda d: entry(d["joints"], "left_knee_joint").update(axis=[0.0, 2.0, 0.0]),
+        "joints[left_knee_joint].axis",
+    ),
+    "number as string": (
+        lambda d: entry(d["joints"], "left_knee_joint")["origin"].update(xyz_m=[0, "0.1", 0]),
+        "joints[left_knee_joint].origin.xyz_m[1]",
+    ),
+    "limits reversed": (
+        lambda d: entry(d["joints"], "waist_yaw_joint").update(position_limits_rad=[1.0, -1.0]),
+        "joints[waist_yaw_joint].position_limits_rad",
+    ),
+    "zero velocity limit": (
+        lambda d: entry(d["joints"], "waist_yaw_joint").update(velocity_limit_rad_s=0),
+        "joints[waist_yaw_joint].velocity_limit_rad_s",
+    ),
+    "unknown joint type": (
+        lambda d: entry(d["joints"], "waist_yaw_joint").update(type="prismatic"),
+        "joints[waist_yaw_joint].type",
+    ),
+    "unknown parent": (
+        lambda d: entry(d["joints"], "waist_yaw_joint").update(parent="chest"),
+        "joints[waist_yaw_joint].parent",
+    ),
+    "unknown key": (
+        lambda d: entry(d["joints"], "waist_yaw_joint").update(damping=0.1),
+        "joints[waist_yaw_joint].damping",
+    ),
+    "fixed joint with limits": (
+        lambda d: entry(d["joints"], "head_joint").update(effort_limit_nm=1.0),
+        "joints[head_joint].effort_limit_nm",
+    ),
+    "duplicate joint": (
+        lambda d: d["joints"].append(copy.deepcopy(entry(d["joints"], "head_joint"))),
+        "joints[head_joint]",
+    ),
     "two parents": (lambda d: entry(d["joints"], "head_joint").update(child="logo_link"), "joints[head_joint].child"),
     "disconnected link": (lambda d: d["joints"].remove(entry(d["joints"], "head_joint")), "links[head_link]"),
-    "negative mass": (lambda d: entry(d["links"], "torso_link")["inertial"].update(mass_kg=-1.0),
-                      "links[torso_link].inertial.mass_kg"),
+    "negative mass": (
+        lambda d: entry(d["links"], "torso_link")["inertial"].update(mass_kg=-1.0),
+        "links[torso_link].inertial.mass_kg",
+    ),
     "inertia not positive definite": (
         lambda d: entry(d["links"], "torso_link")["inertial"].update(inertia_kgm2=[1.0, 2.0, 0, 1.0, 0, 1.0]),
-        "links[torso_link].inertial.inertia_kgm2"),
-    "bad geometry type": (lambda d: entry(d["links"], "left_ankle_roll_link")["collision"][0].update(type="capsule"),
-                          "links[left_ankle_roll_link].collision[0].type"),
-    "mesh path not a name": (lambda d: entry(d["links"], "pelvis")["visual"][0].update(file="meshes/pelvis.STL"),
-                             "links[pelvis].visual[0].file"),
+        "links[torso_link].inertial.inertia_kgm2",
+    ),
+    "bad geometry type": (
+        lambda d: entry(d["links"], "left_ankle_roll_link")["collision"][0].update(type="capsule"),
+        "links[left_ankle_roll_link].collision[0].type",
+    ),
+    "mesh path not a name": (
+        lambda d: entry(d["links"], "pelvis")["visual"][0].update(file="meshes/pelvis.STL"),
+        "links[pelvis].visual[0].file",
+    ),
     "role to unknown frame": (lambda d: d["frames"]["roles"].update(torso="chest_link"), "frames.roles.torso"),
-    "extra frame parent": (lambda d: d["frames"]["extra"][0].update(parent="toe"), "frames.extra[left_toe_link].parent"),
+    "extra frame parent": (
+        lambda d: d["frames"]["extra"][0].update(parent="toe"),
+        "frames.extra[left_toe_link].parent",
+    ),
     "foot link": (lambda d: d["foot_contacts"]["left"].update(link="left_foot"), "foot_contacts.left.link"),
-    "too few foot points": (lambda d: d["foot_contacts"]["left"].update(sphere_centers_m=[[0, 0, 0]]),
-                            "foot_contacts.left.sphere_centers_m"),
+    "too few foot points": (
+        lambda d: d["foot_contacts"]["left"].update(sphere_centers_m=[[0, 0, 0]]),
+        "foot_contacts.left.sphere_centers_m",
+    ),
     "missing root height": (lambda d: d["floating_base"].pop("default_height_m"), "floating_base.default_height_m"),
     "wrong schema": (lambda d: d.update(schema="wbdata.skeleton"), "schema"),
     "wrong version": (lambda d: d.update(version=2), "version"),
@@ -152,11 +183,15 @@ def test_validation_errors_name_the_key(mutate, key):
 
 
 HAND_MUTATIONS = {
-    "hand joint missing axis": (lambda h: entry(h["joints"], "right_hand_index_1_joint").pop("axis"),
-                                "hands.dex3.joints[right_hand_index_1_joint].axis"),
+    "hand joint missing axis": (
+        lambda h: entry(h["joints"], "right_hand_index_1_joint").pop("axis"),
+        "hands.dex3.joints[right_hand_index_1_joint].axis",
+    ),
     "replaces an unknown link": (lambda h: h["replaces_links"].append("tail_link"), "hands.dex3.replaces_links"),
-    "hand link without its joint": (lambda h: h["joints"].remove(entry(h["joints"], "left_hand_palm_joint")),
-                                    "links[left_hand_palm_link]"),
+    "hand link without its joint": (
+        lambda h: h["joints"].remove(entry(h["joints"], "left_hand_palm_joint")),
+        "links[left_hand_palm_link]",
+    ),
 }
 
 
@@ -206,7 +241,8 @@ def test_model_hash_is_stable_and_formatting_independent(tmp_path):
 
 CHANGES = {
     "origin in the last digit": lambda d: entry(d["joints"], "left_hip_pitch_joint")["origin"]["xyz_m"].__setitem__(
-        1, math.nextafter(0.064452, 1.0)),
+        1, math.nextafter(0.064452, 1.0)
+    ),
     "mass": lambda d: entry(d["links"], "torso_link")["inertial"].update(mass_kg=6.781),
     "effort limit": lambda d: entry(d["joints"], "left_knee_joint").update(effort_limit_nm=140.0),
     "mjcf limit": lambda d: entry(d["joints"], "left_ankle_roll_joint").pop("mjcf_effort_limit_nm"),

@@ -45,8 +45,10 @@ def test_packaged_models_load_with_their_robot_types():
     assert hand_model_names() == ("brainco_revo2", "dex3", "inspire")
     types = {name: hand_model(name).lerobot_robot_type for name in hand_model_names()}
     assert types == {"dex3": "Unitree_G1_Dex3", "inspire": "Unitree_G1_Inspire", "brainco_revo2": "Unitree_G1_Brainco"}
-    counts = {name: (len(hand_model(name).side_joints("left")), len(hand_model(name).side_joints("right")))
-              for name in hand_model_names()}
+    counts = {
+        name: (len(hand_model(name).side_joints("left")), len(hand_model(name).side_joints("right")))
+        for name in hand_model_names()
+    }
     assert counts == {"dex3": (7, 7), "inspire": (6, 6), "brainco_revo2": (6, 6)}
 
 
@@ -161,23 +163,44 @@ BAD_FILES = [
     (lambda d: _first(d).pop("sdk_name"), f"{JOINT0}.sdk_name", "missing"),
     (lambda d: _first(d).update(colour="red"), f"{JOINT0}.colour", "unknown key"),
     (lambda d: _first(d)["derive"].update(kind="curl"), f"{JOINT0}.derive.kind", "flexion, bone_angle"),
-    (lambda d: _first(d)["derive"].update(joints=["ThumbMetacarpal", "ThumbProximal", "ThumbDistal"]),
-     f"{JOINT0}.derive.joints", "takes a list of 2"),
-    (lambda d: _first(d)["derive"].update(joints=["ThumbMetacarpal", "ThumbKnuckle"]),
-     f"{JOINT0}.derive.joints[1]", "unknown hand26 joint"),
-    (lambda d: _first(d)["derive"].update(joints=["ThumbMetacarpal", "ThumbMetacarpal"]),
-     f"{JOINT0}.derive.joints[1]", "repeats"),
-    (lambda d: d["joints"]["left"][3]["derive"].update(joints=["MiddleProximal", "MiddleIntermediate"]),
-     "joints.left[left_hand_middle_0_joint].derive.joints", "at least 3"),
+    (
+        lambda d: _first(d)["derive"].update(joints=["ThumbMetacarpal", "ThumbProximal", "ThumbDistal"]),
+        f"{JOINT0}.derive.joints",
+        "takes a list of 2",
+    ),
+    (
+        lambda d: _first(d)["derive"].update(joints=["ThumbMetacarpal", "ThumbKnuckle"]),
+        f"{JOINT0}.derive.joints[1]",
+        "unknown hand26 joint",
+    ),
+    (
+        lambda d: _first(d)["derive"].update(joints=["ThumbMetacarpal", "ThumbMetacarpal"]),
+        f"{JOINT0}.derive.joints[1]",
+        "repeats",
+    ),
+    (
+        lambda d: d["joints"]["left"][3]["derive"].update(joints=["MiddleProximal", "MiddleIntermediate"]),
+        "joints.left[left_hand_middle_0_joint].derive.joints",
+        "at least 3",
+    ),
     (lambda d: _first(d)["map"].update(gain="1"), f"{JOINT0}.map.gain", "finite number"),
     (lambda d: _first(d)["map"].update(gain=0), f"{JOINT0}.map.gain", "must not be 0"),
     (lambda d: _first(d)["map"].pop("offset"), f"{JOINT0}.map.offset", "missing"),
-    (lambda d: _first(d).update(urdf_angle_rad={"at_0": 0.0, "at_1": 1.0}), f"{JOINT0}.urdf_angle_rad",
-     "only normalized"),
-    (lambda d: d["joints"]["right"][0].update(name="left_hand_thumb_0_joint"),
-     "joints.right[left_hand_thumb_0_joint].name", "duplicate name"),
-    (lambda d: d["joints"]["right"][0].update(sdk_name="kLeftHandThumb0"),
-     "joints.right[right_hand_thumb_0_joint].sdk_name", "duplicate sdk_name"),
+    (
+        lambda d: _first(d).update(urdf_angle_rad={"at_0": 0.0, "at_1": 1.0}),
+        f"{JOINT0}.urdf_angle_rad",
+        "only normalized",
+    ),
+    (
+        lambda d: d["joints"]["right"][0].update(name="left_hand_thumb_0_joint"),
+        "joints.right[left_hand_thumb_0_joint].name",
+        "duplicate name",
+    ),
+    (
+        lambda d: d["joints"]["right"][0].update(sdk_name="kLeftHandThumb0"),
+        "joints.right[right_hand_thumb_0_joint].sdk_name",
+        "duplicate sdk_name",
+    ),
 ]
 
 

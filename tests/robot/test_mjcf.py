@@ -51,7 +51,8 @@ def test_actuators_follow_the_actuated_joint_order(ours, official, description):
     assert names(ours, mujoco.mjtObj.mjOBJ_ACTUATOR, ours.nu) == list(description.actuated_joint_names)
     # The official MJCF lists the same motors (its right Dex3 hand: index before middle; ours: joint order).
     assert sorted(names(ours, mujoco.mjtObj.mjOBJ_ACTUATOR, ours.nu)) == sorted(
-        names(official, mujoco.mjtObj.mjOBJ_ACTUATOR, official.nu))
+        names(official, mujoco.mjtObj.mjOBJ_ACTUATOR, official.nu)
+    )
 
 
 def test_mass_and_foot_spheres_match_the_official_mjcf(ours, official):
@@ -61,8 +62,11 @@ def test_mass_and_foot_spheres_match_the_official_mjcf(ours, official):
         body = f"{side}_ankle_roll_link"
         spheres = []
         for model in (ours, official):
-            ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body(body).id
-                   and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE]
+            ids = [
+                g
+                for g in range(model.ngeom)
+                if model.geom_bodyid[g] == model.body(body).id and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+            ]
             spheres.append(np.c_[model.geom_pos[ids], model.geom_size[ids, :1]])
         np.testing.assert_array_equal(spheres[0], spheres[1])
 
@@ -97,12 +101,17 @@ def test_forward_kinematics_matches_pinocchio(ours, description):
         mdata.qpos[:] = np.r_[pos[t], quat[t], q[t]]
         mujoco.mj_kinematics(ours, mdata)
         pin.framesForwardKinematics(model, pdata, configuration)
-        for frames, xpos, xmat in ((body_frames, mdata.xpos[1:], mdata.xmat[1:]),
-                                   (site_frames, mdata.site_xpos, mdata.site_xmat)):
+        for frames, xpos, xmat in (
+            (body_frames, mdata.xpos[1:], mdata.xmat[1:]),
+            (site_frames, mdata.site_xpos, mdata.site_xmat),
+        ):
             for f, frame_id in enumerate(frames):
                 placement = pdata.oMf[frame_id]
-                worst = max(worst, np.abs(placement.translation - xpos[f]).max(),
-                            np.abs(placement.rotation.ravel() - xmat[f]).max())
+                worst = max(
+                    worst,
+                    np.abs(placement.translation - xpos[f]).max(),
+                    np.abs(placement.rotation.ravel() - xmat[f]).max(),
+                )
     assert worst <= 1e-9
 
 
@@ -130,7 +139,9 @@ def test_body_inertias_equal_pinocchios_merged_joint_inertias(ours, description)
 def test_body_inertias_match_the_official_mjcf(ours, official):
     """To the official file's 6 printed digits, except that it books pelvis_contour_link's 1 g (fixed to the pelvis
     in the URDF) on the torso; ours follows the URDF (as pinocchio does)."""
-    assert names(ours, mujoco.mjtObj.mjOBJ_BODY, ours.nbody) == names(official, mujoco.mjtObj.mjOBJ_BODY, official.nbody)
+    assert names(ours, mujoco.mjtObj.mjOBJ_BODY, ours.nbody) == names(
+        official, mujoco.mjtObj.mjOBJ_BODY, official.nbody
+    )
     contour_kg = 0.001
     for body in range(1, ours.nbody):
         name = ours.body(body).name

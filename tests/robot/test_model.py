@@ -37,8 +37,11 @@ def test_forward_kinematics_matches_pinocchio(description):
         pin.framesForwardKinematics(model, data, configuration)
         for f, frame_id in enumerate(frame_ids):
             placement = data.oMf[frame_id]
-            worst = max(worst, np.abs(placement.translation - poses.pos_world_m[t, f]).max(),
-                        np.abs(placement.rotation - poses.rot_world[t, f]).max())
+            worst = max(
+                worst,
+                np.abs(placement.translation - poses.pos_world_m[t, f]).max(),
+                np.abs(placement.rotation - poses.rot_world[t, f]).max(),
+            )
     assert worst <= 1e-9
 
 
@@ -58,8 +61,9 @@ def test_forward_kinematics_of_named_frames():
         sole = poses.pos(foot.link)[0][:, None] + rot @ np.array(foot.sole_points_m).T
         assert np.all((0.0 < sole[2]) & (sole[2] < 0.002))
     # Left and right mirror each other in y.
-    np.testing.assert_allclose(poses.pos("left_wrist_yaw_link")[0] * [1, -1, 1], poses.pos("right_wrist_yaw_link")[0],
-                               atol=2e-5)
+    np.testing.assert_allclose(
+        poses.pos("left_wrist_yaw_link")[0] * [1, -1, 1], poses.pos("right_wrist_yaw_link")[0], atol=2e-5
+    )
     with pytest.raises(KeyError, match="tail"):
         poses.pos("tail")
 

@@ -20,8 +20,12 @@ def _motion(num, fps, *, yaw_rate=0.8, valid=None, hand=False):
     q = limits[:, 0] + (limits[:, 1] - limits[:, 0]) * (0.5 + 0.4 * np.sin(t))[:, None]
     kwargs = {}
     if hand:
-        kwargs = {"hand_joint_pos": np.stack([t / t[-1], 1 - t / t[-1]], axis=1), "hand_joint_names": ("a", "b"),
-                  "hand_joint_units": ("normalized", "rad"), "hand_model": "custom"}
+        kwargs = {
+            "hand_joint_pos": np.stack([t / t[-1], 1 - t / t[-1]], axis=1),
+            "hand_joint_names": ("a", "b"),
+            "hand_joint_units": ("normalized", "rad"),
+            "hand_model": "custom",
+        }
     return RobotMotion(pos, matrix_to_quat_wxyz(rot), q, fps, frame_valid=valid, **kwargs)
 
 

@@ -32,8 +32,9 @@ def test_same_joints_limits_and_inertias(models, description):
         np.testing.assert_array_equal(getattr(ours, name), getattr(official, name), err_msg=name)
     for i in range(official.njoints):
         np.testing.assert_array_equal(ours.jointPlacements[i].homogeneous, official.jointPlacements[i].homogeneous)
-        np.testing.assert_array_equal(ours.inertias[i].toDynamicParameters(),
-                                      official.inertias[i].toDynamicParameters(), err_msg=ours.names[i])
+        np.testing.assert_array_equal(
+            ours.inertias[i].toDynamicParameters(), official.inertias[i].toDynamicParameters(), err_msg=ours.names[i]
+        )
     assert pin.computeTotalMass(ours) == pytest.approx(pin.computeTotalMass(official), rel=1e-15)
 
 
@@ -81,8 +82,10 @@ def test_mesh_geometry_from_the_official_directory(official_dir, monkeypatch, tm
     meshes = re.findall(r'<mesh filename="([^"]+)"/>', text)
     official_urdf = (official_dir / f"{VARIANTS[None]}.urdf").read_text()
     assert len(meshes) == official_urdf.count("<mesh ")
-    assert all(p.startswith(str(official_dir.resolve())) and (official_dir / "meshes" / p.split("/")[-1]).is_file()
-               for p in meshes)
+    assert all(
+        p.startswith(str(official_dir.resolve())) and (official_dir / "meshes" / p.split("/")[-1]).is_file()
+        for p in meshes
+    )
     # The environment variable may name the G1 directory or a directory of robots holding unitree_g1/.
     monkeypatch.setenv("WBDATA_ROBOTS", str(official_dir.parent))
     assert resolve_mesh_dir() == (official_dir / "meshes").resolve() and urdf_text(g1()) == text

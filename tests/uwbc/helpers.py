@@ -23,8 +23,19 @@ def motion(pos_world_m, rot_world, joint_pos_rad=None, fps=FPS, frame_valid=None
     return RobotMotion(pos, matrix_to_quat_wxyz(rot_world), q, fps, frame_valid=frame_valid, **kwargs)
 
 
-def walk(num_frames=200, speed_m_s=0.4, travel_dir_rad=0.7, heading_rad=0.7, height_m=0.78, start_xy=(1.5, -2.0),
-         yaw_rate_rad_s=0.0, pitch_rad=0.0, roll_rad=0.0, fps=FPS, joint_pos_rad=None) -> RobotMotion:
+def walk(
+    num_frames=200,
+    speed_m_s=0.4,
+    travel_dir_rad=0.7,
+    heading_rad=0.7,
+    height_m=0.78,
+    start_xy=(1.5, -2.0),
+    yaw_rate_rad_s=0.0,
+    pitch_rad=0.0,
+    roll_rad=0.0,
+    fps=FPS,
+    joint_pos_rad=None,
+) -> RobotMotion:
     """Constant-velocity travel along ``travel_dir_rad`` (world) at ``speed_m_s`` with the pelvis heading
     ``heading_rad + yaw_rate_rad_s t`` and a constant tilt (pitch, roll)."""
     t = np.arange(num_frames) / fps

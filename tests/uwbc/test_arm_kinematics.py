@@ -63,13 +63,13 @@ def test_chain_is_the_sdk_arm_joints_with_their_limits():
         chain = arm_chain(description, arm)
         assert chain.base_frame == "torso_link" and chain.end_frame == f"{arm}_wrist_yaw_link"
         np.testing.assert_array_equal(chain.joint_columns, np.arange(first, first + 7))
-        assert chain.joint_names == description.actuated_joint_names[first:first + 7]
+        assert chain.joint_names == description.actuated_joint_names[first : first + 7]
         joints = [description.joint(name) for name in chain.joint_names]
         np.testing.assert_array_equal(chain.velocity_limit_rad_s, [j.velocity_limit_rad_s for j in joints])
         np.testing.assert_array_equal(chain.velocity_limit_rad_s, [37, 37, 37, 37, 37, 22, 22])
         np.testing.assert_array_equal(chain.lower_rad, [j.position_limits_rad[0] for j in joints])
         q29 = np.arange(58.0).reshape(2, 29)
-        np.testing.assert_array_equal(arm_joint_positions(chain, q29), q29[:, first:first + 7])
+        np.testing.assert_array_equal(arm_joint_positions(chain, q29), q29[:, first : first + 7])
 
 
 def test_blocks_and_components_agree():
@@ -103,8 +103,8 @@ def test_capability_equals_the_textbook_formulas():
     _, jac_components = arm_kinematics_components(chain, q)
     entries = velocity_capability(jac_components, chain.velocity_limit_rad_s, lam)
     jac = arm_kinematics(chain, q).jacobian_torso
-    qdot2 = np.diag(chain.velocity_limit_rad_s ** 2)
-    cap = jac @ qdot2 @ jac.transpose(0, 2, 1) + lam ** 2 * np.eye(3)
+    qdot2 = np.diag(chain.velocity_limit_rad_s**2)
+    cap = jac @ qdot2 @ jac.transpose(0, 2, 1) + lam**2 * np.eye(3)
     np.testing.assert_allclose(symmetric_matrix(entries), cap, rtol=1e-12, atol=1e-12)
 
     directions = rng.normal(size=(200, 3))

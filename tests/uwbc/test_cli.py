@@ -40,8 +40,17 @@ def test_out_npz_contract(tmp_path):
     assert not (tmp_path / "OUT.robot.npz").exists()  # not resampled: the input is the labelled motion
     with np.load(out, allow_pickle=False) as data:
         keys = set(data.files)
-        assert {"uwbc", "uwbc_valid", "mask_sonic", "mask_amo", "mask_gear_wbc", "manipulation",
-                "manipulation_names", "gate", "fps"} <= keys
+        assert {
+            "uwbc",
+            "uwbc_valid",
+            "mask_sonic",
+            "mask_amo",
+            "mask_gear_wbc",
+            "manipulation",
+            "manipulation_names",
+            "gate",
+            "fps",
+        } <= keys
         assert data["uwbc"].shape == (90, 56) and data["uwbc"].dtype == np.float32
         assert data["uwbc_valid"].shape == (90, 56) and data["uwbc_valid"].dtype == bool
         for name in ("sonic", "amo", "gear_wbc"):
@@ -71,8 +80,9 @@ def test_labels_are_made_at_the_profiles_control_rate(tmp_path):
     with np.load(out, allow_pickle=False) as data:
         assert data["uwbc"].shape == (149, 56) and float(data["fps"]) == 50.0
         np.testing.assert_allclose(data["uwbc"][:, 0], 0.9, atol=1e-4)  # vx is the same walk at any rate
-    at_25 = invoke(label_uwbc, csv, "-o", tmp_path / "o25.npz", "--no-gate", "--csv-fps", CSV_FPS, "--fps", "25",
-                   "--json")
+    at_25 = invoke(
+        label_uwbc, csv, "-o", tmp_path / "o25.npz", "--no-gate", "--csv-fps", CSV_FPS, "--fps", "25", "--json"
+    )
     assert json.loads(at_25.output)["frames"] == 75
     bad = CliRunner().invoke(label_uwbc, [str(csv), "-o", str(tmp_path / "x.npz"), "--fps", "fast"])
     assert bad.exit_code == 2 and "--fps" in bad.output
@@ -80,8 +90,20 @@ def test_labels_are_made_at_the_profiles_control_rate(tmp_path):
 
 def test_json_summary_has_the_range_report(tmp_path):
     csv = robot_csv(tmp_path / "walk.csv")
-    result = invoke(label_uwbc, csv, "-o", tmp_path / "o.npz", "--no-gate", "--csv-fps", CSV_FPS,
-                    "--profiles", "homie,amo", "--json", "--fps", "source")
+    result = invoke(
+        label_uwbc,
+        csv,
+        "-o",
+        tmp_path / "o.npz",
+        "--no-gate",
+        "--csv-fps",
+        CSV_FPS,
+        "--profiles",
+        "homie,amo",
+        "--json",
+        "--fps",
+        "source",
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.output)
     assert summary["frames"] == 90 and summary["profiles"] == ["amo", "homie"]
@@ -99,10 +121,13 @@ def test_usage_errors_exit_2(tmp_path):
     assert invoke(export_native, csv, "-o", tmp_path / "n.npz").exit_code == 2  # no --profile
 
 
-@pytest.mark.parametrize("content, message", [
-    (b"\x00\x01garbage", "no data rows"),
-    (b"1,2,3\n4,5,6\n", "expected 36 columns"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"\x00\x01garbage", "no data rows"),
+        (b"1,2,3\n4,5,6\n", "expected 36 columns"),
+    ],
+)
 def test_bad_input_exits_1_with_one_line(tmp_path, content, message):
     bad = tmp_path / "bad.csv"
     bad.write_bytes(content)
@@ -115,8 +140,9 @@ def test_bad_input_exits_1_with_one_line(tmp_path, content, message):
 
 def test_unknown_profile_is_bad_input(tmp_path):
     csv = robot_csv(tmp_path / "walk.csv")
-    result = CliRunner().invoke(label_uwbc, [str(csv), "-o", str(tmp_path / "o.npz"), "--no-gate",
-                                                             "--profiles", "amo,nope"])
+    result = CliRunner().invoke(
+        label_uwbc, [str(csv), "-o", str(tmp_path / "o.npz"), "--no-gate", "--profiles", "amo,nope"]
+    )
     assert result.exit_code == 1 and "no such controller profile" in result.stderr
 
 
@@ -124,8 +150,7 @@ def test_human_capture_without_retargeting(tmp_path, monkeypatch):
     from wbdata.sample_data import sample_capture_path
 
     monkeypatch.setitem(sys.modules, "wbdata.retarget.retarget", None)
-    result = CliRunner().invoke(label_uwbc, [str(sample_capture_path()), "-o",
-                                                             str(tmp_path / "o.npz"), "--no-gate"])
+    result = CliRunner().invoke(label_uwbc, [str(sample_capture_path()), "-o", str(tmp_path / "o.npz"), "--no-gate"])
     assert result.exit_code == 1 and "retargeting is not available" in result.stderr
 
 
@@ -142,8 +167,7 @@ def test_export_native_from_labels_and_from_a_motion(tmp_path):
         np.testing.assert_array_equal(a["native"], b["native"])
         np.testing.assert_allclose(a["native"][:, 3], 0.78 - 0.75, atol=1e-6)  # AMO height offset
     # a profile the label file was not made for
-    result = CliRunner().invoke(export_native, [str(labels), "--profile", "homie", "-o",
-                                                                str(tmp_path / "h.npz")])
+    result = CliRunner().invoke(export_native, [str(labels), "--profile", "homie", "-o", str(tmp_path / "h.npz")])
     assert result.exit_code == 1 and "no profile 'homie'" in result.stderr
 
 

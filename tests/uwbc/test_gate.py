@@ -54,9 +54,13 @@ def motion_of_left_arm(q_left: np.ndarray, fps: float = FPS, frame_valid=None) -
     """A motion whose left arm follows ``q_left`` (T, 7); everything else still (right arm hanging)."""
     q = np.zeros((len(q_left), 29))
     q[:, 15:22] = q_left
-    return RobotMotion(root_pos_world_m=np.tile([0.0, 0.0, 0.79], (len(q), 1)),
-                       root_quat_world_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (len(q), 1)), joint_pos_rad=q, fps=fps,
-                       frame_valid=frame_valid)
+    return RobotMotion(
+        root_pos_world_m=np.tile([0.0, 0.0, 0.79], (len(q), 1)),
+        root_quat_world_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (len(q), 1)),
+        joint_pos_rad=q,
+        fps=fps,
+        frame_valid=frame_valid,
+    )
 
 
 def capability_matrix(chain, q: np.ndarray, lam: float) -> np.ndarray:
@@ -84,8 +88,9 @@ def outward_direction(chain, q: np.ndarray, lam: float) -> np.ndarray:
 def single_gate(gate_map, params, q: np.ndarray, direction: np.ndarray) -> float:
     chain = gate_map.chains["left"]
     _, jac = arm_kinematics_components(chain, q[None])
-    c = directional_capability(velocity_capability(jac, chain.velocity_limit_rad_s, params.damping_lambda_m_s),
-                               direction[None])
+    c = directional_capability(
+        velocity_capability(jac, chain.velocity_limit_rad_s, params.damping_lambda_m_s), direction[None]
+    )
     c_ref = gate_map.lookup("left", arm_kinematics(chain, q).pos_torso_m, direction[None])
     return float(arm_gate(c, c_ref, params.epsilon_m_s)[0])
 
@@ -125,10 +130,12 @@ def punch_motion(chain, lam: float, num_frames: int = 20) -> tuple[np.ndarray, n
     elbows = q_straight[3] - 1.5 * np.sqrt(1.0 - np.linspace(0.0, 1.0, num_frames))
     frames = [q_straight]
     for elbow in elbows[-2::-1]:  # solve from the straight arm backwards, warm-starting each frame
+
         def off_line(shoulder, elbow=elbow):
             q = frames[-1].copy()
             q[:3], q[3] = shoulder, elbow
             return across @ (arm_kinematics(chain, q).pos_torso_m[0] - end)
+
         solved = least_squares(off_line, frames[-1][:3], xtol=1e-15, ftol=1e-15, gtol=1e-15)
         assert np.max(np.abs(solved.fun)) < 1e-9
         q = frames[-1].copy()
@@ -156,7 +163,7 @@ def test_mid_workspace_motion_gates_near_zero(gate_map, params):
     q0 = left_q(shoulder_pitch=-0.3, elbow=0.0)
     _, vectors = np.linalg.eigh(capability_matrix(chain, q0, params.damping_lambda_m_s))
     jac = arm_kinematics(chain, q0).jacobian_torso[0]
-    rate = chain.velocity_limit_rad_s ** 2 * (jac.T @ vectors[:, 2])
+    rate = chain.velocity_limit_rad_s**2 * (jac.T @ vectors[:, 2])
     step = 0.01 / np.linalg.norm(jac @ rate)  # ~1 cm per frame
     q = q0 + np.arange(-5, 6)[:, None] * step * rate
     result = compute_gate(motion_of_left_arm(q), gate_map, params)
@@ -221,8 +228,8 @@ def test_outputs_equal_their_formulas(gate_map, params):
         np.testing.assert_allclose(d, velocity[measured] / speed[measured, None], atol=1e-12)
         valid = result.direction_valid[:, a]
         jac = kin.jacobian_torso[valid]
-        cap = (jac * chain.velocity_limit_rad_s ** 2) @ jac.transpose(0, 2, 1)
-        cap += params.damping_lambda_m_s ** 2 * np.eye(3)
+        cap = (jac * chain.velocity_limit_rad_s**2) @ jac.transpose(0, 2, 1)
+        cap += params.damping_lambda_m_s**2 * np.eye(3)
         dv = result.direction_torso[valid, a]
         c = np.einsum("ni,nij,nj->n", dv, np.linalg.inv(cap), dv) ** -0.5
         np.testing.assert_allclose(result.c_arm[valid, a], c, rtol=1e-9)
@@ -309,9 +316,11 @@ def test_pose_aware_map_looks_up_the_hand_axis(params):
         chain = pose_map.chains[arm]
         _, _, axes = arm_kinematics_components(chain, motion.joint_pos_rad[:, chain.joint_columns], with_axes=True)
         valid = result.direction_valid[:, a]
-        expected = pose_map.lookup(arm, result.wrist_pos_torso_m[valid, a], result.direction_torso[valid, a],
-                                   axes[0].T[valid])
+        expected = pose_map.lookup(
+            arm, result.wrist_pos_torso_m[valid, a], result.direction_torso[valid, a], axes[0].T[valid]
+        )
         np.testing.assert_array_equal(result.c_ref_arm[valid, a], expected)
-        flipped = pose_map.lookup(arm, result.wrist_pos_torso_m[valid, a], result.direction_torso[valid, a],
-                                  -axes[0].T[valid])  # another bin: another reference
+        flipped = pose_map.lookup(
+            arm, result.wrist_pos_torso_m[valid, a], result.direction_torso[valid, a], -axes[0].T[valid]
+        )  # another bin: another reference
         assert not np.allclose(np.nan_to_num(flipped), np.nan_to_num(expected))

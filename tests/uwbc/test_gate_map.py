@@ -71,18 +71,21 @@ def test_defaults_load_from_the_schema():
     assert not params.pose_aware and params.with_overrides(orientation_bins=8).pose_aware
 
 
-@pytest.mark.parametrize("override, key", [
-    ({"voxel_size_m": -0.05}, "map.voxel_size_m"),
-    ({"damping_lambda_m_s": 0.0}, "map.damping_lambda_m_s"),
-    ({"num_samples": 2.5}, "map.num_samples"),
-    ({"orientation_bins": 0}, "map.orientation_bins"),
-    ({"orientation_axis": "w"}, "map.orientation_axis"),
-    ({"samples_per_voxel": 0}, "map.samples_per_voxel"),
-    ({"probe_directions": 2}, "map.probe_directions"),
-    ({"epsilon_m_s": float("nan")}, "gate.epsilon_m_s"),
-    ({"hold_frames": -1}, "gate.hold_frames"),
-    ({"min_speed_m_s": True}, "gate.min_speed_m_s"),
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ({"voxel_size_m": -0.05}, "map.voxel_size_m"),
+        ({"damping_lambda_m_s": 0.0}, "map.damping_lambda_m_s"),
+        ({"num_samples": 2.5}, "map.num_samples"),
+        ({"orientation_bins": 0}, "map.orientation_bins"),
+        ({"orientation_axis": "w"}, "map.orientation_axis"),
+        ({"samples_per_voxel": 0}, "map.samples_per_voxel"),
+        ({"probe_directions": 2}, "map.probe_directions"),
+        ({"epsilon_m_s": float("nan")}, "gate.epsilon_m_s"),
+        ({"hold_frames": -1}, "gate.hold_frames"),
+        ({"min_speed_m_s": True}, "gate.min_speed_m_s"),
+    ],
+)
 def test_bad_parameters_name_the_key(override, key):
     with pytest.raises(SchemaError) as info:
         GateParams.defaults().with_overrides(**override)
@@ -92,8 +95,9 @@ def test_bad_parameters_name_the_key(override, key):
 def test_bad_mappings_name_the_key():
     data = GateParams.defaults().as_dict()
     with pytest.raises(SchemaError, match="'map.voxel_size_m': missing"):
-        GateParams.from_mapping({**data, "map": {k: v for k, v in data["map"].items() if k != "voxel_size_m"}},
-                                "user.yaml")
+        GateParams.from_mapping(
+            {**data, "map": {k: v for k, v in data["map"].items() if k != "voxel_size_m"}}, "user.yaml"
+        )
     with pytest.raises(SchemaError, match="'gate.speed': unknown key"):
         GateParams.from_mapping({**data, "gate": {**data["gate"], "speed": 1.0}}, "user.yaml")
     with pytest.raises(SchemaError, match="user.yaml: key 'extra'"):
@@ -136,13 +140,15 @@ def voxel_samples(params: GateParams, arm: str, cell: int, voxels) -> tuple[np.n
     ijk = np.array(np.unravel_index(flat_voxel, tuple(voxels.grid_shape))) + voxels.grid_min_index
     inside = np.all(np.floor(kin.pos_torso_m / params.voxel_size_m) == ijk, axis=1)
     if params.pose_aware:
-        hand_axis = np.stack([arm_kinematics_components(chain, qi[None], with_axes=True)[2][0, :, 0] for qi in q[inside]])
+        hand_axis = np.stack(
+            [arm_kinematics_components(chain, qi[None], with_axes=True)[2][0, :, 0] for qi in q[inside]]
+        )
         bins = np.argmax(hand_axis @ orientation_directions(params).T, axis=1)
         index = np.flatnonzero(inside)[bins == orientation_bin]
     else:
         index = np.flatnonzero(inside)
     jac = kin.jacobian_torso[index]
-    cap = (jac * chain.velocity_limit_rad_s ** 2) @ jac.transpose(0, 2, 1) + params.damping_lambda_m_s ** 2 * np.eye(3)
+    cap = (jac * chain.velocity_limit_rad_s**2) @ jac.transpose(0, 2, 1) + params.damping_lambda_m_s**2 * np.eye(3)
     return index, np.linalg.inv(cap)
 
 
@@ -189,7 +195,7 @@ def test_lookup_is_the_exact_maximum_over_the_voxel_samples(small_map, small_par
             assert np.all(got <= brute_c_max(inverse, directions) * (1 + RTOL))
             winners = np.unique(np.argmin(np.einsum("di,nij,dj->dn", probes, inverse, probes), axis=1))
             if len(winners) <= k:
-                at_probes = small_map.lookup(arm, centre[:len(probes)], probes)
+                at_probes = small_map.lookup(arm, centre[: len(probes)], probes)
                 np.testing.assert_allclose(at_probes, brute_c_max(inverse, probes), rtol=RTOL)
         # The length of the direction and its sign do not matter.
         np.testing.assert_allclose(small_map.lookup(arm, centre, -3.0 * directions), got, rtol=1e-6)
@@ -197,9 +203,13 @@ def test_lookup_is_the_exact_maximum_over_the_voxel_samples(small_map, small_par
 
 def test_selection_keeps_probe_winners_first():
     """A known answer: 3 samples in one cell, K = 2, probes x, y, z: the x-winner and y/z-winner are kept."""
-    inverse = np.array([[1.0, 4.0, 4.0, 0.0, 0.0, 0.0],   # reaches farthest along x (c = 1)
-                        [4.0, 1.0, 1.0, 0.0, 0.0, 0.0],   # along y and z
-                        [2.0, 2.0, 2.0, 0.0, 0.0, 0.0]]).T  # nowhere best: dropped
+    inverse = np.array(
+        [
+            [1.0, 4.0, 4.0, 0.0, 0.0, 0.0],  # reaches farthest along x (c = 1)
+            [4.0, 1.0, 1.0, 0.0, 0.0, 0.0],  # along y and z
+            [2.0, 2.0, 2.0, 0.0, 0.0, 0.0],
+        ]
+    ).T  # nowhere best: dropped
     order, rank = select_samples(np.zeros(3, np.int64), inverse, np.eye(3), keep=2, batch_samples=2)
     assert sorted(order.tolist()) == [0, 1] and sorted(rank.tolist()) == [0, 1]
     order, rank = select_samples(np.array([5, 2, 5]), inverse, np.eye(3), keep=2, batch_samples=1)
@@ -234,8 +244,9 @@ def test_pose_aware_map_bins_the_hand_axis(pose_map, pose_params, small_map):
     directions = random_units(50, seed=4)
     centre = np.tile(cell_centre(voxels, cell), (50, 1))
     axis = np.tile(orientation_directions(pose_params)[cell % 6], (50, 1))
-    np.testing.assert_allclose(pose_map.lookup("left", centre, directions, axis), brute_c_max(inverse, directions),
-                               rtol=RTOL)
+    np.testing.assert_allclose(
+        pose_map.lookup("left", centre, directions, axis), brute_c_max(inverse, directions), rtol=RTOL
+    )
     with pytest.raises(ValueError, match="axis_torso"):
         pose_map.lookup("left", centre, directions)
 
@@ -247,8 +258,9 @@ def test_no_reference_outside_the_map(small_map):
     voxels = small_map.arm("right")
     empty = np.flatnonzero(voxels.sample_count == 0)
     assert len(empty) > 0  # the bounding box of an arm's workspace has unreachable corners
-    pos = np.array([cell_centre(voxels, empty[0]), [5.0, 0.0, 0.0], [np.nan, 0.0, 0.0], [0.1, -0.2, 0.0],
-                    [0.1, -0.2, 0.0]])
+    pos = np.array(
+        [cell_centre(voxels, empty[0]), [5.0, 0.0, 0.0], [np.nan, 0.0, 0.0], [0.1, -0.2, 0.0], [0.1, -0.2, 0.0]]
+    )
     direction = np.array([[1.0, 0.0, 0.0]] * 3 + [[np.nan, 0.0, 0.0], [0.0, 0.0, 0.0]])
     assert np.all(np.isnan(small_map.lookup("right", pos, direction)))
     with pytest.raises(ValueError, match="pos_torso_m"):
@@ -273,8 +285,15 @@ def test_build_is_deterministic_and_seeded(small_params, small_map):
 def test_cache_key_changes_with_map_params_and_model():
     params = GateParams.defaults()
     key = cache_key(params)
-    changed = {"voxel_size_m": 0.04, "num_samples": 1234, "samples_per_voxel": 32, "probe_directions": 32,
-               "damping_lambda_m_s": 0.1, "seed": 3, "orientation_bins": 8}
+    changed = {
+        "voxel_size_m": 0.04,
+        "num_samples": 1234,
+        "samples_per_voxel": 32,
+        "probe_directions": 32,
+        "damping_lambda_m_s": 0.1,
+        "seed": 3,
+        "orientation_bins": 8,
+    }
     keys = {name: cache_key(params.with_overrides(**{name: value})) for name, value in changed.items()}
     keys["orientation_axis"] = cache_key(params.with_overrides(orientation_bins=8, orientation_axis="z"))
     assert key not in keys.values() and len(set(keys.values())) == len(keys)
@@ -308,12 +327,14 @@ def test_cached_map_loads_identically(tmp_path, small_params):
 def test_pose_aware_map_round_trips(tmp_path, pose_map, pose_params):
     pose_map.save(tmp_path / "pose.npz")
     loaded = GateMap.load(tmp_path / "pose.npz")
-    assert loaded.params.orientation_bins == 6 and loaded.key == pose_map.key != cache_key(pose_params.with_overrides(
-        orientation_bins=1))
+    assert loaded.params.orientation_bins == 6 and loaded.key == pose_map.key != cache_key(
+        pose_params.with_overrides(orientation_bins=1)
+    )
     pos, direction = np.array([[0.1, 0.2, -0.1]]), np.array([[0.0, 0.0, 1.0]])
     axis = np.array([[0.0, 0.0, -1.0]])
-    np.testing.assert_array_equal(loaded.lookup("left", pos, direction, axis), pose_map.lookup("left", pos, direction,
-                                                                                               axis))
+    np.testing.assert_array_equal(
+        loaded.lookup("left", pos, direction, axis), pose_map.lookup("left", pos, direction, axis)
+    )
 
 
 def test_a_version_1_cache_file_is_refused(tmp_path, small_map):

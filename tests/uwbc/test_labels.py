@@ -109,10 +109,16 @@ def test_residuals_use_each_profiles_own_thresholds():
     assert (labels.uwbc_for("gear_wbc")[0][:, slot("turning_flag")] == 1).all()
 
 
-@pytest.mark.parametrize("height, pitch, speed, mode", [
-    (0.78, 0.0, 2.2, "run"), (0.55, 0.0, 0.0, "squat"), (0.35, 0.0, 0.0, "kneel"), (0.5, 1.3, 0.3, "crawl"),
-    (0.5, 1.0, 0.3, "squat"),
-])
+@pytest.mark.parametrize(
+    "height, pitch, speed, mode",
+    [
+        (0.78, 0.0, 2.2, "run"),
+        (0.55, 0.0, 0.0, "squat"),
+        (0.35, 0.0, 0.0, "kneel"),
+        (0.5, 1.3, 0.3, "crawl"),
+        (0.5, 1.0, 0.3, "squat"),
+    ],
+)
 def test_locomotion_mode_rules(height, pitch, speed, mode):
     labels = label_motion(walk(speed_m_s=speed, height_m=height, pitch_rad=pitch), load_profiles("sonic"))
     assert (labels.uwbc[:, slot("locomotion_mode")] == SPEC.residual("locomotion_mode").codes[mode]).all()
@@ -185,8 +191,14 @@ def test_validity_near_gaps_and_unassigned_slots():
     for name in ("base_lin_vel.x", "base_ang_vel.z", "lower_dq.waist_yaw_joint", "turning_flag"):
         np.testing.assert_array_equal(labels.uwbc_valid[:, slot(name)], derivative, err_msg=name)
     assert not labels.uwbc_valid[:, slot("stand_flag")].any()  # consumed by no profile
-    for name in ("heading.sin", "pelvis_xy.x", "pelvis_height.z", "torso_orient.yaw", "lower_q.left_knee_joint",
-                 "upper_body_override"):
+    for name in (
+        "heading.sin",
+        "pelvis_xy.x",
+        "pelvis_height.z",
+        "torso_orient.yaw",
+        "lower_q.left_knee_joint",
+        "upper_body_override",
+    ):
         np.testing.assert_array_equal(labels.uwbc_valid[:, slot(name)], valid, err_msg=name)
     assert not labels.uwbc_valid[:, 50:].any()
     # E is taken at the first valid frame

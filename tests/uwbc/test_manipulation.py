@@ -23,8 +23,9 @@ def with_hand(motion, name, order=None):
         names = [names[i] for i in order]
         values = values[:, order]
     units = tuple(model.joints[model.joint_names.index(n)].unit for n in names)
-    return motion.replace(hand_joint_pos=values, hand_joint_names=tuple(names), hand_joint_units=units,
-                          hand_model=name), model
+    return motion.replace(
+        hand_joint_pos=values, hand_joint_names=tuple(names), hand_joint_units=units, hand_model=name
+    ), model
 
 
 @pytest.mark.parametrize("name", ["dex3", "brainco_revo2", "inspire"])
@@ -50,8 +51,10 @@ def test_hand_requests_the_motion_cannot_serve():
     m_dex3, _ = with_hand(m, "dex3")
     with pytest.raises(LabelError, match="hand_model is 'dex3'"):
         manipulation_stream(m_dex3, SPEC, "inspire")
-    partial = m_dex3.replace(hand_joint_pos=m_dex3.hand_joint_pos[:, 1:],
-                             hand_joint_names=m_dex3.hand_joint_names[1:],
-                             hand_joint_units=m_dex3.hand_joint_units[1:])
+    partial = m_dex3.replace(
+        hand_joint_pos=m_dex3.hand_joint_pos[:, 1:],
+        hand_joint_names=m_dex3.hand_joint_names[1:],
+        hand_joint_units=m_dex3.hand_joint_units[1:],
+    )
     with pytest.raises(LabelError, match="lack joint 'left_hand_thumb_0_joint'"):
         manipulation_stream(partial, SPEC)

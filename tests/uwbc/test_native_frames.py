@@ -33,8 +33,16 @@ def rpy_of(rot: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(rot).as_euler("ZYX")[:, ::-1]
 
 
-def tilted_turning_walk(num_frames=150, heading0=0.7, yaw_rate=0.3, pitch=0.2, roll=0.1, waist=None,
-                        velocity_world=(0.3, -0.1, 0.0), height=0.74):
+def tilted_turning_walk(
+    num_frames=150,
+    heading0=0.7,
+    yaw_rate=0.3,
+    pitch=0.2,
+    roll=0.1,
+    waist=None,
+    velocity_world=(0.3, -0.1, 0.0),
+    height=0.74,
+):
     """Pelvis at constant tilt (pitch, roll), heading heading0 + yaw_rate t, constant world velocity; waist joints
     ``waist`` (name -> rad) held constant. Returns (motion, pelvis R (T,3,3), v_world (3,), omega_world (3,), q)."""
     t = np.arange(num_frames) / FPS
@@ -59,8 +67,16 @@ def test_gear_torso_with_the_pelvis_pitched_and_the_waist_straight_is_the_pitch(
     np.testing.assert_allclose(torso, np.tile([0.0, 0.2, 0.0], (len(torso), 1)), atol=1e-6)
 
 
-def expected_native(name: str, rot: np.ndarray, v_world: np.ndarray, w_world: np.ndarray, q: np.ndarray,
-                    heading0: float, yaw_rate: float, height: float) -> dict[str, np.ndarray]:
+def expected_native(
+    name: str,
+    rot: np.ndarray,
+    v_world: np.ndarray,
+    w_world: np.ndarray,
+    q: np.ndarray,
+    heading0: float,
+    yaw_rate: float,
+    height: float,
+) -> dict[str, np.ndarray]:
     """Each native component's value from its stated frame, computed from world quantities."""
     n = len(rot)
     t = np.arange(n) / FPS
@@ -74,10 +90,24 @@ def expected_native(name: str, rot: np.ndarray, v_world: np.ndarray, w_world: np
     torso_h = rpy_of(np.swapaxes(r_heading, 1, 2) @ rot @ r_pelvis_torso)
     target_yaw = np.angle(np.exp(1j * (psi - heading0)))
     out = {
-        "amo": {"vx": v_body[:, 0], "vy": v_body[:, 1], "target_yaw": target_yaw, "height_offset": height - 0.75,
-                "torso_roll": torso_h[:, 0], "torso_pitch": torso_h[:, 1], "torso_yaw": torso_h[:, 2]},
-        "gear_wbc": {"vx": v_body[:, 0], "vy": v_body[:, 1], "wz": w_body[:, 2], "base_height": height,
-                     "torso_roll": torso_h[:, 0], "torso_pitch": torso_h[:, 1], "torso_yaw": torso_h[:, 2]},
+        "amo": {
+            "vx": v_body[:, 0],
+            "vy": v_body[:, 1],
+            "target_yaw": target_yaw,
+            "height_offset": height - 0.75,
+            "torso_roll": torso_h[:, 0],
+            "torso_pitch": torso_h[:, 1],
+            "torso_yaw": torso_h[:, 2],
+        },
+        "gear_wbc": {
+            "vx": v_body[:, 0],
+            "vy": v_body[:, 1],
+            "wz": w_body[:, 2],
+            "base_height": height,
+            "torso_roll": torso_h[:, 0],
+            "torso_pitch": torso_h[:, 1],
+            "torso_yaw": torso_h[:, 2],
+        },
         "homie": {"vx": v_body[:, 0], "vy": v_body[:, 1], "wz": w_body[:, 2], "height": height},
         "sonic": {f"joint_pos.{j}": q[:, JOINTS.index(j)] for j in JOINTS[:15]}
         | {f"joint_vel.{j}": np.zeros(n) for j in JOINTS[:15]},
@@ -89,8 +119,9 @@ def expected_native(name: str, rot: np.ndarray, v_world: np.ndarray, w_world: np
 def test_every_native_component_in_its_stated_frame_with_the_pelvis_tilted_and_turned(name):
     heading0, yaw_rate, height = 0.7, 0.3, 0.74
     waist = {"waist_yaw_joint": 0.3, "waist_roll_joint": -0.1, "waist_pitch_joint": 0.25}
-    m, rot, v, w, q = tilted_turning_walk(heading0=heading0, yaw_rate=yaw_rate, pitch=0.2, roll=0.15, waist=waist,
-                                          height=height)
+    m, rot, v, w, q = tilted_turning_walk(
+        heading0=heading0, yaw_rate=yaw_rate, pitch=0.2, roll=0.15, waist=waist, height=height
+    )
     profile = load_profile(name)
     labels = label_motion(m, ALL)
     uwbc, valid = labels.uwbc_for(name)
@@ -116,6 +147,7 @@ def test_the_tilt_changes_the_body_frame_commands():
 
 
 # ------------------------------------------------------------------------------------------------ slot 5 (item 4)
+
 
 def rolling_pitched_turn(num_frames=200, pitch=0.5, roll_amp=0.4, roll_hz=0.5, yaw_rate=0.3):
     """Pelvis R = Rz(psi) Ry(theta) Rx(phi): psi = yaw_rate t, theta constant, phi = roll_amp sin(2 pi f t)."""
@@ -151,8 +183,7 @@ def test_heading_rate_and_body_z_rate_under_roll_while_pitched():
         profile = load_profile(name)
         uwbc, valid = labels.uwbc_for(name)
         wz = uwbc_to_native(uwbc, profile, valid)[:, profile.native_names.index("wz")]
-        np.testing.assert_allclose(wz[inner], yaw_rate * np.cos(pitch) * np.cos(phi[inner]), atol=3e-3,
-                                   err_msg=name)
+        np.testing.assert_allclose(wz[inner], yaw_rate * np.cos(pitch) * np.cos(phi[inner]), atol=3e-3, err_msg=name)
 
 
 def test_turning_flag_thresholds_the_heading_rate_not_slot5():
@@ -170,6 +201,7 @@ def test_turning_flag_thresholds_the_heading_rate_not_slot5():
 
 
 # ------------------------------------------------------------------------------------------------ masks (item 3)
+
 
 def test_every_mask_is_exactly_consumes_plus_residuals():
     from .helpers import random_joint_motion
@@ -190,6 +222,7 @@ def test_every_mask_is_exactly_consumes_plus_residuals():
 
 
 # ------------------------------------------------------------------------------------------------ inverse
+
 
 @pytest.mark.parametrize("name", ["amo", "gear_wbc", "homie"])
 def test_native_to_uwbc_with_the_measured_tilt_inverts_and_refuses_without_it(name):

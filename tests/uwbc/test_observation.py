@@ -14,8 +14,13 @@ FPS = 50.0
 def _motion(yaw, pitch, roll, pos, q=None, valid=None):
     num = len(yaw)
     rot = euler_to_matrix("ZYX", np.stack([yaw, pitch, roll], axis=-1))
-    return RobotMotion(np.asarray(pos, float), matrix_to_quat_wxyz(rot),
-                       np.zeros((num, 29)) if q is None else q, FPS, frame_valid=valid)
+    return RobotMotion(
+        np.asarray(pos, float),
+        matrix_to_quat_wxyz(rot),
+        np.zeros((num, 29)) if q is None else q,
+        FPS,
+        frame_valid=valid,
+    )
 
 
 def test_gravity_in_the_pelvis_frame_of_a_pitched_and_rolled_pelvis():
@@ -47,8 +52,9 @@ def test_odometry_is_in_the_episode_frame():
     pos = np.stack([np.full(num, 3.0), -1.0 + speed * t, np.full(num, 0.75)], axis=1)
     obs = observable_state(_motion(yaw, np.zeros(num), np.zeros(num), pos))
     np.testing.assert_allclose(obs.pelvis_xy_episode_m, np.stack([speed * t, np.zeros(num)], axis=1), atol=1e-12)
-    np.testing.assert_allclose(obs.heading_sin_cos_episode, np.stack([np.sin(0.2 * t), np.cos(0.2 * t)], axis=1),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        obs.heading_sin_cos_episode, np.stack([np.sin(0.2 * t), np.cos(0.2 * t)], axis=1), atol=1e-12
+    )
 
 
 def test_episode_frame_is_taken_at_the_first_valid_frame_like_the_labels():
@@ -59,8 +65,9 @@ def test_episode_frame_is_taken_at_the_first_valid_frame_like_the_labels():
     t = np.arange(num) / FPS
     valid = np.ones(num, bool)
     valid[:3] = False
-    motion = _motion(0.5 + 0.3 * t, 0.05 * np.sin(t), np.zeros(num), np.stack([t, 0.2 * t, 0.75 + 0 * t], axis=1),
-                     valid=valid)
+    motion = _motion(
+        0.5 + 0.3 * t, 0.05 * np.sin(t), np.zeros(num), np.stack([t, 0.2 * t, 0.75 + 0 * t], axis=1), valid=valid
+    )
     obs = observable_state(motion)
     labels = label_motion(motion, load_profiles("amo"))
     np.testing.assert_allclose(obs.heading_sin_cos_episode, labels.uwbc[:, 6:8], atol=1e-6)

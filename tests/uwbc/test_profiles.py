@@ -45,19 +45,38 @@ def test_ranges_from_the_notes_and_the_robot_model():
 
 def test_native_vectors():
     amo = load_profile("amo")
-    assert amo.native_names == ("vx", "target_yaw", "vy", "height_offset", "torso_yaw", "torso_pitch", "torso_roll",
-                                "turning_flag")
+    assert amo.native_names == (
+        "vx",
+        "target_yaw",
+        "vy",
+        "height_offset",
+        "torso_yaw",
+        "torso_pitch",
+        "torso_roll",
+        "turning_flag",
+    )
     assert dict(amo.derived_by_controller).keys() == {"stand_flag"}
     assert amo.context_slots == (2, 11, 12)
-    assert [c.frame for c in amo.native] == ["pelvis", "episode", "pelvis", "world", "heading", "heading", "heading",
-                                             "none"]
+    assert [c.frame for c in amo.native] == [
+        "pelvis",
+        "episode",
+        "pelvis",
+        "world",
+        "heading",
+        "heading",
+        "heading",
+        "none",
+    ]
     gear = load_profile("gear_wbc")
     assert dict(gear.derived_by_controller).keys() == {"stand_flag"}
     assert {c.name: c.frame for c in gear.native}["wz"] == "pelvis"
     sonic = load_profile("sonic")
     assert sonic.native_dim == 32
-    assert sonic.native_names[:3] == ("joint_pos.left_hip_pitch_joint", "joint_pos.right_hip_pitch_joint",
-                                      "joint_pos.waist_yaw_joint")  # Isaac Lab order
+    assert sonic.native_names[:3] == (
+        "joint_pos.left_hip_pitch_joint",
+        "joint_pos.right_hip_pitch_joint",
+        "joint_pos.waist_yaw_joint",
+    )  # Isaac Lab order
     assert load_profile("homie").native_dim == 4
 
 
@@ -77,52 +96,78 @@ def _component(data, name):
     return next(c for c in data["native"]["components"] if c["name"] == name)
 
 
-@pytest.mark.parametrize("edit, key", [
-    (lambda d: d["consumes"].append("base_lin_vel.w"), "consumes[5]"),
-    (lambda d: d["consumes"].append("wobble"), "consumes[5]"),
-    (lambda d: d["consumes"].append("base_lin_vel.x"), "consumes[5]"),
-    (lambda d: d["valid_ranges"].update({"base_lin_vel.x": [0.5, -0.5]}), "valid_ranges.base_lin_vel.x"),
-    (lambda d: d["valid_ranges"].update({"base_ang_vel.z": [-1, 1]}), "valid_ranges.base_ang_vel.z"),
-    (lambda d: d["valid_ranges"].update({"heading": {"from_robot": "position_limits"}}),
-     "valid_ranges.heading.from_robot"),
-    (lambda d: d["derivation"]["turning_flag"].pop("min_abs_heading_rate_rad_s"),
-     "derivation.turning_flag.min_abs_heading_rate_rad_s"),
-    (lambda d: d["derivation"]["turning_flag"].update(max_planar_speed_m_s="fast"),
-     "derivation.turning_flag.max_planar_speed_m_s"),
-    (lambda d: d["derivation"]["turning_flag"].update(max_planar_speed_m_s=-0.1),
-     "derivation.turning_flag.max_planar_speed_m_s"),
-    (lambda d: d["residuals"].append("locomotion_mode"), "residuals[1]"),
-    (lambda d: d["residuals"].append("stand_flag"), "residuals[1]"),
-    (lambda d: d["residuals"].remove("turning_flag"), "residuals"),
-    (lambda d: d["derived_by_controller"].update(turning_flag="x"), "derived_by_controller.turning_flag"),
-    (lambda d: d["derived_by_controller"].update(wobble="x"), "derived_by_controller.wobble"),
-    (lambda d: _component(d, "torso_pitch").update(frame="pelvis"), "native.components[torso_pitch].frame"),
-    (lambda d: _component(d, "vx").update(frame="heading"), "native.components[vx].frame"),
-    (lambda d: _component(d, "vx").update(frame="camera"), "native.components[vx].frame"),
-    (lambda d: _component(d, "vx").pop("frame"), "native.components[vx].frame"),
-    (lambda d: _component(d, "vx")["from_uwbc"].update(tilt=[12, 11]), "native.components[vx].from_uwbc.tilt"),
-    (lambda d: _component(d, "vx")["from_uwbc"].update(component="w"), "native.components[vx].from_uwbc.component"),
-    (lambda d: _component(d, "vx")["to_uwbc"].update(component="y"), "native.components[vx].to_uwbc"),
-    (lambda d: _component(d, "vx")["from_uwbc"].update(slots=[13, 14, 15]), "native.components[vx].from_uwbc.slots"),
-    (lambda d: _component(d, "torso_roll")["to_uwbc"].update(op="body_to_heading"),
-     "native.components[torso_roll].to_uwbc.component"),
-    (lambda d: d["native"]["components"].remove(_component(d, "torso_roll")),
-     "native.components[torso_yaw].from_uwbc"),
-    (lambda d: d["consumes"].remove("pelvis_tilt"), "native.components[vx].from_uwbc"),
-    (lambda d: d["consumes"].append("pelvis_xy"), "native.components"),
-    (lambda d: _component(d, "height_offset")["to_uwbc"].update(offset=0.7),
-     "native.components[height_offset].to_uwbc"),
-    (lambda d: [_component(d, "height_offset")[k].update(slot=5) for k in ("from_uwbc", "to_uwbc")],
-     "native.components[height_offset].from_uwbc"),
-    (lambda d: _component(d, "height_offset")["to_uwbc"].update(slot=1),
-     "native.components[height_offset].to_uwbc"),
-    (lambda d: _component(d, "target_yaw")["from_uwbc"].update(op="sin_cos"),
-     "native.components[target_yaw].from_uwbc.op"),
-    (lambda d: d["native"]["components"].pop(), "native.components"),
-    (lambda d: d.update(name="amo2"), "name"),
-    (lambda d: d.update(control_rate_hz=0), "control_rate_hz"),
-    (lambda d: d.pop("native"), "native"),
-])
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda d: d["consumes"].append("base_lin_vel.w"), "consumes[5]"),
+        (lambda d: d["consumes"].append("wobble"), "consumes[5]"),
+        (lambda d: d["consumes"].append("base_lin_vel.x"), "consumes[5]"),
+        (lambda d: d["valid_ranges"].update({"base_lin_vel.x": [0.5, -0.5]}), "valid_ranges.base_lin_vel.x"),
+        (lambda d: d["valid_ranges"].update({"base_ang_vel.z": [-1, 1]}), "valid_ranges.base_ang_vel.z"),
+        (
+            lambda d: d["valid_ranges"].update({"heading": {"from_robot": "position_limits"}}),
+            "valid_ranges.heading.from_robot",
+        ),
+        (
+            lambda d: d["derivation"]["turning_flag"].pop("min_abs_heading_rate_rad_s"),
+            "derivation.turning_flag.min_abs_heading_rate_rad_s",
+        ),
+        (
+            lambda d: d["derivation"]["turning_flag"].update(max_planar_speed_m_s="fast"),
+            "derivation.turning_flag.max_planar_speed_m_s",
+        ),
+        (
+            lambda d: d["derivation"]["turning_flag"].update(max_planar_speed_m_s=-0.1),
+            "derivation.turning_flag.max_planar_speed_m_s",
+        ),
+        (lambda d: d["residuals"].append("locomotion_mode"), "residuals[1]"),
+        (lambda d: d["residuals"].append("stand_flag"), "residuals[1]"),
+        (lambda d: d["residuals"].remove("turning_flag"), "residuals"),
+        (lambda d: d["derived_by_controller"].update(turning_flag="x"), "derived_by_controller.turning_flag"),
+        (lambda d: d["derived_by_controller"].update(wobble="x"), "derived_by_controller.wobble"),
+        (lambda d: _component(d, "torso_pitch").update(frame="pelvis"), "native.components[torso_pitch].frame"),
+        (lambda d: _component(d, "vx").update(frame="heading"), "native.components[vx].frame"),
+        (lambda d: _component(d, "vx").update(frame="camera"), "native.components[vx].frame"),
+        (lambda d: _component(d, "vx").pop("frame"), "native.components[vx].frame"),
+        (lambda d: _component(d, "vx")["from_uwbc"].update(tilt=[12, 11]), "native.components[vx].from_uwbc.tilt"),
+        (lambda d: _component(d, "vx")["from_uwbc"].update(component="w"), "native.components[vx].from_uwbc.component"),
+        (lambda d: _component(d, "vx")["to_uwbc"].update(component="y"), "native.components[vx].to_uwbc"),
+        (
+            lambda d: _component(d, "vx")["from_uwbc"].update(slots=[13, 14, 15]),
+            "native.components[vx].from_uwbc.slots",
+        ),
+        (
+            lambda d: _component(d, "torso_roll")["to_uwbc"].update(op="body_to_heading"),
+            "native.components[torso_roll].to_uwbc.component",
+        ),
+        (
+            lambda d: d["native"]["components"].remove(_component(d, "torso_roll")),
+            "native.components[torso_yaw].from_uwbc",
+        ),
+        (lambda d: d["consumes"].remove("pelvis_tilt"), "native.components[vx].from_uwbc"),
+        (lambda d: d["consumes"].append("pelvis_xy"), "native.components"),
+        (
+            lambda d: _component(d, "height_offset")["to_uwbc"].update(offset=0.7),
+            "native.components[height_offset].to_uwbc",
+        ),
+        (
+            lambda d: [_component(d, "height_offset")[k].update(slot=5) for k in ("from_uwbc", "to_uwbc")],
+            "native.components[height_offset].from_uwbc",
+        ),
+        (
+            lambda d: _component(d, "height_offset")["to_uwbc"].update(slot=1),
+            "native.components[height_offset].to_uwbc",
+        ),
+        (
+            lambda d: _component(d, "target_yaw")["from_uwbc"].update(op="sin_cos"),
+            "native.components[target_yaw].from_uwbc.op",
+        ),
+        (lambda d: d["native"]["components"].pop(), "native.components"),
+        (lambda d: d.update(name="amo2"), "name"),
+        (lambda d: d.update(control_rate_hz=0), "control_rate_hz"),
+        (lambda d: d.pop("native"), "native"),
+    ],
+)
 def test_profile_errors_name_the_bad_key(edit, key):
     data = _amo()
     edit(data)

@@ -29,8 +29,13 @@ def test_range_report_counts_exactly():
     assert report["fields"]["torso_orient.yaw"]["frames_outside"] == 1
     assert report["fields"]["torso_orient.roll"]["frames_outside"] == 0
     assert "pelvis_height.z" not in report["fields"]  # no range in the AMO profile
-    assert set(report["fields"]) == {"base_lin_vel.x", "base_lin_vel.y", "torso_orient.roll", "torso_orient.pitch",
-                                     "torso_orient.yaw"}
+    assert set(report["fields"]) == {
+        "base_lin_vel.x",
+        "base_lin_vel.y",
+        "torso_orient.roll",
+        "torso_orient.pitch",
+        "torso_orient.yaw",
+    }
     # frames with some field outside: 3, 4, 5 (vx), 2 (vy), 9 (torso yaw)
     assert report["frames_any_outside"] == 5
 
@@ -45,5 +50,9 @@ def test_range_report_for_joint_limits():
     assert report["fields"]["lower_dq.waist_yaw_joint"]["frames_above"] == 1
     assert report["frames_any_outside"] == 2
     empty = range_report(u, np.zeros((4, 56), bool), sonic, SPEC)
-    assert empty["fields"]["lower_q.left_knee_joint"] == {**empty["fields"]["lower_q.left_knee_joint"],
-                                                          "frames_valid": 0, "fraction_outside": 0.0, "min": None}
+    assert empty["fields"]["lower_q.left_knee_joint"] == {
+        **empty["fields"]["lower_q.left_knee_joint"],
+        "frames_valid": 0,
+        "fraction_outside": 0.0,
+        "min": None,
+    }

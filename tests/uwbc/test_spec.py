@@ -21,13 +21,31 @@ def test_packaged_spec_matches_the_paper_table():
     spec = default_spec()
     assert spec.name == "uwbc-1" and spec.dim == 56 and spec.residual_start == 46
     ranges = {f.name: (f.start, f.stop) for f in spec.fields}
-    assert ranges == {"base_lin_vel": (0, 3), "base_ang_vel": (3, 6), "heading": (6, 8), "pelvis_xy": (8, 10),
-                      "pelvis_height": (10, 11), "pelvis_tilt": (11, 13), "torso_orient": (13, 16),
-                      "lower_q": (16, 31), "lower_dq": (31, 46)}
-    assert {r.name: r.slot for r in spec.residuals} == {"turning_flag": 46, "stand_flag": 47, "locomotion_mode": 48,
-                                                        "upper_body_override": 49}
-    assert spec.residual("locomotion_mode").codes == {"idle": 0, "walk": 1, "run": 2, "squat": 3, "kneel": 4,
-                                                      "crawl": 5}
+    assert ranges == {
+        "base_lin_vel": (0, 3),
+        "base_ang_vel": (3, 6),
+        "heading": (6, 8),
+        "pelvis_xy": (8, 10),
+        "pelvis_height": (10, 11),
+        "pelvis_tilt": (11, 13),
+        "torso_orient": (13, 16),
+        "lower_q": (16, 31),
+        "lower_dq": (31, 46),
+    }
+    assert {r.name: r.slot for r in spec.residuals} == {
+        "turning_flag": 46,
+        "stand_flag": 47,
+        "locomotion_mode": 48,
+        "upper_body_override": 49,
+    }
+    assert spec.residual("locomotion_mode").codes == {
+        "idle": 0,
+        "walk": 1,
+        "run": 2,
+        "squat": 3,
+        "kneel": 4,
+        "crawl": 5,
+    }
     assert len(spec.slot_names) == 56 and len(set(spec.slot_names)) == 56
     assert spec.slot_names[5] == "base_ang_vel.z" and spec.slot_names[28] == "lower_q.waist_yaw_joint"
     assert spec.slot_names[55] == "unassigned_55"
@@ -59,17 +77,20 @@ def _entry(data, name):
     return next(e for e in data["entries"] if e["name"] == name)
 
 
-@pytest.mark.parametrize("edit, where, key", [
-    (lambda s: _field(s, "pelvis_xy").update(slots=[9, 11]), "slots", "fields[pelvis_xy].slots"),
-    (lambda s: _field(s, "heading").update(components=["sin"]), "slots", "fields[heading].components"),
-    (lambda s: _field(s, "heading").update(frame="camera"), "slots", "fields[heading].frame"),
-    (lambda s: _field(s, "lower_q")["components"].reverse(), "slots", "fields[lower_q].components"),
-    (lambda s: _field(s, "base_lin_vel").pop("unit"), "slots", "fields[base_lin_vel].unit"),
-    (lambda s: s.update(residual_slots=[40, 56]), "slots", "residual_slots"),
-    (lambda s: s["manipulation"]["arm_joints"].pop(), "slots", "manipulation.arm_joints"),
-    (lambda s: s.update(version=2), "slots", "version"),
-    (lambda s: _field(s, "heading").update(colour="red"), "slots", "fields[heading].colour"),
-])
+@pytest.mark.parametrize(
+    "edit, where, key",
+    [
+        (lambda s: _field(s, "pelvis_xy").update(slots=[9, 11]), "slots", "fields[pelvis_xy].slots"),
+        (lambda s: _field(s, "heading").update(components=["sin"]), "slots", "fields[heading].components"),
+        (lambda s: _field(s, "heading").update(frame="camera"), "slots", "fields[heading].frame"),
+        (lambda s: _field(s, "lower_q")["components"].reverse(), "slots", "fields[lower_q].components"),
+        (lambda s: _field(s, "base_lin_vel").pop("unit"), "slots", "fields[base_lin_vel].unit"),
+        (lambda s: s.update(residual_slots=[40, 56]), "slots", "residual_slots"),
+        (lambda s: s["manipulation"]["arm_joints"].pop(), "slots", "manipulation.arm_joints"),
+        (lambda s: s.update(version=2), "slots", "version"),
+        (lambda s: _field(s, "heading").update(colour="red"), "slots", "fields[heading].colour"),
+    ],
+)
 def test_slot_table_errors_name_the_bad_key(edit, where, key):
     slots, registry = _mutated(slots_edit=edit)
     with pytest.raises(SchemaError) as info:
@@ -79,20 +100,31 @@ def test_slot_table_errors_name_the_bad_key(edit, where, key):
     assert key in str(info.value)
 
 
-@pytest.mark.parametrize("edit, key", [
-    (lambda r: _entry(r, "stand_flag").update(slot=46), "entries[stand_flag].slot"),
-    (lambda r: _entry(r, "stand_flag").update(slot=60), "entries[stand_flag].slot"),
-    (lambda r: _entry(r, "stand_flag").update(type="boolean"), "entries[stand_flag].type"),
-    (lambda r: _entry(r, "stand_flag")["derivation"].update(kind="magic"), "entries[stand_flag].derivation.kind"),
-    (lambda r: _entry(r, "stand_flag")["derivation"]["parameters"].pop(), "entries[stand_flag].derivation.parameters"),
-    (lambda r: _entry(r, "locomotion_mode")["codes"].pop("crawl"), "entries[locomotion_mode].codes"),
-    (lambda r: _entry(r, "turning_flag").update(codes={"a": 0}), "entries[turning_flag].codes"),
-    (lambda r: _entry(r, "turning_flag")["derivation"].update(parameters_location="x"),
-     "entries[turning_flag].derivation.parameters_location"),
-    (lambda r: _entry(r, "locomotion_mode")["derivation"].update(
-        kind="standing", parameters=["max_planar_speed_m_s", "max_abs_heading_rate_rad_s"]),
-     "entries[locomotion_mode].type"),
-])
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda r: _entry(r, "stand_flag").update(slot=46), "entries[stand_flag].slot"),
+        (lambda r: _entry(r, "stand_flag").update(slot=60), "entries[stand_flag].slot"),
+        (lambda r: _entry(r, "stand_flag").update(type="boolean"), "entries[stand_flag].type"),
+        (lambda r: _entry(r, "stand_flag")["derivation"].update(kind="magic"), "entries[stand_flag].derivation.kind"),
+        (
+            lambda r: _entry(r, "stand_flag")["derivation"]["parameters"].pop(),
+            "entries[stand_flag].derivation.parameters",
+        ),
+        (lambda r: _entry(r, "locomotion_mode")["codes"].pop("crawl"), "entries[locomotion_mode].codes"),
+        (lambda r: _entry(r, "turning_flag").update(codes={"a": 0}), "entries[turning_flag].codes"),
+        (
+            lambda r: _entry(r, "turning_flag")["derivation"].update(parameters_location="x"),
+            "entries[turning_flag].derivation.parameters_location",
+        ),
+        (
+            lambda r: _entry(r, "locomotion_mode")["derivation"].update(
+                kind="standing", parameters=["max_planar_speed_m_s", "max_abs_heading_rate_rad_s"]
+            ),
+            "entries[locomotion_mode].type",
+        ),
+    ],
+)
 def test_registry_errors_name_the_bad_key(edit, key):
     slots, registry = _mutated(registry_edit=edit)
     with pytest.raises(SchemaError) as info:

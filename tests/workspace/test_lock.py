@@ -36,8 +36,9 @@ def _fds_on(path: Path, pid: int | str = "self") -> list[str]:
 
 
 def _python(script: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", textwrap.dedent(script)], cwd=REPO, stdout=subprocess.PIPE,
-                            text=True)
+    return subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(script)], cwd=REPO, stdout=subprocess.PIPE, text=True
+    )
 
 
 def test_forked_child_does_not_hold_the_lock(tmp_path):
@@ -160,8 +161,9 @@ def test_two_concurrent_ingests_into_a_new_workspace_never_say_non_empty(tmp_pat
     (tmp_path / "in").mkdir()
     (tmp_path / "in" / "clip.txt").write_text("".join(lines))
     cmd = [sys.executable, "-m", "wbdata.cli", "ingest", str(tmp_path / "in"), "--ws", str(tmp_path / "ws"), "-j", "1"]
-    procs = [subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-             for _ in range(3)]
+    procs = [
+        subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for _ in range(3)
+    ]
     errors = [p.communicate()[1] for p in procs]
     for proc, err in zip(procs, errors):
         assert "non-empty" not in err
@@ -203,9 +205,25 @@ def test_second_publisher_fails_before_planning(tmp_path):
         """)
     try:
         assert holder.stdout.readline().strip() == "held"
-        done = subprocess.run([sys.executable, "-m", "wbdata.cli", "publish", "--ws", str(tmp_path / "not-a-ws"),
-                               "--name", "g1", "--version", "1.0.0", "--root", str(root)],
-                              cwd=REPO, capture_output=True, text=True)
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "wbdata.cli",
+                "publish",
+                "--ws",
+                str(tmp_path / "not-a-ws"),
+                "--name",
+                "g1",
+                "--version",
+                "1.0.0",
+                "--root",
+                str(root),
+            ],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+        )
         assert done.returncode == 1
         assert "in use by another publisher" in done.stderr and f"pid {holder.pid}" in done.stderr, done.stderr
     finally:

@@ -29,8 +29,11 @@ def _victim(tmp_path: Path) -> Path:
 
 
 def _intact(outside: Path) -> bool:
-    return ((outside / "keep.txt").read_text() == "mine" and (outside / "sub" / "deep.txt").read_text() == "also mine"
-            and oct((outside / "keep.txt").stat().st_mode & 0o777) == "0o444")
+    return (
+        (outside / "keep.txt").read_text() == "mine"
+        and (outside / "sub" / "deep.txt").read_text() == "also mine"
+        and oct((outside / "keep.txt").stat().st_mode & 0o777) == "0o444"
+    )
 
 
 def _robot_csv(path: Path, num_frames: int = 40) -> Path:
@@ -100,8 +103,13 @@ def test_cli_ingest_with_a_symlinked_staging_refuses_in_one_line(tmp_path):
     outside = _victim(tmp_path)
     ws.staging_dir.symlink_to(outside, target_is_directory=True)
     csv = _robot_csv(tmp_path / "walk.csv")
-    proc = subprocess.run([sys.executable, "-m", "wbdata.cli", "ingest", str(csv), "--ws", str(ws.root),
-                           "--csv-fps", "30"], capture_output=True, text=True, cwd=REPO, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "wbdata.cli", "ingest", str(csv), "--ws", str(ws.root), "--csv-fps", "30"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and ".staging is a symbolic link" in lines[0]

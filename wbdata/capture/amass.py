@@ -137,8 +137,11 @@ def frame_rate_hz(path: Path, arrays: dict[str, np.ndarray]) -> float:
             if value.size != 1 or not value.reshape(-1)[0] > 0:
                 raise CaptureError(path, f"expected one positive number, got {value.reshape(-1)[:3]}", field=key)
             return check_fps(path, float(value.reshape(-1)[0]), key)
-    raise CaptureError(path, f"missing frame rate (expected '{FRAME_RATE_KEYS[0]}' or '{FRAME_RATE_KEYS[1]}')",
-                       field=FRAME_RATE_KEYS[0])
+    raise CaptureError(
+        path,
+        f"missing frame rate (expected '{FRAME_RATE_KEYS[0]}' or '{FRAME_RATE_KEYS[1]}')",
+        field=FRAME_RATE_KEYS[0],
+    )
 
 
 @dataclass(frozen=True)
@@ -173,8 +176,11 @@ def _family_of_separate_keys(path: Path, arrays: dict[str, np.ndarray]) -> Famil
     if declared is not None:
         name = declared.replace("+", "").replace("-", "")
         if name not in family_names():
-            raise CaptureError(path, f"unknown body model '{declared}' (known: {', '.join(family_names())})",
-                               field="surface_model_type")
+            raise CaptureError(
+                path,
+                f"unknown body model '{declared}' (known: {', '.join(family_names())})",
+                field="surface_model_type",
+            )
         return family_layout(name)
     return family_layout("smplx" if ("pose_jaw" in arrays or "pose_eye" in arrays) else "smplh")
 
@@ -189,8 +195,11 @@ def _pose(path: Path, arrays: dict[str, np.ndarray]) -> tuple[FamilyLayout, np.n
             raise CaptureError(path, f"expected {widths} values per frame, got {poses.shape[1]}", field="poses")
         declared = text_field(path, arrays, "surface_model_type")
         if declared is not None and declared.replace("+", "").replace("-", "") != layout.name:
-            raise CaptureError(path, f"poses has {poses.shape[1]} values per frame ({layout.name}) but "
-                               f"surface_model_type is '{declared}'", field="surface_model_type")
+            raise CaptureError(
+                path,
+                f"poses has {poses.shape[1]} values per frame ({layout.name}) but surface_model_type is '{declared}'",
+                field="surface_model_type",
+            )
         return layout, poses, "poses"
     if "root_orient" not in arrays:
         raise CaptureError(path, "no pose: expected 'poses' or 'root_orient' + 'pose_body'", field="poses")
@@ -231,8 +240,9 @@ def parse_sequence(path: Path, arrays: dict[str, np.ndarray], repairs: list[str]
         gender = "neutral"
     if gender not in genders():
         raise CaptureError(path, f"unknown gender '{gender}' (known: {', '.join(genders())})", field="gender")
-    return SmplSequence(layout, pose, trans, _betas(path, arrays, repairs), gender, frame_rate_hz(path, arrays),
-                        pose_field)
+    return SmplSequence(
+        layout, pose, trans, _betas(path, arrays, repairs), gender, frame_rate_hz(path, arrays), pose_field
+    )
 
 
 def smpl24_local_rotations(seq: SmplSequence) -> np.ndarray:
@@ -242,28 +252,35 @@ def smpl24_local_rotations(seq: SmplSequence) -> np.ndarray:
 
 
 # ---- joint positions ----------------------------------------------------------------------------------------
-def _positions_from_skeleton(path: Path, arrays: dict[str, np.ndarray], global_rot: np.ndarray,
-                             trans: np.ndarray) -> np.ndarray:
+def _positions_from_skeleton(
+    path: Path, arrays: dict[str, np.ndarray], global_rot: np.ndarray, trans: np.ndarray
+) -> np.ndarray:
     skel = smpl24()
     rest = float_field(path, arrays, "skeleton_rest_joints_m", (skel.num_joints, 3), per_frame=False)
     if "skeleton_parents" in arrays:
         parents = np.asarray(arrays["skeleton_parents"])
         if parents.shape != skel.parents.shape or not np.array_equal(parents, skel.parents):
-            raise CaptureError(path, "expected the SMPL-24 parents (schemas/skeletons/smpl24.yaml)",
-                               field="skeleton_parents")
+            raise CaptureError(
+                path, "expected the SMPL-24 parents (schemas/skeletons/smpl24.yaml)", field="skeleton_parents"
+            )
     return joint_positions(global_rot, skel.parents, rest, trans)
 
 
-def _positions_from_array(path: Path, arrays: dict[str, np.ndarray], layout: FamilyLayout,
-                          num_frames: int) -> np.ndarray:
+def _positions_from_array(
+    path: Path, arrays: dict[str, np.ndarray], layout: FamilyLayout, num_frames: int
+) -> np.ndarray:
     joints = float_field(path, arrays, "joints", (num_frames, None, 3))
     count = joints.shape[1]
     if count == smpl24().num_joints:
         return joints
     if count >= layout.num_joints:
         return joints[:, layout.smpl24_index]
-    raise CaptureError(path, f"expected (N, 24, 3) SMPL-24 joints or (N, >= {layout.num_joints}, 3) {layout.name} "
-                       f"joints, got {count} joints", field="joints")
+    raise CaptureError(
+        path,
+        f"expected (N, 24, 3) SMPL-24 joints or (N, >= {layout.num_joints}, 3) {layout.name} "
+        f"joints, got {count} joints",
+        field="joints",
+    )
 
 
 def _missing_positions_error(path: Path, seq: SmplSequence, model_dir: str | None, reason: str = "") -> CaptureError:
@@ -279,7 +296,11 @@ def _missing_positions_error(path: Path, seq: SmplSequence, model_dir: str | Non
 
 
 def joint_positions_m(
-    path: Path, arrays: dict[str, np.ndarray], config: IngestConfig, seq: SmplSequence, global_rot: np.ndarray,
+    path: Path,
+    arrays: dict[str, np.ndarray],
+    config: IngestConfig,
+    seq: SmplSequence,
+    global_rot: np.ndarray,
     repairs: list[str],
 ) -> tuple[np.ndarray, float | None, str, dict[str, Any] | None]:
     """(N, 24, 3) joint positions, m, AMASS world, by the first source available (see the module docstring).
@@ -299,8 +320,10 @@ def joint_positions_m(
             repairs.append(f"body model unavailable ({exc}); used the file's joints array")
         else:
             if seq.betas.size > model.num_betas:
-                repairs.append(f"betas[{model.num_betas}:{seq.betas.size}] ignored: the model has "
-                               f"{model.num_betas} shape components")
+                repairs.append(
+                    f"betas[{model.num_betas}:{seq.betas.size}] ignored: the model has "
+                    f"{model.num_betas} shape components"
+                )
             positions = body_joints_m(model, seq.full_pose_rad, seq.betas, seq.trans_m)
             provenance = {"path": str(model.path), "sha256": model.sha256, "num_betas": model.num_betas}
             return positions, rest_height_m(model, seq.betas), "body_model", provenance
@@ -347,8 +370,13 @@ class AmassReader:
         timestamps = np.arange(seq.num_frames) / seq.fps
         fps = seq.fps
         if config.target_fps is not None and not np.isclose(config.target_fps, seq.fps):
-            grid = resample_uniform(timestamps, config.target_fps, positions={"joints": positions},
-                                    quaternions_wxyz={"joints": quat}, flags={"valid": frame_valid})
+            grid = resample_uniform(
+                timestamps,
+                config.target_fps,
+                positions={"joints": positions},
+                quaternions_wxyz={"joints": quat},
+                flags={"valid": frame_valid},
+            )
             positions, quat = grid.positions["joints"], grid.quaternions_wxyz["joints"]
             frame_valid, timestamps, fps = grid.flags["valid"], grid.timestamps_s, grid.fps
             repairs.append(f"resampled {seq.fps:g} Hz -> {fps:g} Hz")
@@ -379,7 +407,9 @@ class AmassReader:
         except MotionValidationError as exc:
             raise CaptureError(path, str(exc)) from None
         if motion.duration_s < config.min_segment_s:
-            repairs.append(f"dropped the sequence: {motion.duration_s:.3f} s is shorter than min_segment_s "
-                           f"{config.min_segment_s:g} s")
+            repairs.append(
+                f"dropped the sequence: {motion.duration_s:.3f} s is shorter than min_segment_s "
+                f"{config.min_segment_s:g} s"
+            )
             return CaptureResult(segments=[], repairs=repairs, format=self.name)
         return CaptureResult(segments=[motion], repairs=repairs, format=self.name)

@@ -34,7 +34,7 @@ class CaptureResult:
 
     @property
     def kind(self) -> str:
-        """"human" or "robot"."""
+        """ "human" or "robot"."""
         return "robot" if self.segments and isinstance(self.segments[0], RobotMotion) else "human"
 
 

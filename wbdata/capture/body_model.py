@@ -233,10 +233,16 @@ def _read_model_data(path: Path) -> dict[str, Any]:
         else:
             data = trusted_loads(path, path.read_bytes(), sparse=True, encoding="latin1")
     except ForbiddenGlobalError as exc:
-        hint = (" (original SMPL .pkl files hold chumpy objects: convert the model to plain numpy arrays, e.g. "
-                "the SMPL npz from AMASS)" if exc.module.startswith("chumpy") else "")
-        raise BodyModelError(f"{path}: refused to unpickle {exc.module}.{exc.name}: a body model file may hold only "
-                             f"numpy arrays, scipy sparse matrices and plain containers{hint}") from None
+        hint = (
+            " (original SMPL .pkl files hold chumpy objects: convert the model to plain numpy arrays, e.g. "
+            "the SMPL npz from AMASS)"
+            if exc.module.startswith("chumpy")
+            else ""
+        )
+        raise BodyModelError(
+            f"{path}: refused to unpickle {exc.module}.{exc.name}: a body model file may hold only "
+            f"numpy arrays, scipy sparse matrices and plain containers{hint}"
+        ) from None
     except CaptureError as exc:
         raise BodyModelError(f"{path}: cannot read the model file: {exc.located_reason()}") from None
     except OSError as exc:
@@ -318,8 +324,20 @@ def _load_cached(path_str: str, mtime_ns: int, size: int, family: str, gender: s
         module, raw_shapedirs = _build_module(layout, path, gender, num_betas)
     except BodyModelError:
         raise
-    except (AssertionError, AttributeError, KeyError, IndexError, TypeError, ValueError, RuntimeError, OSError,
-            EOFError, ImportError, pickle.UnpicklingError, zipfile.BadZipFile) as exc:
+    except (
+        AssertionError,
+        AttributeError,
+        KeyError,
+        IndexError,
+        TypeError,
+        ValueError,
+        RuntimeError,
+        OSError,
+        EOFError,
+        ImportError,
+        pickle.UnpicklingError,
+        zipfile.BadZipFile,
+    ) as exc:
         raise BodyModelError(f"{path}: not a usable {layout.name} model file: {type(exc).__name__}: {exc}") from None
     parents = module.parents.numpy().astype(np.int64)
     _check_kinematics(layout, path, parents, int(module.J_regressor.shape[0]))

@@ -424,8 +424,12 @@ def _check_angles(clip: BvhClip, motion: np.ndarray, path: Path) -> None:
     """CaptureError naming line, frame and channel when a rotation channel is beyond ``limits.max_abs_angle_deg``
     (finite values only; non-finite ones are repaired or refused by ``_repair_non_finite``)."""
     limit = input_limits().max_abs_angle_deg
-    columns = [(joint.first_column + k, f"{joint.name} {channel}") for joint in clip.joints
-               for k, channel in enumerate(joint.channels) if not channel.endswith("position")]
+    columns = [
+        (joint.first_column + k, f"{joint.name} {channel}")
+        for joint in clip.joints
+        for k, channel in enumerate(joint.channels)
+        if not channel.endswith("position")
+    ]
     if not columns:
         return
     angles = motion[:, [c for c, _ in columns]]
@@ -433,9 +437,14 @@ def _check_angles(clip: BvhClip, motion: np.ndarray, path: Path) -> None:
         over = np.isfinite(angles) & (np.abs(angles) > limit)
     if over.any():
         frame, col = (int(i) for i in np.argwhere(over)[0])
-        raise CaptureError(path, f"line {clip.first_frame_line + frame}: rotation {angles[frame, col]:.4g} deg is "
-                                 f"beyond {limit:g} deg (limits.max_abs_angle_deg of schemas/capture/ingest.yaml): an "
-                                 "overflowing or garbage value", frame=frame, field=f"MOTION ({columns[col][1]})")
+        raise CaptureError(
+            path,
+            f"line {clip.first_frame_line + frame}: rotation {angles[frame, col]:.4g} deg is "
+            f"beyond {limit:g} deg (limits.max_abs_angle_deg of schemas/capture/ingest.yaml): an "
+            "overflowing or garbage value",
+            frame=frame,
+            field=f"MOTION ({columns[col][1]})",
+        )
 
 
 def local_transforms(clip: BvhClip, motion: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -642,8 +651,7 @@ def _ancestor_clip(clip: BvhClip, names: tuple[str, ...]) -> BvhClip:
             j = clip.joints[j].parent
     order = sorted(keep)
     new_index = {old: new for new, old in enumerate(order)}
-    joints = tuple(dataclasses.replace(clip.joints[j], parent=new_index.get(clip.joints[j].parent, -1))
-                   for j in order)
+    joints = tuple(dataclasses.replace(clip.joints[j], parent=new_index.get(clip.joints[j].parent, -1)) for j in order)
     return dataclasses.replace(clip, joints=joints)
 
 
@@ -723,7 +731,7 @@ class BvhReader:
     def sniff(self, path: Path, head: bytes) -> bool:
         """True when the file starts with ``HIERARCHY`` (after an optional UTF-8 BOM and whitespace)."""
         if head.startswith(_BOM):
-            head = head[len(_BOM):]
+            head = head[len(_BOM) :]
         return head.lstrip()[:9].upper() == b"HIERARCHY"
 
     def read(self, path: Path, config: IngestConfig) -> CaptureResult:
@@ -747,13 +755,19 @@ class BvhReader:
         motion, valid, repairs = _repair_non_finite(clip, config, path)
         _check_angles(clip, motion, path)
         pos_m, quat = to_smpl24(clip, skeleton, motion)
-        check_positions(path, pos_m, lambda n: f"MOTION ({skeleton.smpl24_joints[n]} position)",
-                        where=lambda k: f"line {clip.first_frame_line + k}")
+        check_positions(
+            path,
+            pos_m,
+            lambda n: f"MOTION ({skeleton.smpl24_joints[n]} position)",
+            where=lambda k: f"line {clip.first_frame_line + k}",
+        )
         teleports = teleport_frames(pos_m, clip.fps, config.max_joint_speed_m_s, config.lead_in_window_s) & valid
         if teleports.any():
             bad = np.flatnonzero(teleports)
-            repairs.append(f"{bad.size} frame(s) jump faster than max_joint_speed_m_s {config.max_joint_speed_m_s:g} "
-                           f"(frames {bad[0]}..{bad[-1]}; e.g. a rest pose before the take): marked invalid, held")
+            repairs.append(
+                f"{bad.size} frame(s) jump faster than max_joint_speed_m_s {config.max_joint_speed_m_s:g} "
+                f"(frames {bad[0]}..{bad[-1]}; e.g. a rest pose before the take): marked invalid, held"
+            )
             valid = valid & ~teleports
             pos_m, quat = hold_fill(pos_m, valid), hold_fill(quat, valid)
         height = estimate_subject_height_m(pos_m, valid)
@@ -810,4 +824,3 @@ def _decode(raw: bytes) -> str:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         return raw.decode("latin-1")
-

@@ -37,15 +37,23 @@ class IngestConfig:
         src = "ingest config"
         if self.target_fps is not None and not (isinstance(self.target_fps, (int, float)) and self.target_fps > 0):
             raise SchemaError(src, "target_fps", f"expected a positive number or null, got {self.target_fps!r}")
-        for key in ("default_fps_unfixed_rate", "max_gap_s", "frozen_after_s", "robot_csv_fps", "max_joint_speed_m_s",
-                    "lead_in_window_s"):
+        for key in (
+            "default_fps_unfixed_rate",
+            "max_gap_s",
+            "frozen_after_s",
+            "robot_csv_fps",
+            "max_joint_speed_m_s",
+            "lead_in_window_s",
+        ):
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and value > 0):
                 raise SchemaError(src, key, f"expected a positive number, got {value!r}")
         if not (isinstance(self.min_segment_s, (int, float)) and self.min_segment_s >= 0):
             raise SchemaError(src, "min_segment_s", f"expected a number >= 0, got {self.min_segment_s!r}")
         if not (isinstance(self.max_invalid_fraction, (int, float)) and 0 <= self.max_invalid_fraction <= 1):
-            raise SchemaError(src, "max_invalid_fraction", f"expected a number in [0, 1], got {self.max_invalid_fraction!r}")
+            raise SchemaError(
+                src, "max_invalid_fraction", f"expected a number in [0, 1], got {self.max_invalid_fraction!r}"
+            )
         if self.gap_policy not in ("split", "reject"):
             raise SchemaError(src, "gap_policy", f"expected 'split' or 'reject', got {self.gap_policy!r}")
         if self.pico_handedness not in ("right", "left"):

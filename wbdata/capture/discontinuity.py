@@ -16,7 +16,9 @@ def joint_speed_m_s(joint_pos_m: np.ndarray, fps: float) -> np.ndarray:
     return step_m.max(axis=-1) * fps
 
 
-def teleport_frames(joint_pos_m: np.ndarray, fps: float, max_joint_speed_m_s: float, lead_window_s: float) -> np.ndarray:
+def teleport_frames(
+    joint_pos_m: np.ndarray, fps: float, max_joint_speed_m_s: float, lead_window_s: float
+) -> np.ndarray:
     """(T,) bool, True for frames to mark invalid.
 
     - Leading frames: when a jump faster than ``max_joint_speed_m_s`` happens within the first ``lead_window_s``,

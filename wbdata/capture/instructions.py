@@ -142,7 +142,7 @@ def read_sidecar(capture: str | Path) -> Annotation | None:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         fail("<file>", f"unreadable JSON: {exc}")
     if not isinstance(data, dict):
-        fail("<root>", "expected a JSON object {\"instruction\": ..., \"tags\": [...]}")
+        fail("<root>", 'expected a JSON object {"instruction": ..., "tags": [...]}')
     unknown = sorted(set(data) - set(SIDECAR_KEYS))
     if unknown:
         fail(str(unknown[0]), f"unknown key (known: {', '.join(SIDECAR_KEYS)})")
@@ -171,12 +171,14 @@ def read_manifest(path: str | Path) -> dict[Path, Annotation]:
             header = reader.fieldnames or []
             missing = [c for c in MANIFEST_COLUMNS if c not in header]
             if missing:
-                raise ManifestError(f"{path}: line 1: column '{missing[0]}' missing (columns: path, instruction, "
-                                    "optional tags)")
+                raise ManifestError(
+                    f"{path}: line 1: column '{missing[0]}' missing (columns: path, instruction, optional tags)"
+                )
             unknown = [c for c in header if c not in MANIFEST_COLUMNS + MANIFEST_OPTIONAL_COLUMNS]
             if unknown:
-                raise ManifestError(f"{path}: line 1: column '{unknown[0]}': unknown (columns: path, instruction, "
-                                    "optional tags)")
+                raise ManifestError(
+                    f"{path}: line 1: column '{unknown[0]}': unknown (columns: path, instruction, optional tags)"
+                )
             for row in reader:
                 line = reader.line_num
                 if len(out) >= r.max_manifest_rows:
@@ -207,8 +209,9 @@ def read_manifest(path: str | Path) -> dict[Path, Annotation]:
     return out
 
 
-def resolve_annotation(capture: str | Path, manifest: Mapping[Path, Annotation] | None = None,
-                       instruction: str = "") -> Annotation | None:
+def resolve_annotation(
+    capture: str | Path, manifest: Mapping[Path, Annotation] | None = None, instruction: str = ""
+) -> Annotation | None:
     """The capture's annotation by precedence: sidecar, manifest, ``instruction`` (the CLI string); None when
     none applies (the catalog keeps its current value).
 
@@ -223,6 +226,7 @@ def resolve_annotation(capture: str | Path, manifest: Mapping[Path, Annotation] 
         if key in manifest:
             return manifest[key]
     if instruction and instruction.strip():
+
         def fail(field: str, reason: str) -> None:
             raise CaptureError(capture, f"--instruction: {reason}", field=field)
 

@@ -64,21 +64,34 @@ def check_count(path: str | Path, count: int, limit_name: str, what: str, field:
     """CaptureError when ``count`` (lines, joints, depth, frames) exceeds ``limits.<limit_name>``."""
     limit = getattr(input_limits(), limit_name)
     if count > limit:
-        raise CaptureError(path, f"{what}: {count} exceeds the limit of {limit} (limits.{limit_name} of "
-                                 "schemas/capture/ingest.yaml)", field=field)
+        raise CaptureError(
+            path,
+            f"{what}: {count} exceeds the limit of {limit} (limits.{limit_name} of schemas/capture/ingest.yaml)",
+            field=field,
+        )
 
 
 def check_fps(path: str | Path, fps: float, field: str, frame: int | None = None) -> float:
     """``fps`` (Hz) when it is a finite rate within [min_fps, max_fps]; CaptureError naming ``field`` otherwise."""
     lim = input_limits()
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and lim.min_fps <= fps <= lim.max_fps):
-        raise CaptureError(path, f"sample rate {fps!r} Hz is outside [{lim.min_fps:g}, {lim.max_fps:g}] Hz "
-                                 "(limits.min_fps/max_fps of schemas/capture/ingest.yaml)", frame=frame, field=field)
+        raise CaptureError(
+            path,
+            f"sample rate {fps!r} Hz is outside [{lim.min_fps:g}, {lim.max_fps:g}] Hz "
+            "(limits.min_fps/max_fps of schemas/capture/ingest.yaml)",
+            frame=frame,
+            field=field,
+        )
     return float(fps)
 
 
-def check_positions(path: str | Path, pos_m: np.ndarray, field_of: Callable[[int], str],
-                    frame_of: Callable[[int], int] | None = None, where: Callable[[int], str] | None = None) -> None:
+def check_positions(
+    path: str | Path,
+    pos_m: np.ndarray,
+    field_of: Callable[[int], str],
+    frame_of: Callable[[int], int] | None = None,
+    where: Callable[[int], str] | None = None,
+) -> None:
     """CaptureError when a coordinate of ``pos_m`` (F, N, >=3) or (F, >=3) m is beyond ``limits.max_abs_position_m``
     (finite values only: non-finite ones are the readers' own check). Names the first offending frame
     (``frame_of(k)``, default k) and field (``field_of(n)``: n is the entry of an (F, N, 3) array, the coordinate
@@ -92,9 +105,13 @@ def check_positions(path: str | Path, pos_m: np.ndarray, field_of: Callable[[int
     index = tuple(int(i) for i in np.argwhere(over)[0])
     k, n = index[0], index[1]  # frame; entry (F, N, 3) or coordinate column (F, 3)
     prefix = f"{where(k)}: " if where is not None else ""
-    raise CaptureError(path, f"{prefix}position {xyz[index]:.4g} m is beyond {limit:g} m (limits.max_abs_position_m "
-                             "of schemas/capture/ingest.yaml): an overflowing or garbage value",
-                       frame=frame_of(k) if frame_of is not None else k, field=field_of(n))
+    raise CaptureError(
+        path,
+        f"{prefix}position {xyz[index]:.4g} m is beyond {limit:g} m (limits.max_abs_position_m "
+        "of schemas/capture/ingest.yaml): an overflowing or garbage value",
+        frame=frame_of(k) if frame_of is not None else k,
+        field=field_of(n),
+    )
 
 
 def npz_declared_bytes(path: str | Path) -> dict[str, int]:
@@ -125,8 +142,9 @@ def npz_declared_bytes(path: str | Path) -> dict[str, int]:
                     else:
                         raise ValueError(f"unsupported .npy format version {version}")
             except Exception as exc:  # noqa: BLE001 - a garbled header fails in many ways (zlib, EOF, syntax)
-                raise CaptureError(path, f"cannot read the array header ({type(exc).__name__}: {exc})",
-                                   field=key) from None
+                raise CaptureError(
+                    path, f"cannot read the array header ({type(exc).__name__}: {exc})", field=key
+                ) from None
             if dtype.hasobject:
                 out[key] = int(info.file_size)
             else:
@@ -142,11 +160,18 @@ def check_npz_sizes(path: str | Path) -> dict[str, int]:
     total = sum(sizes.values())
     biggest = max(sizes, key=sizes.__getitem__) if sizes else None
     if total > lim.max_declared_array_bytes:
-        raise CaptureError(path, f"the arrays declare {total} bytes in all ({biggest}: {sizes[biggest]}), more than "
-                                 f"limits.max_declared_array_bytes {lim.max_declared_array_bytes}", field=biggest)
+        raise CaptureError(
+            path,
+            f"the arrays declare {total} bytes in all ({biggest}: {sizes[biggest]}), more than "
+            f"limits.max_declared_array_bytes {lim.max_declared_array_bytes}",
+            field=biggest,
+        )
     stored = max(1, os.path.getsize(path))
     if total > lim.npz_ratio_floor_bytes and total / stored > lim.max_npz_expansion_ratio:
-        raise CaptureError(path, f"the arrays declare {total} bytes from a {stored}-byte file ({total / stored:.0f}x, "
-                                 f"more than limits.max_npz_expansion_ratio {lim.max_npz_expansion_ratio:g})",
-                           field=biggest)
+        raise CaptureError(
+            path,
+            f"the arrays declare {total} bytes from a {stored}-byte file ({total / stored:.0f}x, "
+            f"more than limits.max_npz_expansion_ratio {lim.max_npz_expansion_ratio:g})",
+            field=biggest,
+        )
     return sizes

@@ -142,8 +142,9 @@ def pico_format() -> PicoFormat:
     candidates = _get(data, "video.candidates", list)
     if not candidates or not all(isinstance(c, str) and c for c in candidates):
         raise SchemaError(_REL, "video.candidates", "expected a non-empty list of file name patterns")
-    devices = {k: _get(data, f"devices.{k}", str) for k in ("head", "left_controller", "right_controller",
-                                                            "tracker_prefix")}
+    devices = {
+        k: _get(data, f"devices.{k}", str) for k in ("head", "left_controller", "right_controller", "tracker_prefix")
+    }
     return PicoFormat(
         convention=frame_convention(_get(data, "world_convention", str)),
         body=body,
@@ -247,7 +248,8 @@ def _plain_pose_values(poses: list[Any]) -> np.ndarray | None:
     except TypeError:
         return None
     if text.count(",") != 7 * len(poses) - 1 or text.encode("utf-8", "surrogatepass").translate(
-            None, _PLAIN_NUMBER_BYTES):
+        None, _PLAIN_NUMBER_BYTES
+    ):
         return None
     try:
         values = np.loadtxt(poses, dtype=np.float64, delimiter=",", comments=None, ndmin=2)
@@ -295,8 +297,18 @@ class _FrameParser:
         self.controller_names = [lambda i, key=key: f"Controller.{key}.pose" for key in _CONTROLLERS]
 
     #: per-frame arrays (name -> fill: "pose" for identity poses, else zeros); grown together by ``_grow``.
-    _FRAME_ARRAYS = ("lines", "ts", "body", "body_present", "hands", "hand_active", "head", "head_valid",
-                     "controllers", "controller_valid")
+    _FRAME_ARRAYS = (
+        "lines",
+        "ts",
+        "body",
+        "body_present",
+        "hands",
+        "hand_active",
+        "head",
+        "head_valid",
+        "controllers",
+        "controller_valid",
+    )
 
     def _grow(self, need: int) -> None:
         """Make room for ``need`` frames (capacity doubles): memory follows the frames parsed so far, never the
@@ -308,14 +320,18 @@ class _FrameParser:
         for name in self._FRAME_ARRAYS:
             old = getattr(self, name)
             shape = (new_capacity, *old.shape[1:])
-            new = _identity_poses(*shape[:-1]) if old.dtype == np.float64 and old.shape[-1] == 7 else np.zeros(
-                shape, old.dtype)
+            new = (
+                _identity_poses(*shape[:-1])
+                if old.dtype == np.float64 and old.shape[-1] == 7
+                else np.zeros(shape, old.dtype)
+            )
             new[:capacity] = old
             setattr(self, name, new)
 
     def error(self, line: int, reason: str, field: str | None = None, frame: int | None = None) -> CaptureError:
-        return CaptureError(self.path, f"line {line}: {reason}", frame=self.count if frame is None else frame,
-                            field=field)
+        return CaptureError(
+            self.path, f"line {line}: {reason}", frame=self.count if frame is None else frame, field=field
+        )
 
     def pose_list(self, items: Any, line: int, where: str) -> list[str]:
         """The ``p`` entry of every item of a joint list (not yet checked to be a pose string: check_poses)."""
@@ -333,8 +349,9 @@ class _FrameParser:
             if not isinstance(p, str):
                 raise self.error(line, f"pose is a {type(p).__name__}, expected a string", name(i), frame)
             if p.count(",") != 6:
-                raise self.error(line, f"pose has {p.count(',') + 1} values, expected 7 (x,y,z,qx,qy,qz,qw)",
-                                 name(i), frame)
+                raise self.error(
+                    line, f"pose has {p.count(',') + 1} values, expected 7 (x,y,z,qx,qy,qz,qw)", name(i), frame
+                )
 
     def pose_strings(self, items: Any, line: int, where: str) -> list[str]:
         """The ``p`` string of every entry of a joint list, each checked to hold 7 comma-separated values."""
@@ -367,7 +384,7 @@ class _FrameParser:
     def deferred_error(self) -> CaptureError | None:
         """The first error among the queued poses, in file order (the one a line-by-line conversion meets first)."""
         for d in self.deferred:
-            poses = self.deferred_poses[d.start:d.start + d.count]
+            poses = self.deferred_poses[d.start : d.start + d.count]
             try:
                 self.check_poses(poses, d.line, d.name, d.frame)
                 self.check_numbers(poses, d.line, d.name, d.frame)
@@ -386,15 +403,20 @@ class _FrameParser:
                 raise error
             values = np.array(list(map(float, ",".join(self.deferred_poses).split(","))), np.float64).reshape(-1, 7)
         # target -> (its poses as rows of 7, poses per group): group g of target holds rows g*n .. g*n + n - 1
-        targets = {"body": (self.body, self.num_body), "hands": (self.hands, self.num_hand), "head": (self.head, 1),
-                   "controllers": (self.controllers, 1)}
+        targets = {
+            "body": (self.body, self.num_body),
+            "hands": (self.hands, self.num_hand),
+            "head": (self.head, 1),
+            "controllers": (self.controllers, 1),
+        }
         for target, (array, size) in targets.items():
             rows = [(d.group, d.start) for d in self.deferred if d.target == target]
             if rows:
                 groups, starts = np.asarray(rows, np.int64).T
                 offsets = np.arange(size)
                 array.reshape(-1, 7)[(groups[:, None] * size + offsets).ravel()] = values[
-                    (starts[:, None] + offsets).ravel()]
+                    (starts[:, None] + offsets).ravel()
+                ]
         self.deferred_poses, self.deferred = [], []
 
     # -- one frame line
@@ -405,8 +427,9 @@ class _FrameParser:
         if isinstance(ts, float) and ts.is_integer():
             ts = int(ts)
         if not isinstance(ts, int) or isinstance(ts, bool):
-            raise self.error(line, "timeStampNs " + ("missing" if ts is None else f"{ts!r} is not an integer (ns)"),
-                             "timeStampNs")
+            raise self.error(
+                line, "timeStampNs " + ("missing" if ts is None else f"{ts!r} is not an integer (ns)"), "timeStampNs"
+            )
         if not 0 <= ts < _MAX_TIMESTAMP:
             shown = f"{ts}" if abs(ts) < 10**30 else f"{float(ts):.4g}"  # a 300-digit integer is not one line
             raise self.error(line, f"timeStampNs {shown} is outside [0, 2^62) ns", "timeStampNs")
@@ -432,8 +455,9 @@ class _FrameParser:
         if not isinstance(joints, list):
             raise self.error(line, "Body.joints is not a list", "Body.joints")
         if len(joints) != self.num_body:
-            raise self.error(line, f"Body.joints has {len(joints)} joints, expected {self.num_body} (SMPL-24 order)",
-                             "Body.joints")
+            raise self.error(
+                line, f"Body.joints has {len(joints)} joints, expected {self.num_body} (SMPL-24 order)", "Body.joints"
+            )
         self.defer("body", k, self.pose_list(joints, line, "Body.joints"), line, self.body_name)
         self.body_present[k] = True
 
@@ -548,8 +572,9 @@ def parse_recording(path: Path, fmt: PicoFormat | None = None) -> RawRecording:
                 obj = orjson.loads(raw)
             except orjson.JSONDecodeError as exc:
                 if line == last_line and len(rows) > 1:
-                    repairs.append(f"dropped the last line ({line}): not valid JSON ({exc}); the recording was cut "
-                                   "off mid-write")
+                    repairs.append(
+                        f"dropped the last line ({line}): not valid JSON ({exc}); the recording was cut off mid-write"
+                    )
                     break
                 raise CaptureError(path, f"line {line} is not valid JSON: {exc}", frame=parser.count) from None
             if line == rows[0][0] and _is_header(obj):
@@ -573,8 +598,12 @@ def _check_values(path: Path, raw: RawRecording, fmt: PicoFormat) -> None:
     all_zero_body = np.all(raw.body[..., :3] == 0.0, axis=(1, 2))
     # (poses (F, n, 7), trusted (F, n), quaternion checked (F, n), field name of pose n)
     checks: list[tuple[np.ndarray, np.ndarray, np.ndarray, Callable[[int], str]]] = [
-        (raw.body, raw.body_present[:, None] & np.ones((1, raw.body.shape[1]), bool),
-         (raw.body_present & ~all_zero_body)[:, None], lambda j: f"Body.joints[{j}].p"),
+        (
+            raw.body,
+            raw.body_present[:, None] & np.ones((1, raw.body.shape[1]), bool),
+            (raw.body_present & ~all_zero_body)[:, None],
+            lambda j: f"Body.joints[{j}].p",
+        ),
         (raw.head[:, None], raw.head_valid[:, None], raw.head_valid[:, None], lambda j: "Head.pose"),
         (raw.controllers, raw.controller_valid, raw.controller_valid, lambda j: f"Controller.{_CONTROLLERS[j]}.pose"),
     ]
@@ -583,7 +612,9 @@ def _check_values(path: Path, raw: RawRecording, fmt: PicoFormat) -> None:
             act = raw.hand_active[:, side, None]
             checks.append((raw.hands[:, side], act, act, lambda j, key=key: f"Hand.{key}.HandJointLocations[{j}].p"))
     for sn, (poses, present) in raw.trackers.items():
-        checks.append((poses[:, None], present[:, None], present[:, None], lambda j, sn=sn: f"Motion.joints[sn={sn}].p"))
+        checks.append(
+            (poses[:, None], present[:, None], present[:, None], lambda j, sn=sn: f"Motion.joints[sn={sn}].p")
+        )
     tol = fmt.quat_norm_tolerance
     for poses, trusted, quat_checked, name in checks:
         finite = np.all(np.isfinite(poses), axis=-1)
@@ -592,14 +623,19 @@ def _check_values(path: Path, raw: RawRecording, fmt: PicoFormat) -> None:
             k, j = (int(x) for x in np.argwhere(bad)[0])
             value = poses[k, j][~np.isfinite(poses[k, j])][0]
             raise CaptureError(path, f"line {raw.lines[k]}: non-finite value {value}", frame=k, field=name(j))
-        check_positions(path, np.where(trusted[..., None], poses[..., :3], 0.0), name,
-                        where=lambda k: f"line {raw.lines[k]}")
+        check_positions(
+            path, np.where(trusted[..., None], poses[..., :3], 0.0), name, where=lambda k: f"line {raw.lines[k]}"
+        )
         norm = np.linalg.norm(np.where(finite[..., None], poses[..., 3:], 1.0), axis=-1)
         off = quat_checked & (np.abs(norm - 1.0) > tol)
         if off.any():
             k, j = (int(x) for x in np.argwhere(off)[0])
-            raise CaptureError(path, f"line {raw.lines[k]}: quaternion norm {norm[k, j]:.4f} is not 1 (tolerance "
-                               f"{tol})", frame=k, field=name(j))
+            raise CaptureError(
+                path,
+                f"line {raw.lines[k]}: quaternion norm {norm[k, j]:.4f} is not 1 (tolerance {tol})",
+                frame=k,
+                field=name(j),
+            )
 
 
 def _check_units(path: Path, body_pos: np.ndarray, fmt: PicoFormat) -> float:
@@ -612,10 +648,17 @@ def _check_units(path: Path, body_pos: np.ndarray, fmt: PicoFormat) -> float:
     for unit in ("millimetres", "centimetres"):
         ulo, uhi = fmt.units[unit]
         if ulo <= reach <= uhi:
-            raise CaptureError(path, f"positions look like {unit}: the body reaches {reach:.1f} units from the pelvis "
-                               f"(expected {lo}-{hi} m); the stream must be in metres", field="Body.joints")
-    raise CaptureError(path, f"implausible body size: joints reach {reach:.3g} units from the pelvis (expected "
-                       f"{lo}-{hi} m)", field="Body.joints")
+            raise CaptureError(
+                path,
+                f"positions look like {unit}: the body reaches {reach:.1f} units from the pelvis "
+                f"(expected {lo}-{hi} m); the stream must be in metres",
+                field="Body.joints",
+            )
+    raise CaptureError(
+        path,
+        f"implausible body size: joints reach {reach:.3g} units from the pelvis (expected {lo}-{hi} m)",
+        field="Body.joints",
+    )
 
 
 def _frozen(body: np.ndarray, times_s: np.ndarray, frozen_after_s: float) -> np.ndarray:
@@ -632,8 +675,10 @@ def _frozen(body: np.ndarray, times_s: np.ndarray, frozen_after_s: float) -> np.
 def _describe_runs(mask: np.ndarray, lines: np.ndarray, limit: int = 4) -> str:
     """'line 7' / 'lines 10-14, 80-91' for the runs of True in ``mask`` (source line numbers)."""
     edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
-    runs = [f"{lines[a]}" if a == b else f"{lines[a]}-{lines[b]}"
-            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1)]
+    runs = [
+        f"{lines[a]}" if a == b else f"{lines[a]}-{lines[b]}"
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1)
+    ]
     more = f" and {len(runs) - limit} more" if len(runs) > limit else ""
     return ("line " if runs == [runs[0]] and "-" not in runs[0] else "lines ") + ", ".join(runs[:limit]) + more
 
@@ -645,7 +690,8 @@ def _check_handedness(path: Path, pos_world_m: np.ndarray, fmt: PicoFormat, hand
     b = fmt.body
     p = pos_world_m
     fwd = (p[:, b.index("Left_Foot")] - p[:, b.index("Left_Ankle")]) + (
-        p[:, b.index("Right_Foot")] - p[:, b.index("Right_Ankle")])
+        p[:, b.index("Right_Foot")] - p[:, b.index("Right_Ankle")]
+    )
     left = np.stack([-fwd[:, 1], fwd[:, 0], np.zeros(len(fwd))], axis=-1)
     hips = p[:, b.index("Left_Hip")] - p[:, b.index("Right_Hip")]
     usable = np.linalg.norm(fwd[:, :2], axis=-1) > fmt.min_foot_vector_m
@@ -719,7 +765,7 @@ def _tracked_sources(raw: RawRecording, fmt: PicoFormat) -> dict[str, tuple[np.n
 
 def _find_video(path: Path, fmt: PicoFormat) -> Path | None:
     stem = path.stem
-    stamp = stem[len("trackingData_"):] if stem.startswith("trackingData_") else None
+    stamp = stem[len("trackingData_") :] if stem.startswith("trackingData_") else None
     for pattern in fmt.video_candidates:
         if "{stamp}" in pattern and stamp is None:
             continue
@@ -756,17 +802,22 @@ class PicoReader:
             if raw.motion_frames:
                 sns = sorted(raw.trackers)
                 raise CaptureError(
-                    path, f"Motion mode recording has no solved body; record in Body mode (found "
+                    path,
+                    f"Motion mode recording has no solved body; record in Body mode (found "
                     f"{raw.motion_frames} Motion frames with {len(sns)} raw tracker(s): {', '.join(sns) or 'none'})",
                     field="Motion",
                 )
-            raise CaptureError(path, "no frame has a solved body (no Body joints): body tracking was off",
-                               field="Body")
+            raise CaptureError(path, "no frame has a solved body (no Body joints): body tracking was off", field="Body")
         _check_values(path, raw, fmt)
         repairs = list(raw.repairs)
         times_s = (raw.timestamps_ns - raw.timestamps_ns[0]) * fmt.timestamp_unit_s
-        plan = plan_timeline(times_s, max_gap_s=config.max_gap_s, gap_policy=config.gap_policy,
-                             min_segment_s=config.min_segment_s, labels=SourceLabels(path, raw.lines, "line"))
+        plan = plan_timeline(
+            times_s,
+            max_gap_s=config.max_gap_s,
+            gap_policy=config.gap_policy,
+            min_segment_s=config.min_segment_s,
+            labels=SourceLabels(path, raw.lines, "line"),
+        )
         repairs += plan.repairs
         valid = self._valid_frames(path, raw, times_s, plan.kept, config, repairs)
         reach_m = _check_units(path, raw.body[valid, :, :3], fmt)
@@ -783,8 +834,10 @@ class PicoReader:
             "sha256": raw.sha256,
             "frames_read": raw.num_frames,
             "duplicates_dropped": plan.duplicates_dropped,
-            "gaps": [{"after_line": int(raw.lines[g.after_index]), "start_s": g.start_s, "duration_s": g.duration_s}
-                     for g in plan.gaps],
+            "gaps": [
+                {"after_line": int(raw.lines[g.after_index]), "start_s": g.start_s, "duration_s": g.duration_s}
+                for g in plan.gaps
+            ],
             "invalid_frames": int(plan.kept.shape[0] - valid[plan.kept].sum()),
             "original_mean_rate_hz": (plan.kept.shape[0] - 1) / span_s if span_s > 0 else None,
             "handedness": config.pico_handedness,
@@ -798,16 +851,18 @@ class PicoReader:
         if video is not None and header_ns is None:
             repairs.append("no header timeStampNs: the video offset is measured from the first frame line")
         return CaptureResult(
-            segments=self._segments(path, raw, times_s, plan, channels, height_m, video, header_ns, source, config,
-                                    fmt, repairs),
+            segments=self._segments(
+                path, raw, times_s, plan, channels, height_m, video, header_ns, source, config, fmt, repairs
+            ),
             repairs=repairs,
             format=self.name,
         )
 
     # -- steps of read()
     @staticmethod
-    def _valid_frames(path: Path, raw: RawRecording, times_s: np.ndarray, kept: np.ndarray, config: IngestConfig,
-                      repairs: list[str]) -> np.ndarray:
+    def _valid_frames(
+        path: Path, raw: RawRecording, times_s: np.ndarray, kept: np.ndarray, config: IngestConfig, repairs: list[str]
+    ) -> np.ndarray:
         """(F,) frames with a tracked, moving body; notes the losses, rejects too many."""
         no_body = ~raw.body_present | np.all(raw.body[..., :3] == 0.0, axis=(1, 2))
         frozen = np.zeros(raw.num_frames, bool)
@@ -819,21 +874,36 @@ class PicoReader:
             return valid
         parts = []
         if no_body[kept].any():
-            parts.append(f"{int(no_body[kept].sum())} without a tracked body (all-zero or missing joints: "
-                         f"{_describe_runs(no_body[kept], raw.lines[kept])})")
+            parts.append(
+                f"{int(no_body[kept].sum())} without a tracked body (all-zero or missing joints: "
+                f"{_describe_runs(no_body[kept], raw.lines[kept])})"
+            )
         if frozen.any():
-            parts.append(f"{int(frozen.sum())} frozen for more than frozen_after_s {config.frozen_after_s} s "
-                         f"({_describe_runs(frozen[kept], raw.lines[kept])})")
+            parts.append(
+                f"{int(frozen.sum())} frozen for more than frozen_after_s {config.frozen_after_s} s "
+                f"({_describe_runs(frozen[kept], raw.lines[kept])})"
+            )
         note = f"{n_invalid} of {n_kept} frames are tracking losses: " + "; ".join(parts)
         if n_invalid > config.max_invalid_fraction * n_kept or not valid.any():
-            raise CaptureError(path, f"{note}: {100 * n_invalid / n_kept:.0f}% invalid exceeds max_invalid_fraction "
-                               f"{config.max_invalid_fraction}", field="Body.joints")
+            raise CaptureError(
+                path,
+                f"{note}: {100 * n_invalid / n_kept:.0f}% invalid exceeds max_invalid_fraction "
+                f"{config.max_invalid_fraction}",
+                field="Body.joints",
+            )
         repairs.append(note + "; marked invalid (frame_valid False) and filled by holding the last valid pose")
         return valid
 
     @staticmethod
-    def _channels(path: Path, raw: RawRecording, valid: np.ndarray, kept: np.ndarray, fmt: PicoFormat,
-                  config: IngestConfig, repairs: list[str]) -> tuple[_Channels, float | None]:
+    def _channels(
+        path: Path,
+        raw: RawRecording,
+        valid: np.ndarray,
+        kept: np.ndarray,
+        fmt: PicoFormat,
+        config: IngestConfig,
+        repairs: list[str],
+    ) -> tuple[_Channels, float | None]:
         """Convert body, hands and devices to the wbdata world, check handedness, hold-fill untracked samples."""
         conv = fmt.convention
         mirror = _mirror_z if config.pico_handedness == "left" else (lambda poses: poses)
@@ -851,30 +921,48 @@ class PicoReader:
                 hand_quat_world_wxyz[:, side] = hold_fill(hand_quat_world_wxyz[:, side], active, _IDENTITY_WXYZ)
                 inactive = ~active[kept]
                 if inactive.any():
-                    repairs.append(f"{key} inactive in {int(inactive.sum())} of {kept.shape[0]} frames "
-                                   f"({_describe_runs(inactive, raw.lines[kept])}): hand_active False, pose held")
+                    repairs.append(
+                        f"{key} inactive in {int(inactive.sum())} of {kept.shape[0]} frames "
+                        f"({_describe_runs(inactive, raw.lines[kept])}): hand_active False, pose held"
+                    )
             channels.add("hands", hand_pos_world_m, hand_quat_world_wxyz, raw.hand_active)
         for name, (poses, tracked) in _tracked_sources(raw, fmt).items():
             pos_world_m, quat_world_wxyz = _to_wbdata(mirror(poses), conv, joint_frames=False)
-            channels.add(f"device/{name}", hold_fill(pos_world_m, tracked, np.zeros(3)),
-                         hold_fill(quat_world_wxyz, tracked, _IDENTITY_WXYZ), tracked)
+            channels.add(
+                f"device/{name}",
+                hold_fill(pos_world_m, tracked, np.zeros(3)),
+                hold_fill(quat_world_wxyz, tracked, _IDENTITY_WXYZ),
+                tracked,
+            )
         return channels, agreement
 
     @staticmethod
-    def _segments(path: Path, raw: RawRecording, times_s: np.ndarray, plan: TimelinePlan, channels: _Channels,
-                  height_m: float, video: Path | None, header_ns: int | None, source: dict, config: IngestConfig,
-                  fmt: PicoFormat, repairs: list[str]) -> list[HumanMotion]:
+    def _segments(
+        path: Path,
+        raw: RawRecording,
+        times_s: np.ndarray,
+        plan: TimelinePlan,
+        channels: _Channels,
+        height_m: float,
+        video: Path | None,
+        header_ns: int | None,
+        source: dict,
+        config: IngestConfig,
+        fmt: PicoFormat,
+        repairs: list[str],
+    ) -> list[HumanMotion]:
         """Resample every segment and build its HumanMotion."""
         fps = float(config.target_fps or config.default_fps_unfixed_rate)
         video_sha = sha256_file(video) if video is not None else None
         origin_ns = header_ns if header_ns is not None else int(raw.timestamps_ns[0])
-        devices = [k[len("device/"):] for k in channels.positions if k.startswith("device/")]
+        devices = [k[len("device/") :] for k in channels.positions if k.startswith("device/")]
         built = []
         for seg in plan.segments:
             idx = seg.indices
             lines = (int(raw.lines[idx[0]]), int(raw.lines[idx[-1]]))
             res = resample_uniform(
-                times_s[idx], fps,
+                times_s[idx],
+                fps,
                 positions={k: v[idx] for k, v in channels.positions.items()},
                 quaternions_wxyz={k: v[idx] for k, v in channels.quaternions_wxyz.items()},
                 flags={k: v[idx] for k, v in channels.flags.items()},
@@ -889,24 +977,39 @@ class PicoReader:
             built.append((res, seg, lines, ref))
         motions = []
         for number, (res, seg, lines, ref) in enumerate(built):
-            seg_source = dict(source, segment_index=number, segment_count=len(built), segment_start_s=seg.start_s,
-                              segment_lines=list(lines), resampled_fps=fps, repairs=list(repairs))
+            seg_source = dict(
+                source,
+                segment_index=number,
+                segment_count=len(built),
+                segment_start_s=seg.start_s,
+                segment_lines=list(lines),
+                resampled_fps=fps,
+                repairs=list(repairs),
+            )
             try:
-                motions.append(HumanMotion(
-                    joint_pos_world_m=res.positions["body"],
-                    joint_quat_world_wxyz=res.quaternions_wxyz["body"],
-                    timestamps_s=res.timestamps_s,
-                    fps=fps,
-                    subject_height_m=height_m,
-                    frame_valid=res.flags["body"],
-                    hand_joint_pos_world_m=res.positions.get("hands"),
-                    hand_joint_quat_world_wxyz=res.quaternions_wxyz.get("hands"),
-                    hand_active=res.flags.get("hands"),
-                    devices={name: PoseTrack(res.positions[f"device/{name}"], res.quaternions_wxyz[f"device/{name}"],
-                                             res.flags[f"device/{name}"]) for name in devices},
-                    video=ref,
-                    source=seg_source,
-                ))
+                motions.append(
+                    HumanMotion(
+                        joint_pos_world_m=res.positions["body"],
+                        joint_quat_world_wxyz=res.quaternions_wxyz["body"],
+                        timestamps_s=res.timestamps_s,
+                        fps=fps,
+                        subject_height_m=height_m,
+                        frame_valid=res.flags["body"],
+                        hand_joint_pos_world_m=res.positions.get("hands"),
+                        hand_joint_quat_world_wxyz=res.quaternions_wxyz.get("hands"),
+                        hand_active=res.flags.get("hands"),
+                        devices={
+                            name: PoseTrack(
+                                res.positions[f"device/{name}"],
+                                res.quaternions_wxyz[f"device/{name}"],
+                                res.flags[f"device/{name}"],
+                            )
+                            for name in devices
+                        },
+                        video=ref,
+                        source=seg_source,
+                    )
+                )
             except MotionValidationError as exc:
                 raise CaptureError(path, f"segment lines {lines[0]}-{lines[1]}: {exc}") from None
         return motions

@@ -183,7 +183,9 @@ def plan_timeline(
     kept, dropped = dedupe_timestamps(t, labels)
     repairs = []
     if dropped:
-        repairs.append(f"dropped {dropped} repeated sample(s) with the same timestamp as the previous one (kept the first)")
+        repairs.append(
+            f"dropped {dropped} repeated sample(s) with the same timestamp as the previous one (kept the first)"
+        )
     tk = t[kept]
     gap_at = find_gaps(tk, max_gap_s)
     gaps = [Gap(int(kept[i]), float(tk[i]), float(tk[i + 1] - tk[i])) for i in gap_at]

@@ -184,9 +184,7 @@ def _sdk_order(path: Path, field: str, value: Any) -> np.ndarray:
     missing = [n for n in expected if n not in names]
     if missing:
         unknown = [n for n in names if n not in expected]
-        raise CaptureError(
-            path, f"not the G1 29-DoF joints: missing {missing[:3]}, unknown {unknown[:3]}", field=field
-        )
+        raise CaptureError(path, f"not the G1 29-DoF joints: missing {missing[:3]}, unknown {unknown[:3]}", field=field)
     return np.array([names.index(n) for n in expected])
 
 
@@ -227,8 +225,10 @@ def _unit_root_quats(path: Path, track: _Track, bounds: RobotFileBounds) -> tupl
     if bad.any():
         frame = int(np.argmax(bad))
         raise CaptureError(
-            path, f"root quaternion has norm {norm[frame]:.4g} (zero or garbage, a rotation has norm 1)",
-            frame=frame, field=track.quat_field,
+            path,
+            f"root quaternion has norm {norm[frame]:.4g} (zero or garbage, a rotation has norm 1)",
+            frame=frame,
+            field=track.quat_field,
         )
     repairs = []
     if off.max() > bounds.quat_report_above:
@@ -246,7 +246,8 @@ def _check_joint_units(path: Path, track: _Track, bounds: RobotFileBounds) -> No
             path,
             f"joint position {value:.4g} is beyond a full turn ({bounds.max_abs_joint_rad:.4g} rad): "
             "the values look like degrees, not radians (convert with numpy.deg2rad)",
-            frame=frame, field=track.joint_fields[joint],
+            frame=frame,
+            field=track.joint_fields[joint],
         )
 
 
@@ -286,7 +287,9 @@ def _finish(
 
     duration_s = (num_frames - 1) / track.fps
     if duration_s < config.min_segment_s:
-        repairs.append(f"dropped the motion: {duration_s:.3f} s is shorter than min_segment_s ({config.min_segment_s} s)")
+        repairs.append(
+            f"dropped the motion: {duration_s:.3f} s is shorter than min_segment_s ({config.min_segment_s} s)"
+        )
         return CaptureResult(segments=[], repairs=repairs, format=reader.name)
     conversions = list(details.pop("conversions", []))
     source_fps = track.fps
@@ -410,10 +413,14 @@ class BeyondMimicReader(_RobotReaderBase):
                         path,
                         f"the root position in joint_pos[:, 0:3] is {gap[frame]:.3g} m from body "
                         f"'{bounds.root_body_name}' in body_pos_w (is joint_pos really [xyz, wxyz, joints]?)",
-                        frame=frame, field="joint_pos",
+                        frame=frame,
+                        field="joint_pos",
                     )
             track = _Track(
-                root_pos, root_quat, joints, fps,
+                root_pos,
+                root_quat,
+                joints,
+                fps,
                 pos_fields=_columns("joint_pos", _ROOT_XYZ),
                 quat_field="joint_pos[:, 3:7]",
                 quat_fields=_columns("joint_pos", _ROOT_WXYZ),
@@ -423,12 +430,17 @@ class BeyondMimicReader(_RobotReaderBase):
         else:
             if body is None:
                 raise CaptureError(
-                    path, f"joint_pos is (T, {num_joints}): the root pose must come from body_pos_w and body_quat_w, "
-                    "which the file lacks", field="body_pos_w",
+                    path,
+                    f"joint_pos is (T, {num_joints}): the root pose must come from body_pos_w and body_quat_w, "
+                    "which the file lacks",
+                    field="body_pos_w",
                 )
             body_label = f"{bounds.root_body_name}" if body[2] else "body 0"
             track = _Track(
-                body[0], body[1], joints, fps,
+                body[0],
+                body[1],
+                joints,
+                fps,
                 pos_fields=_columns(f"body_pos_w[{body_label}]", ("x", "y", "z")),
                 quat_field=f"body_quat_w[{body_label}]",
                 quat_fields=_columns(f"body_quat_w[{body_label}]", ("w", "x", "y", "z")),
@@ -460,7 +472,9 @@ class BeyondMimicReader(_RobotReaderBase):
             return body_pos[:, 0], body_quat[:, 0], False
         names = _names(path, "body_names", arrays["body_names"])
         if len(names) != body_pos.shape[1]:
-            raise CaptureError(path, f"{len(names)} names for {body_pos.shape[1]} bodies of body_pos_w", field="body_names")
+            raise CaptureError(
+                path, f"{len(names)} names for {body_pos.shape[1]} bodies of body_pos_w", field="body_names"
+            )
         if bounds.root_body_name not in names:
             if not required:
                 return None
@@ -502,7 +516,9 @@ class GmrPickleReader(_RobotReaderBase):
         except OSError as exc:
             raise CaptureError(path, f"cannot read the file: {exc.strerror or exc}") from None
         if not isinstance(data, dict):
-            raise CaptureError(path, f"expected a dict with root_pos, root_rot, dof_pos, fps; found {type(data).__name__}")
+            raise CaptureError(
+                path, f"expected a dict with root_pos, root_rot, dof_pos, fps; found {type(data).__name__}"
+            )
         for key in ("root_pos", "root_rot", "dof_pos", "fps"):
             if key not in data:
                 raise CaptureError(path, "missing (a GMR pkl has root_pos, root_rot, dof_pos and fps)", field=key)
@@ -519,7 +535,10 @@ class GmrPickleReader(_RobotReaderBase):
             if not np.array_equal(order, np.arange(num_joints)):
                 conversions.append("joints reordered from the file's dof_names to the Unitree SDK order")
         track = _Track(
-            root_pos, quat_xyzw_to_wxyz(root_rot_xyzw), dof_pos, fps,
+            root_pos,
+            quat_xyzw_to_wxyz(root_rot_xyzw),
+            dof_pos,
+            fps,
             pos_fields=_columns("root_pos", ("x", "y", "z")),
             quat_field="root_rot",
             quat_fields=_columns("root_rot", ("w", "x", "y", "z")),
@@ -564,13 +583,17 @@ def _locate_bad_row(path: Path, data_lines: list[str], first_line_no: int, width
         line_no = first_line_no + offset
         if len(fields) != width:
             return CaptureError(
-                path, f"line {line_no} has {len(fields)} values, expected {width} (truncated or malformed row)",
-                frame=frame, field="row",
+                path,
+                f"line {line_no} has {len(fields)} values, expected {width} (truncated or malformed row)",
+                frame=frame,
+                field="row",
             )
         for col, text in enumerate(fields):
             if not _is_number(text):
                 return CaptureError(
-                    path, f"line {line_no}: {text.strip()!r} is not a number", frame=frame,
+                    path,
+                    f"line {line_no}: {text.strip()!r} is not a number",
+                    frame=frame,
                     field=f"column {col + 1} ({_csv_column_names()[col]})",
                 )
         frame += 1
@@ -630,7 +653,10 @@ class RobotCsvReader(_RobotReaderBase):
             )
         fields = tuple(f"column {i + 1} ({name})" for i, name in enumerate(columns))
         track = _Track(
-            table[:, 0:3], quat_xyzw_to_wxyz(table[:, 3:7]), table[:, 7:], float(config.robot_csv_fps),
+            table[:, 0:3],
+            quat_xyzw_to_wxyz(table[:, 3:7]),
+            table[:, 7:],
+            float(config.robot_csv_fps),
             pos_fields=fields[0:3],
             quat_field="columns 4-7 (qx, qy, qz, qw)",
             quat_fields=(fields[6], fields[3], fields[4], fields[5]),

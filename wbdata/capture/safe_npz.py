@@ -19,8 +19,14 @@ import numpy as np
 from wbdata.capture.trusted_unpickle import ForbiddenPickleGlobal, SafeUnpickler, trusted_loads
 from wbdata.errors import CaptureError, UntrustedFileError
 
-__all__ = ["ForbiddenPickleGlobal", "RestrictedUnpickler", "npz_object_members", "read_npz_arrays", "restricted_load",
-           "untrusted_error"]
+__all__ = [
+    "ForbiddenPickleGlobal",
+    "RestrictedUnpickler",
+    "npz_object_members",
+    "read_npz_arrays",
+    "restricted_load",
+    "untrusted_error",
+]
 
 # ---- trusted unpickling (wbdata/capture/trusted_unpickle.py) ----------------------------------------------------
 
@@ -117,8 +123,9 @@ def npz_object_members(path: Path) -> set[str]:
                     if _npy_header_dtype(fp).hasobject:
                         out.add(member[: -len(".npy")])
             except _NPY_READ_ERRORS as exc:
-                raise CaptureError(path, f"cannot read the array header ({type(exc).__name__}: {exc})",
-                                   field=member[: -len(".npy")]) from None
+                raise CaptureError(
+                    path, f"cannot read the array header ({type(exc).__name__}: {exc})", field=member[: -len(".npy")]
+                ) from None
     return out
 
 

@@ -62,7 +62,9 @@ def rest_offsets_from_motion(global_rot: np.ndarray, joint_pos_m: np.ndarray, pa
     return offsets
 
 
-def rest_positions_from_offsets(offsets_m: np.ndarray, parents: np.ndarray, root_m: np.ndarray | None = None) -> np.ndarray:
+def rest_positions_from_offsets(
+    offsets_m: np.ndarray, parents: np.ndarray, root_m: np.ndarray | None = None
+) -> np.ndarray:
     """Rest joint positions (J, 3) from bone offsets (identity rotations), root at ``root_m`` (default origin)."""
     rest = np.zeros((len(parents), 3))
     if root_m is not None:

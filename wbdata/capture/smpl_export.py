@@ -94,8 +94,10 @@ def _check_rigid(fk_m: np.ndarray, joint_pos_m: np.ndarray, frame_valid: np.ndar
     detail = ""
     if parent >= 0:
         length = np.linalg.norm(joint_pos_m[frame_valid, joint] - joint_pos_m[frame_valid, parent], axis=-1)
-        detail = (f"; bone {skel.joint_names[parent]}->{skel.joint_names[joint]} length varies "
-                  f"{length.min():.3f}..{length.max():.3f} m")
+        detail = (
+            f"; bone {skel.joint_names[parent]}->{skel.joint_names[joint]} length varies "
+            f"{length.min():.3f}..{length.max():.3f} m"
+        )
     raise MotionValidationError(
         f"not a rigid skeleton: the fitted SMPL skeleton misses {skel.joint_names[joint]} by {worst:.4f} m at frame "
         f"{frame} (max_fk_error_m {tol_m:g} m, {_REL}){detail}"
@@ -141,8 +143,12 @@ def export_smpl_sequence(motion: HumanMotion, path: str | Path, *, max_fk_error_
         MotionValidationError: the capture is not a rigid skeleton within the tolerance (nothing is written).
     """
     arrays = smpl_sequence_arrays(motion, max_fk_error_m)
-    meta = {"format": SMPL_SEQUENCE_FORMAT, "skeleton": "smpl24", "convention": CONVENTION,
-            "exported_from": motion.source}
+    meta = {
+        "format": SMPL_SEQUENCE_FORMAT,
+        "skeleton": "smpl24",
+        "convention": CONVENTION,
+        "exported_from": motion.source,
+    }
     path = Path(path)
     save_npz_atomic(path, arrays, meta)
     return path

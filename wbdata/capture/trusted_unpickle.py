@@ -222,8 +222,7 @@ class SafeUnpickler(pickle.Unpickler):
     outside the allow-list and InvalidPickleObject for a reconstructed object that fails validation.
     """
 
-    def __init__(self, fh: BinaryIO, *, sparse: bool = False, limits: dict[str, int] | None = None,
-                 **kwargs: Any):
+    def __init__(self, fh: BinaryIO, *, sparse: bool = False, limits: dict[str, int] | None = None, **kwargs: Any):
         super().__init__(fh, **kwargs)
         self._sparse = sparse
         self._limits = dict(DEFAULT_LIMITS, **(limits or {}))
@@ -235,30 +234,38 @@ class SafeUnpickler(pickle.Unpickler):
         if (module, name) == ("numpy", "dtype"):
             return functools.partial(_make_dtype, limits["max_unicode_chars"])
         if module in _NUMPY_CORE and name == "_reconstruct":
+
             def reconstruct(cls: Any, shape: Any, code: Any) -> _ArrayStub:
                 if cls is not _NDARRAY or shape != (0,) or code not in (b"b", "b"):
                     raise InvalidPickleObject("_reconstruct: only plain ndarray reconstruction is allowed")
                 return _ArrayStub(limits)
+
             return reconstruct
         if module in _NUMPY_CORE and name == "scalar":
+
             def scalar(dtype: Any, raw: Any = None) -> np.generic:
                 dt = _dtype_of(dtype)
                 if dt.hasobject:
                     raise InvalidPickleObject("object scalars are not allowed")
                 return _array_from(raw, dt, (), False)[()]
+
             return scalar
         if module in _NUMPY_NUMERIC and name == "_frombuffer":
+
             def frombuffer(buf: Any, dtype: Any, shape: Any, order: Any) -> np.ndarray:
                 dt = _dtype_of(dtype)
                 if dt.hasobject or order not in ("C", "F"):
                     raise InvalidPickleObject("_frombuffer: bad dtype or order")
                 return _array_from(buf, dt, _check_shape(shape, limits), order == "F")
+
             return frombuffer
         if (module, name) == ("_codecs", "encode"):
+
             def encode(text: Any, encoding: Any = "utf-8") -> bytes:
                 if not isinstance(text, str) or encoding not in ("latin1", "latin-1"):
                     raise InvalidPickleObject("_codecs.encode: only str -> latin1 bytes is allowed")
                 return text.encode("latin1")
+
             return encode
         if self._sparse and module in _SPARSE_MODULES and name in ("csc_matrix", "csr_matrix"):
             return _make_sparse(name[:3])
@@ -330,8 +337,9 @@ class _Resolver:
         raise InvalidPickleObject(f"an object of type {type(obj).__name__} (a data pickle holds only plain data)")
 
 
-def safe_loads(payload: bytes, *, sparse: bool = False, encoding: str = "ASCII",
-               limits: dict[str, int] | None = None) -> Any:
+def safe_loads(
+    payload: bytes, *, sparse: bool = False, encoding: str = "ASCII", limits: dict[str, int] | None = None
+) -> Any:
     """In-process :class:`SafeUnpickler` over ``payload`` (see :func:`trusted_loads` for the isolated version)."""
     import io
 
@@ -351,16 +359,19 @@ def child_settings() -> dict[str, Any]:
 
     data = load_schema(_SCHEMA, "wbdata.trusted_unpickle")
     out: dict[str, Any] = {}
-    for section, keys in (("child", ("timeout_s", "memory_base_bytes", "memory_per_input_byte")),
-                          ("limits", tuple(DEFAULT_LIMITS))):
+    for section, keys in (
+        ("child", ("timeout_s", "memory_base_bytes", "memory_per_input_byte")),
+        ("limits", tuple(DEFAULT_LIMITS)),
+    ):
         values = data.get(section)
         if not isinstance(values, dict):
             raise SchemaError(schemas_root() / _SCHEMA, section, "expected a mapping")
         for key in keys:
             value = values.get(key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-                raise SchemaError(schemas_root() / _SCHEMA, f"{section}.{key}",
-                                  f"expected a positive number, found {value!r}")
+                raise SchemaError(
+                    schemas_root() / _SCHEMA, f"{section}.{key}", f"expected a positive number, found {value!r}"
+                )
         out[section] = {key: values[key] for key in keys}
     out["limits"] = {key: int(v) for key, v in out["limits"].items()}
     return out
@@ -372,9 +383,13 @@ class ForbiddenGlobalError(CaptureError):
     def __init__(self, path: Any, module: str, name: str, field: str | None = None):
         self.module = module
         self.name = name
-        super().__init__(path, f"refused to unpickle: the pickle references {module}.{name}, and only numpy arrays "
-                         "and plain containers are allowed (a pickle can run code; this one is not a plain data "
-                         "file)", field=field)
+        super().__init__(
+            path,
+            f"refused to unpickle: the pickle references {module}.{name}, and only numpy arrays "
+            "and plain containers are allowed (a pickle can run code; this one is not a plain data "
+            "file)",
+            field=field,
+        )
 
 
 def _limit_self(memory_bytes: int, parent_pid: int) -> None:
@@ -405,8 +420,15 @@ def child_command() -> list[str]:
     return [sys.executable, "-m", "wbdata.capture.trusted_unpickle"]
 
 
-def trusted_loads(path: Any, payload: bytes, *, field: str | None = None, sparse: bool = False,
-                  encoding: str = "ASCII", command: list[str] | None = None) -> Any:
+def trusted_loads(
+    path: Any,
+    payload: bytes,
+    *,
+    field: str | None = None,
+    sparse: bool = False,
+    encoding: str = "ASCII",
+    command: list[str] | None = None,
+) -> Any:
     """Unpickle ``payload`` (the pickle of file ``path``) with :class:`SafeUnpickler` in a child process.
 
     Args:
@@ -432,20 +454,32 @@ def trusted_loads(path: Any, payload: bytes, *, field: str | None = None, sparse
     settings = child_settings()
     child = settings["child"]
     memory = int(child["memory_base_bytes"] + child["memory_per_input_byte"] * len(payload))
-    options = json.dumps({"sparse": sparse, "encoding": encoding, "limits": settings["limits"],
-                          "memory_bytes": memory, "parent_pid": os.getpid()})
+    options = json.dumps(
+        {
+            "sparse": sparse,
+            "encoding": encoding,
+            "limits": settings["limits"],
+            "memory_bytes": memory,
+            "parent_pid": os.getpid(),
+        }
+    )
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     package_root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH")) if p)
     what = f"trusted unpickling of {path}"
     try:
         proc = subprocess.run(
-            [*(command or child_command()), options], input=payload, capture_output=True,
-            timeout=float(child["timeout_s"]), env=env, check=False,
+            [*(command or child_command()), options],
+            input=payload,
+            capture_output=True,
+            timeout=float(child["timeout_s"]),
+            env=env,
+            check=False,
         )
     except subprocess.TimeoutExpired:
-        raise CaptureError(path, f"{what} timed out after {child['timeout_s']:g} s; the file is rejected",
-                           field=field) from None
+        raise CaptureError(
+            path, f"{what} timed out after {child['timeout_s']:g} s; the file is rejected", field=field
+        ) from None
     except OSError as exc:
         raise OSError(f"cannot start the unpickling child process: {exc}") from None
     if proc.returncode < 0:
@@ -453,8 +487,9 @@ def trusted_loads(path: Any, payload: bytes, *, field: str | None = None, sparse
             name = signal.Signals(-proc.returncode).name
         except ValueError:
             name = "unknown signal"
-        raise CaptureError(path, f"{what} crashed (signal {-proc.returncode}, {name}); the file is rejected",
-                           field=field)
+        raise CaptureError(
+            path, f"{what} crashed (signal {-proc.returncode}, {name}); the file is rejected", field=field
+        )
     try:
         answer = safe_loads(proc.stdout, limits=settings["limits"]) if proc.returncode == 0 else None
     except pickle.UnpicklingError:
@@ -464,16 +499,18 @@ def trusted_loads(path: Any, payload: bytes, *, field: str | None = None, sparse
         last = proc.stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["no output"]
         if b"MemoryError" in proc.stderr:
             last = [f"needs more than {memory >> 20} MiB"]
-        raise CaptureError(path, f"{what} failed (exit status {proc.returncode}: {last[0][:200]}); the file is "
-                           "rejected", field=field)
+        raise CaptureError(
+            path, f"{what} failed (exit status {proc.returncode}: {last[0][:200]}); the file is rejected", field=field
+        )
     kind = answer[0]
     if kind == "ok":
         return answer[1]
     if kind == "forbidden":
         raise ForbiddenGlobalError(path, str(answer[1]), str(answer[2]), field=field)
     if kind == "memory":
-        raise CaptureError(path, f"{what} needs more than {memory >> 20} MiB of memory; the file is rejected",
-                           field=field)
+        raise CaptureError(
+            path, f"{what} needs more than {memory >> 20} MiB of memory; the file is rejected", field=field
+        )
     if kind == "invalid":
         raise CaptureError(path, f"refused to unpickle: {answer[1]} (not a plain data pickle)", field=field)
     raise CaptureError(path, f"not a readable pickle ({answer[1]})", field=field)
@@ -488,8 +525,10 @@ def _child_main(argv: list[str]) -> int:
     _limit_self(int(options["memory_bytes"]), int(options["parent_pid"]))
     payload = sys.stdin.buffer.read()
     try:
-        result: tuple = ("ok", safe_loads(payload, sparse=options["sparse"], encoding=options["encoding"],
-                                          limits=options["limits"]))
+        result: tuple = (
+            "ok",
+            safe_loads(payload, sparse=options["sparse"], encoding=options["encoding"], limits=options["limits"]),
+        )
     except ForbiddenPickleGlobal as exc:
         result = ("forbidden", exc.module, exc.name)
     except MemoryError:

@@ -75,8 +75,9 @@ class OneLineUsageGroup(click.Group):
     """A click group whose subcommands report usage errors (bad option, missing argument, bad value) as one
     ``error: ...`` line with exit status 2 instead of click's usage block."""
 
-    def make_context(self, info_name: str | None, args: list[str], parent: click.Context | None = None,
-                     **extra: Any) -> click.Context:
+    def make_context(
+        self, info_name: str | None, args: list[str], parent: click.Context | None = None, **extra: Any
+    ) -> click.Context:
         """The group's own options (``wbdata --bogus``)."""
         try:
             return super().make_context(info_name, args, parent, **extra)

@@ -28,13 +28,13 @@ from wbdata.errors import WbdataError
 DEFAULT_ROOT = "wbdata-datasets"
 
 root_option = click.option(
-    "--root", "root", type=click.Path(file_okay=False, path_type=Path),
+    "--root",
+    "root",
+    type=click.Path(file_okay=False, path_type=Path),
     default=lambda: os.environ.get("WBDATA_DATASETS", DEFAULT_ROOT),
     show_default=f"$WBDATA_DATASETS or ./{DEFAULT_ROOT}",
     help="Dataset registry directory.",
 )
-
-
 
 
 def _split(values: tuple[str, ...]) -> list[str]:
@@ -47,42 +47,87 @@ def _at_rate(episodes: Iterator[Any], fps: float) -> Iterator[Any]:
 
     for episode in episodes:
         if abs(episode.labels.fps - fps) > 1e-9 * fps:
-            raise EpisodeInputError(f"episode '{episode.episode_id}': labelled at {episode.labels.fps:g} fps, not "
-                                    f"--fps {fps:g} (label it with `wbdata label-uwbc --fps {fps:g}`)")
+            raise EpisodeInputError(
+                f"episode '{episode.episode_id}': labelled at {episode.labels.fps:g} fps, not "
+                f"--fps {fps:g} (label it with `wbdata label-uwbc --fps {fps:g}`)"
+            )
         yield episode
 
 
 @click.command("publish")
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Workspace whose labelled episodes to publish.")
-@click.option("--episodes", "episodes_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Directory of explicit episode files (<stem>.npz + <stem>.labels.npz [+ <stem>.episode.json]).")
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Workspace whose labelled episodes to publish.",
+)
+@click.option(
+    "--episodes",
+    "episodes_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Directory of explicit episode files (<stem>.npz + <stem>.labels.npz [+ <stem>.episode.json]).",
+)
 @click.option("--name", required=True, help="Dataset name (letters, digits, _ - .).")
 @click.option("--version", "version", required=True, help="New version X.Y.Z (published versions are immutable).")
 @root_option
-@click.option("--parent", default=None,
-              help="Parent version (NAME@X.Y.Z or X.Y.Z); 'none' for a first version [default: newest of NAME].")
-@click.option("--profiles", multiple=True,
-              help="Controller profiles whose masks to record (comma-separated or repeated) [default: all labelled].")
-@click.option("--target-profile", default=None,
-              help="Profile whose residual derivation fills action.uwbc's residual slots [default: the first of the "
-                   "profiles by name]; every profile's own residuals are in label.uwbc_residuals.")
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Publish labels made at this rate, Hz (label with `wbdata label-uwbc --fps`) [default: the "
-                   "rate they were labelled at; a dataset has one rate].")
-@click.option("--select", multiple=True,
-              help="Only captures whose id starts with / path or episode id matches (glob) PATTERN; repeatable.")
+@click.option(
+    "--parent",
+    default=None,
+    help="Parent version (NAME@X.Y.Z or X.Y.Z); 'none' for a first version [default: newest of NAME].",
+)
+@click.option(
+    "--profiles",
+    multiple=True,
+    help="Controller profiles whose masks to record (comma-separated or repeated) [default: all labelled].",
+)
+@click.option(
+    "--target-profile",
+    default=None,
+    help="Profile whose residual derivation fills action.uwbc's residual slots [default: the first of the "
+    "profiles by name]; every profile's own residuals are in label.uwbc_residuals.",
+)
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Publish labels made at this rate, Hz (label with `wbdata label-uwbc --fps`) [default: the "
+    "rate they were labelled at; a dataset has one rate].",
+)
+@click.option(
+    "--select",
+    multiple=True,
+    help="Only captures whose id starts with / path or episode id matches (glob) PATTERN; repeatable.",
+)
 @click.option("--task", default="", help="Task of --episodes episodes whose sidecar names none.")
 @click.option("--description", default="", help="Text for the data card.")
 @click.option("--known-issue", "known_issues", multiple=True, help="A line for the card's known issues; repeatable.")
-@click.option("--cards-dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Also write the card to CARDS_DIR/NAME@X.Y.Z.md (e.g. the repository's data_cards/).")
+@click.option(
+    "--cards-dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Also write the card to CARDS_DIR/NAME@X.Y.Z.md (e.g. the repository's data_cards/).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @handle_errors
-def publish(ws_dir: Path | None, episodes_dir: Path | None, name: str, version: str, root: Path, parent: str | None,
-            profiles: tuple[str, ...], target_profile: str | None, fps: float | None, select: tuple[str, ...],
-            task: str, description: str, known_issues: tuple[str, ...], cards_dir: Path | None,
-            as_json: bool) -> None:
+def publish(
+    ws_dir: Path | None,
+    episodes_dir: Path | None,
+    name: str,
+    version: str,
+    root: Path,
+    parent: str | None,
+    profiles: tuple[str, ...],
+    target_profile: str | None,
+    fps: float | None,
+    select: tuple[str, ...],
+    task: str,
+    description: str,
+    known_issues: tuple[str, ...],
+    cards_dir: Path | None,
+    as_json: bool,
+) -> None:
     """Publish labelled episodes as an immutable LeRobot v3.0 dataset version NAME@X.Y.Z under --root."""
     from wbdata.dataset.episode import episodes_from_dir
     from wbdata.dataset.versions import LATEST
@@ -101,8 +146,9 @@ def publish(ws_dir: Path | None, episodes_dir: Path | None, name: str, version: 
                 from wbdata.dataset.workspace import plan_workspace_episodes
                 from wbdata.workspace import Workspace
 
-                sources, skipped = plan_workspace_episodes(Workspace.open(ws_dir), profiles=profile_list, fps=fps,
-                                                           select=_split(select))
+                sources, skipped = plan_workspace_episodes(
+                    Workspace.open(ws_dir), profiles=profile_list, fps=fps, select=_split(select)
+                )
                 if not sources:
                     reasons = "; ".join(f"{s['episode_id']}: {s['reason']}" for s in skipped[:3])
                     fail(f"{ws_dir}: no labelled episode to publish" + (f" ({reasons})" if reasons else ""))
@@ -111,18 +157,29 @@ def publish(ws_dir: Path | None, episodes_dir: Path | None, name: str, version: 
                     for source in sources:
                         yield source.load()
 
-                episode_iter, selection = episodes(), {"workspace": str(Path(ws_dir).absolute()),
-                                                       "select": _split(select), "skipped": len(skipped)}
+                episode_iter, selection = (
+                    episodes(),
+                    {"workspace": str(Path(ws_dir).absolute()), "select": _split(select), "skipped": len(skipped)},
+                )
             else:
                 episode_iter = episodes_from_dir(episodes_dir, task=task)
                 if fps is not None:
                     episode_iter = _at_rate(episode_iter, fps)
                 selection = {"episodes_dir": str(Path(episodes_dir).absolute())}
             parent_arg = LATEST if parent is None else (None if parent.lower() == "none" else parent)
-            published = publish_version(name, version, episode_iter, root, parent=parent_arg, profiles=profile_list,
-                                        target_profile=target_profile,
-                                        description=description, known_issues=known_issues, cards_dir=cards_dir,
-                                        dataset_lineage={"selection": selection})
+            published = publish_version(
+                name,
+                version,
+                episode_iter,
+                root,
+                parent=parent_arg,
+                profiles=profile_list,
+                target_profile=target_profile,
+                description=description,
+                known_issues=known_issues,
+                cards_dir=cards_dir,
+                dataset_lineage={"selection": selection},
+            )
     except WbdataError as exc:
         fail(str(exc))
     out = {**published.summary_line(), "parent": published.parent, "skipped": skipped}
@@ -130,8 +187,10 @@ def publish(ws_dir: Path | None, episodes_dir: Path | None, name: str, version: 
         click.echo(json.dumps(out))
         return
     click.echo(f"published {published.ref}: {out['episodes']} episodes, {out['frames']} frames -> {published.path}")
-    click.echo(f"  content {published.content_hash}, parent {published.parent or 'none'}, "
-               f"hub tag {published.record['hub_tag']}")
+    click.echo(
+        f"  content {published.content_hash}, parent {published.parent or 'none'}, "
+        f"hub tag {published.record['hub_tag']}"
+    )
     for s in skipped:
         click.echo(f"  skipped {s['episode_id']}: {s['reason']}", err=True)
 
@@ -165,8 +224,10 @@ def datasets_list(root: Path, name: str | None, as_json: bool) -> None:
     click.echo(f"{'version':<32} {'episodes':>8} {'frames':>9} {'hours':>7}  {'content':<12}  parent")
     for v in versions:
         r = v.record
-        click.echo(f"{str(v.ref):<32} {r['episodes']:>8} {r['frames']:>9} {r['duration_s'] / 3600:>7.3f}  "
-                   f"{v.content_hash[:12]}  {v.parent or '-'}" + ("  MODIFIED" if v.problem else ""))
+        click.echo(
+            f"{str(v.ref):<32} {r['episodes']:>8} {r['frames']:>9} {r['duration_s'] / 3600:>7.3f}  "
+            f"{v.content_hash[:12]}  {v.parent or '-'}" + ("  MODIFIED" if v.problem else "")
+        )
     _flag_problems(versions)
 
 

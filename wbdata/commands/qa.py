@@ -20,36 +20,88 @@ from wbdata.commands._errors import OutputPath, fail, handle_errors
 DEFAULT_PROFILES = "sonic,amo,gear_wbc"
 
 
-
-
 @click.command("qa")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Treat FILE as a capture id of this workspace (its current retarget, labels, quality report).")
-@click.option("--segment", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Segment of the workspace capture (with --ws).")
-@click.option("-o", "--output", type=OutputPath(), required=True,
-              help="Output recording (.rrd); several segments write OUT.segNNN.rrd.")
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Treat FILE as a capture id of this workspace (its current retarget, labels, quality report).",
+)
+@click.option(
+    "--segment",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Segment of the workspace capture (with --ws).",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=OutputPath(),
+    required=True,
+    help="Output recording (.rrd); several segments write OUT.segNNN.rrd.",
+)
 @click.option("--spawn", is_flag=True, help="Open the recording in a Rerun viewer when written.")
-@click.option("--robots", "robots_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
-              help="Official robot description directory for meshes [default: $WBDATA_ROBOTS; else primitives].")
-@click.option("--profiles", "profiles_text", default=DEFAULT_PROFILES, show_default=True,
-              help="Comma-separated controller profiles to label with (schemas/controllers/).")
-@click.option("--gate/--no-gate", default=True, show_default=True,
-              help="Compute the coordination gate (builds/loads the cached manipulability map).")
-@click.option("--gate-cache", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Gate map cache directory [default: $WBDATA_CACHE or ~/.cache/wbdata].")
+@click.option(
+    "--robots",
+    "robots_dir",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    default=None,
+    help="Official robot description directory for meshes [default: $WBDATA_ROBOTS; else primitives].",
+)
+@click.option(
+    "--profiles",
+    "profiles_text",
+    default=DEFAULT_PROFILES,
+    show_default=True,
+    help="Comma-separated controller profiles to label with (schemas/controllers/).",
+)
+@click.option(
+    "--gate/--no-gate",
+    default=True,
+    show_default=True,
+    help="Compute the coordination gate (builds/loads the cached manipulability map).",
+)
+@click.option(
+    "--gate-cache",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Gate map cache directory [default: $WBDATA_CACHE or ~/.cache/wbdata].",
+)
 @click.option("--hand", "hand_model", default=None, help="Hand model for fingers and manipulation (schemas/hands/).")
-@click.option("--config", "retarget_config", default=None,
-              help="Retarget config name or path [default: chosen by the capture format].")
+@click.option(
+    "--config",
+    "retarget_config",
+    default=None,
+    help="Retarget config name or path [default: chosen by the capture format].",
+)
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
-@click.option("--csv-fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Frame rate of robot-motion CSV files (Hz) [default: schemas/capture/ingest.yaml].")
+@click.option(
+    "--csv-fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Frame rate of robot-motion CSV files (Hz) [default: schemas/capture/ingest.yaml].",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary per recording.")
 @handle_errors
-def qa(file: Path, ws_dir: Path | None, segment: int, output: Path, spawn: bool, robots_dir: Path | None, profiles_text: str, gate: bool,
-       gate_cache: Path | None, hand_model: str | None, retarget_config: str | None, trust_pickle: bool,
-       csv_fps: float | None, as_json: bool) -> None:
+def qa(
+    file: Path,
+    ws_dir: Path | None,
+    segment: int,
+    output: Path,
+    spawn: bool,
+    robots_dir: Path | None,
+    profiles_text: str,
+    gate: bool,
+    gate_cache: Path | None,
+    hand_model: str | None,
+    retarget_config: str | None,
+    trust_pickle: bool,
+    csv_fps: float | None,
+    as_json: bool,
+) -> None:
     """Write a Rerun QA recording of FILE: robot vs human, keypoint errors, UWBC labels, gate, quality report.
 
     FILE: a human capture (PICO, AMASS, BVH, ...: retargeted, then labelled) or a robot-motion file (labelled);
@@ -59,22 +111,33 @@ def qa(file: Path, ws_dir: Path | None, segment: int, output: Path, spawn: bool,
         from pipelines.qa import qa_for_segment
         from wbdata.workspace import Workspace
 
-        path = qa_for_segment(Workspace.open(ws_dir), str(file), segment, output, official_dir=robots_dir,
-                              spawn=spawn)
+        path = qa_for_segment(Workspace.open(ws_dir), str(file), segment, output, official_dir=robots_dir, spawn=spawn)
         click.echo(json.dumps({"output": str(path)}) if as_json else f"wrote      {path}")
         return
     if not file.is_file():  # a missing input is bad input (exit 1), as in every other command
         fail(f"{file}: no such file (pass --ws WS to use it as a capture id)")
     from wbdata.qa.for_file import qa_for_file
 
-    summaries = qa_for_file(file, output, profiles=profiles_text, gate=gate, gate_cache=gate_cache,
-                            hand_model=hand_model, retarget_config=retarget_config, official_dir=robots_dir,
-                            trust_pickle=trust_pickle, csv_fps=csv_fps, spawn=spawn)
+    summaries = qa_for_file(
+        file,
+        output,
+        profiles=profiles_text,
+        gate=gate,
+        gate_cache=gate_cache,
+        hand_model=hand_model,
+        retarget_config=retarget_config,
+        official_dir=robots_dir,
+        trust_pickle=trust_pickle,
+        csv_fps=csv_fps,
+        spawn=spawn,
+    )
     for s in summaries:
         if as_json:
             click.echo(json.dumps(s))
             continue
         verdict = f", retarget {s['verdict']}" if s["verdict"] else ""
-        click.echo(f"wrote      {s['output']} ({s['kind']} {s['format']} segment {s['segment_index']}, {s['frames']} "
-                   f"frames, {s['time_range_s'][0]:g}-{s['time_range_s'][1]:g} s, {s['entities']} entities, "
-                   f"gate {'on' if s['gate'] else 'off'}{verdict})")
+        click.echo(
+            f"wrote      {s['output']} ({s['kind']} {s['format']} segment {s['segment_index']}, {s['frames']} "
+            f"frames, {s['time_range_s'][0]:g}-{s['time_range_s'][1]:g} s, {s['entities']} entities, "
+            f"gate {'on' if s['gate'] else 'off'}{verdict})"
+        )

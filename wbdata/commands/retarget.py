@@ -37,8 +37,15 @@ def segment_output_paths(output: Path, num_segments: int) -> list[Path]:
     return [output.with_name(f"{output.stem}-seg{i:03d}{suffix}") for i in range(num_segments)]
 
 
-def _retarget_file(path: Path, output: Path, config_ref: str | None, hand_model: str | None,
-                   as_json: bool, self_collision: bool = False, robots_dir: Path | None = None) -> int:
+def _retarget_file(
+    path: Path,
+    output: Path,
+    config_ref: str | None,
+    hand_model: str | None,
+    as_json: bool,
+    self_collision: bool = False,
+    robots_dir: Path | None = None,
+) -> int:
     from wbdata.capture.registry import read_capture
     from wbdata.errors import CaptureError
     from wbdata.retarget.config import resolve_config, with_self_collision
@@ -57,13 +64,25 @@ def _retarget_file(path: Path, output: Path, config_ref: str | None, hand_model:
         robot.save(out_path)
         status = max(status, 1 if report.verdict == "reject" else 0)
         if as_json:
-            click.echo(json.dumps({"path": str(path), "segment_index": index, "output": str(out_path),
-                                   "config": config.name, **report.as_dict()}))
+            click.echo(
+                json.dumps(
+                    {
+                        "path": str(path),
+                        "segment_index": index,
+                        "output": str(out_path),
+                        "config": config.name,
+                        **report.as_dict(),
+                    }
+                )
+            )
         else:
             fps = report.frames_per_second
-            click.echo(f"{report.verdict:<8} {path} -> {out_path} ({report.frames} frames, {robot.fps:g} fps, "
-                       f"config {config.name}, IK {fps:,.0f} frames/s)" if fps else
-                       f"{report.verdict:<8} {path} -> {out_path} ({report.frames} frames, config {config.name})")
+            click.echo(
+                f"{report.verdict:<8} {path} -> {out_path} ({report.frames} frames, {robot.fps:g} fps, "
+                f"config {config.name}, IK {fps:,.0f} frames/s)"
+                if fps
+                else f"{report.verdict:<8} {path} -> {out_path} ({report.frames} frames, config {config.name})"
+            )
             for reason in report.reasons:
                 click.echo(f"         {reason}")
     return status
@@ -79,8 +98,9 @@ def _report_line(report: Any) -> str:
     return line + ")" + "".join(f"\n         {r}" for r in report.reasons if r.startswith("reject"))
 
 
-def _retarget_workspace(ws_dir: Path, config_ref: str | None, hand_model: str | None, jobs: int | None,
-                        as_json: bool) -> int:
+def _retarget_workspace(
+    ws_dir: Path, config_ref: str | None, hand_model: str | None, jobs: int | None, as_json: bool
+) -> int:
     from tqdm import tqdm
 
     from pipelines.retarget import retarget_workspace
@@ -89,11 +109,13 @@ def _retarget_workspace(ws_dir: Path, config_ref: str | None, hand_model: str | 
     ws = Workspace.open(ws_dir)
     failed = rejected = 0
     with tqdm(desc="retarget", unit="segment", file=sys.stderr, disable=None, leave=False) as bar:
+
         def total(n: int) -> None:
             bar.reset(total=n)
 
-        for report in retarget_workspace(ws, config_ref, hand_model=hand_model, jobs=jobs, progress=bar.update,
-                                         on_total=total):
+        for report in retarget_workspace(
+            ws, config_ref, hand_model=hand_model, jobs=jobs, progress=bar.update, on_total=total
+        ):
             failed += report.status == "failed"
             rejected += report.verdict == "reject"
             if as_json:
@@ -108,25 +130,50 @@ def _retarget_workspace(ws_dir: Path, config_ref: str | None, hand_model: str | 
 @click.command("retarget")
 @click.argument("file", required=False, type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", type=OutputPath(), help="Output .npz (FILE mode).")
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Retarget every ingested human capture of this workspace instead of FILE.")
-@click.option("--config", "config_ref", default=None,
-              help="Retarget config: a name in schemas/retarget/ or a YAML path [default: chosen by the capture "
-                   "format].")
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Retarget every ingested human capture of this workspace instead of FILE.",
+)
+@click.option(
+    "--config",
+    "config_ref",
+    default=None,
+    help="Retarget config: a name in schemas/retarget/ or a YAML path [default: chosen by the capture format].",
+)
 @click.option("--hand-model", default=None, help="Retarget the fingers to this hand model (schemas/hands/).")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
-              help="Worker processes with --ws [default: cores].")
+@click.option(
+    "--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws [default: cores]."
+)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object (the quality report) per segment on stdout.")
-@click.option("--self-collision", "self_collision", is_flag=True,
-              help="Avoid self-collisions in the IK (placo constraint on the official collision meshes; FILE mode; "
-                   "parameters: the config's solver.self_collision). Needs --robots or $WBDATA_ROBOTS.")
-@click.option("--robots", "robots_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
-              help="Official G1 description directory (collision meshes) for --self-collision [default: "
-                   "$WBDATA_ROBOTS].")
+@click.option(
+    "--self-collision",
+    "self_collision",
+    is_flag=True,
+    help="Avoid self-collisions in the IK (placo constraint on the official collision meshes; FILE mode; "
+    "parameters: the config's solver.self_collision). Needs --robots or $WBDATA_ROBOTS.",
+)
+@click.option(
+    "--robots",
+    "robots_dir",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    default=None,
+    help="Official G1 description directory (collision meshes) for --self-collision [default: $WBDATA_ROBOTS].",
+)
 @handle_errors
-def retarget(file: Path | None, output: Path | None, ws_dir: Path | None, config_ref: str | None,
-             hand_model: str | None, jobs: int | None, as_json: bool, self_collision: bool,
-             robots_dir: Path | None) -> None:
+def retarget(
+    file: Path | None,
+    output: Path | None,
+    ws_dir: Path | None,
+    config_ref: str | None,
+    hand_model: str | None,
+    jobs: int | None,
+    as_json: bool,
+    self_collision: bool,
+    robots_dir: Path | None,
+) -> None:
     """Retarget human captures to the Unitree G1 (IK on placo, artifact-free, with a quality report).
 
     \b
@@ -140,8 +187,11 @@ def retarget(file: Path | None, output: Path | None, ws_dir: Path | None, config
     if ws_dir is not None and output is not None:
         fail("-o is for FILE mode; --ws writes into the workspace", 2)
     if ws_dir is not None and (self_collision or robots_dir is not None):
-        fail("--self-collision/--robots are for FILE mode; with --ws use a config whose solver.self_collision.enabled "
-             "is true (and $WBDATA_ROBOTS)", 2)
+        fail(
+            "--self-collision/--robots are for FILE mode; with --ws use a config whose solver.self_collision.enabled "
+            "is true (and $WBDATA_ROBOTS)",
+            2,
+        )
     if file is not None:
         status = _retarget_file(file, output, config_ref, hand_model, as_json, self_collision, robots_dir)
     else:

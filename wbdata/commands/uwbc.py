@@ -18,10 +18,9 @@ from wbdata.commands._errors import OutputPath, check_output_path, handle_errors
 DEFAULT_PROFILES = "sonic,amo,gear_wbc"
 
 
-
-
-def _read_robot_motions(path: Path, trust_pickle: bool, csv_fps: float | None,
-                        hand_model: str | None = None) -> tuple[list[Any], str]:
+def _read_robot_motions(
+    path: Path, trust_pickle: bool, csv_fps: float | None, hand_model: str | None = None
+) -> tuple[list[Any], str]:
     """The RobotMotion segments of a motion file (robot files as they are; human captures retargeted with the
     packaged retarget config chosen by their format, fingers to ``hand_model`` when given)."""
     from wbdata.capture.config import IngestConfig
@@ -36,8 +35,10 @@ def _read_robot_motions(path: Path, trust_pickle: bool, csv_fps: float | None,
     try:
         from wbdata.retarget import retarget_motion
     except ImportError:
-        raise LabelError(f"{path}: a human capture ({result.format}); retargeting is not available in this "
-                         "installation, so it cannot be labelled (label a robot-motion file instead)") from None
+        raise LabelError(
+            f"{path}: a human capture ({result.format}); retargeting is not available in this "
+            "installation, so it cannot be labelled (label a robot-motion file instead)"
+        ) from None
     motions = []
     for human in result.segments:
         out = retarget_motion(human, hand_model=hand_model)  # -> (RobotMotion, QualityReport)
@@ -68,11 +69,15 @@ def _gate_map(gate: bool, cache_dir: Path | None):
 
 
 def _print_file_summary(summary: dict[str, Any]) -> None:
-    click.echo(f"labelled   {summary['path']} -> {summary['output']} ({summary['frames']} frames, "
-               f"{summary['fps']:g} fps, gate {'on' if summary['gate'] else 'off'})")
+    click.echo(
+        f"labelled   {summary['path']} -> {summary['output']} ({summary['frames']} frames, "
+        f"{summary['fps']:g} fps, gate {'on' if summary['gate'] else 'off'})"
+    )
     if summary.get("motion_output"):
-        click.echo(f"  resampled {summary['source_fps']:g} -> {summary['fps']:g} fps: the labelled motion is "
-                   f"{summary['motion_output']}")
+        click.echo(
+            f"  resampled {summary['source_fps']:g} -> {summary['fps']:g} fps: the labelled motion is "
+            f"{summary['motion_output']}"
+        )
     for name, report in summary["ranges"].items():
         outside = {k: v["fraction_outside"] for k, v in report["fields"].items() if v["frames_outside"]}
         text = ", ".join(f"{k} {100 * v:.1f}%" for k, v in outside.items()) or "all in range"
@@ -100,9 +105,17 @@ def _gate_distribution(labels: Any) -> dict[str, Any] | None:
     return gate_distribution(labels.gate.gate, labels.gate.direction_valid.any(axis=1))
 
 
-def _label_file(path: Path, output: Path, profiles_text: str, gate: bool, hand_model: str | None,
-                trust_pickle: bool, csv_fps: float | None, gate_cache: Path | None,
-                fps: float | str | None = None) -> list[dict[str, Any]]:
+def _label_file(
+    path: Path,
+    output: Path,
+    profiles_text: str,
+    gate: bool,
+    hand_model: str | None,
+    trust_pickle: bool,
+    csv_fps: float | None,
+    gate_cache: Path | None,
+    fps: float | str | None = None,
+) -> list[dict[str, Any]]:
     from wbdata.uwbc.io import save_labels
     from wbdata.uwbc.labels import label_motion
     from wbdata.uwbc.profiles import load_profiles
@@ -125,45 +138,96 @@ def _label_file(path: Path, output: Path, profiles_text: str, gate: bool, hand_m
             motion.save(motion_out)
         labels = label_motion(motion, profiles, gate_map=gate_map, gate_params=gate_params, hand_model=hand_model)
         ranges = {p.name: range_report(*labels.uwbc_for(p.name), p, spec) for p in profiles}
-        save_labels(out, labels, spec.slot_names, {"ranges": ranges, "source": {"path": str(path), "format": fmt,
-                                                                                "segment_index": index}})
-        summaries.append({
-            "path": str(path), "output": str(out), "segment_index": index, "format": fmt,
-            "motion_output": None if motion_out is None else str(motion_out), "source_fps": source.fps,
-            "frames": labels.num_frames, "fps": labels.fps, "gate": labels.gate is not None,
-            "gate_distribution": _gate_distribution(labels),
-            "profiles": list(labels.profiles),
-            "masks": {n: [spec.slot_names[i] for i, on in enumerate(m) if on] for n, m in labels.masks.items()},
-            "manipulation_names": list(labels.manipulation_names), "ranges": ranges,
-        })
+        save_labels(
+            out,
+            labels,
+            spec.slot_names,
+            {"ranges": ranges, "source": {"path": str(path), "format": fmt, "segment_index": index}},
+        )
+        summaries.append(
+            {
+                "path": str(path),
+                "output": str(out),
+                "segment_index": index,
+                "format": fmt,
+                "motion_output": None if motion_out is None else str(motion_out),
+                "source_fps": source.fps,
+                "frames": labels.num_frames,
+                "fps": labels.fps,
+                "gate": labels.gate is not None,
+                "gate_distribution": _gate_distribution(labels),
+                "profiles": list(labels.profiles),
+                "masks": {n: [spec.slot_names[i] for i, on in enumerate(m) if on] for n, m in labels.masks.items()},
+                "manipulation_names": list(labels.manipulation_names),
+                "ranges": ranges,
+            }
+        )
     return summaries
 
 
 @click.command("label-uwbc")
 @click.argument("file", required=False, type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", type=OutputPath(), default=None, help="Output label file (npz) for FILE.")
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Label every robot-motion segment of this workspace instead of FILE.")
-@click.option("--profiles", "profiles_text", default=DEFAULT_PROFILES, show_default=True,
-              help="Comma-separated controller profiles (schemas/controllers/).")
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Label every robot-motion segment of this workspace instead of FILE.",
+)
+@click.option(
+    "--profiles",
+    "profiles_text",
+    default=DEFAULT_PROFILES,
+    show_default=True,
+    help="Comma-separated controller profiles (schemas/controllers/).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary (one line per capture with --ws).")
-@click.option("--gate/--no-gate", default=True, show_default=True,
-              help="Compute the coordination gate (builds/loads the cached manipulability map).")
+@click.option(
+    "--gate/--no-gate",
+    default=True,
+    show_default=True,
+    help="Compute the coordination gate (builds/loads the cached manipulability map).",
+)
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws.")
 @click.option("--hand", "hand_model", default=None, help="Hand model of the manipulation stream (schemas/hands/).")
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
-@click.option("--csv-fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Frame rate of robot-motion CSV files (Hz) [default: schemas/capture/ingest.yaml].")
-@click.option("--gate-cache", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Gate map cache directory for FILE [default: $WBDATA_CACHE or ~/.cache/wbdata].")
-@click.option("--fps", "fps_text", default=None, metavar="HZ|source",
-              help="Label rate: the motion is resampled to it first [default: the profiles' common control rate "
-                   "(50 Hz for the packaged ones); 'source' keeps the motion's own rate]. With FILE, a resampled "
-                   "motion is written beside OUT as <stem>.robot.npz.")
+@click.option(
+    "--csv-fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Frame rate of robot-motion CSV files (Hz) [default: schemas/capture/ingest.yaml].",
+)
+@click.option(
+    "--gate-cache",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Gate map cache directory for FILE [default: $WBDATA_CACHE or ~/.cache/wbdata].",
+)
+@click.option(
+    "--fps",
+    "fps_text",
+    default=None,
+    metavar="HZ|source",
+    help="Label rate: the motion is resampled to it first [default: the profiles' common control rate "
+    "(50 Hz for the packaged ones); 'source' keeps the motion's own rate]. With FILE, a resampled "
+    "motion is written beside OUT as <stem>.robot.npz.",
+)
 @handle_errors
-def label_uwbc(file: Path | None, output: Path | None, ws_dir: Path | None, profiles_text: str, as_json: bool,
-               gate: bool, jobs: int | None, hand_model: str | None, trust_pickle: bool, csv_fps: float | None,
-               gate_cache: Path | None, fps_text: str | None) -> None:
+def label_uwbc(
+    file: Path | None,
+    output: Path | None,
+    ws_dir: Path | None,
+    profiles_text: str,
+    as_json: bool,
+    gate: bool,
+    jobs: int | None,
+    hand_model: str | None,
+    trust_pickle: bool,
+    csv_fps: float | None,
+    gate_cache: Path | None,
+    fps_text: str | None,
+) -> None:
     """Label a robot motion with UWBC commands, per-controller masks, the manipulation stream and the gate.
 
     \b
@@ -182,8 +246,7 @@ def label_uwbc(file: Path | None, output: Path | None, ws_dir: Path | None, prof
     if file is not None:
         if output is None:
             raise click.UsageError("FILE needs -o OUT.npz")
-        summaries = _label_file(file, output, profiles_text, gate, hand_model, trust_pickle, csv_fps, gate_cache,
-                                fps)
+        summaries = _label_file(file, output, profiles_text, gate, hand_model, trust_pickle, csv_fps, gate_cache, fps)
         for summary in summaries:
             click.echo(json.dumps(summary)) if as_json else _print_file_summary(summary)
         return
@@ -206,8 +269,10 @@ def label_uwbc(file: Path | None, output: Path | None, ws_dir: Path | None, prof
             click.echo(f"skipped    {report.capture_id} {report.path}: {report.reason}")
         else:
             frames = sum(s.get("frames", 0) for s in report.segments)
-            click.echo(f"{report.status:<10} {report.capture_id} {report.path} ({len(report.segments)} segment(s), "
-                       f"{frames} frames)")
+            click.echo(
+                f"{report.status:<10} {report.capture_id} {report.path} ({len(report.segments)} segment(s), "
+                f"{frames} frames)"
+            )
     sys.exit(1 if failed else 0)
 
 
@@ -244,19 +309,41 @@ def _labels_for_export(path: Path, profile_name: str, trust_pickle: bool, csv_fp
 
 @click.command("export-native")
 @click.argument("file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--ws", "ws_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Export every robot-motion segment of this workspace (OUT is then a directory).")
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Export every robot-motion segment of this workspace (OUT is then a directory).",
+)
 @click.option("--profile", "profile_name", required=True, help="Controller profile (schemas/controllers/).")
-@click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
-              help="Output npz for FILE; output directory with --ws.")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(path_type=Path),
+    required=True,
+    help="Output npz for FILE; output directory with --ws.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary (one line per output).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws.")
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
-@click.option("--csv-fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Frame rate of robot-motion CSV files (Hz).")
+@click.option(
+    "--csv-fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Frame rate of robot-motion CSV files (Hz).",
+)
 @handle_errors
-def export_native(file: Path | None, ws_dir: Path | None, profile_name: str, output: Path, as_json: bool,
-                  jobs: int | None, trust_pickle: bool, csv_fps: float | None) -> None:
+def export_native(
+    file: Path | None,
+    ws_dir: Path | None,
+    profile_name: str,
+    output: Path,
+    as_json: bool,
+    jobs: int | None,
+    trust_pickle: bool,
+    csv_fps: float | None,
+) -> None:
     """Write a controller's native command arrays from UWBC labels.
 
     FILE is a label file of `wbdata label-uwbc` (that labelled PROFILE) or a robot-motion file (labelled on the fly
@@ -272,10 +359,19 @@ def export_native(file: Path | None, ws_dir: Path | None, profile_name: str, out
 
     def emit(out: Path, values, valid, fps, source) -> None:
         save_native(out, values, valid, profile, fps, {"source": source})
-        record = {"output": str(out), "profile": profile.name, "frames": int(values.shape[0]), "fps": fps,
-                  "native_names": list(profile.native_names), "source": source}
-        click.echo(json.dumps(record) if as_json else f"exported   {out} ({profile.name}, {values.shape[0]} frames, "
-                                                      f"{profile.native_dim}-D)")
+        record = {
+            "output": str(out),
+            "profile": profile.name,
+            "frames": int(values.shape[0]),
+            "fps": fps,
+            "native_names": list(profile.native_names),
+            "source": source,
+        }
+        click.echo(
+            json.dumps(record)
+            if as_json
+            else f"exported   {out} ({profile.name}, {values.shape[0]} frames, {profile.native_dim}-D)"
+        )
 
     if file is not None:
         items = _labels_for_export(file, profile.name, trust_pickle, csv_fps)

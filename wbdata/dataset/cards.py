@@ -25,10 +25,29 @@ TEMPLATE_ENV = "WBDATA_CARD_TEMPLATE"
 LICENCES_FILE = "dataset/source_licences.yaml"
 LICENCES_KIND = "wbdata.source_licences"
 UNKNOWN = "unknown"
-PLACEHOLDERS = ("front_matter", "ref", "description", "hub_tag", "parent", "content_hash", "created_utc",
-                "codebase_version", "overview_table", "sources_table", "tasks_table", "features_table", "label_spec",
-                "masks_table", "quality_table", "stats_table", "known_issues", "loading", "lineage",
-                "gate_distribution", "videos")
+PLACEHOLDERS = (
+    "front_matter",
+    "ref",
+    "description",
+    "hub_tag",
+    "parent",
+    "content_hash",
+    "created_utc",
+    "codebase_version",
+    "overview_table",
+    "sources_table",
+    "tasks_table",
+    "features_table",
+    "label_spec",
+    "masks_table",
+    "quality_table",
+    "stats_table",
+    "known_issues",
+    "loading",
+    "lineage",
+    "gate_distribution",
+    "videos",
+)
 _FIELD = re.compile(r"\{\{\s*([a-z_]+)\s*\}\}")
 #: Rows of the task table before the rest are summed into one line.
 MAX_TASK_ROWS = 30
@@ -92,20 +111,39 @@ def _licences(summary: DatasetSummary) -> list[tuple[str, int, int, str, str]]:
 def _front_matter(licence_rows: list[tuple]) -> str:
     """The Hub card's YAML header; ``license`` is a Hub id only when every source maps to the same one."""
     known = source_licences()
-    hub_ids = {None if note == "recorded per capture" else known.get(fmt, {}).get("hub_license")
-               for fmt, _, _, _, note in licence_rows}
+    hub_ids = {
+        None if note == "recorded per capture" else known.get(fmt, {}).get("hub_license")
+        for fmt, _, _, _, note in licence_rows
+    }
     license_id = next(iter(hub_ids)) if len(hub_ids) == 1 and None not in hub_ids else "other"
-    return "\n".join(["---", f"license: {license_id}", "task_categories:", "- robotics", "tags:", "- LeRobot",
-                      "- unitree_g1", "- humanoid", "- whole-body-control", "configs:", "- config_name: default",
-                      "  data_files: data/*/*.parquet", "---"])
+    return "\n".join(
+        [
+            "---",
+            f"license: {license_id}",
+            "task_categories:",
+            "- robotics",
+            "tags:",
+            "- LeRobot",
+            "- unitree_g1",
+            "- humanoid",
+            "- whole-body-control",
+            "configs:",
+            "- config_name: default",
+            "  data_files: data/*/*.parquet",
+            "---",
+        ]
+    )
 
 
-def _known_issues(summary: DatasetSummary, reader: LeRobotReader, licence_rows: list[tuple],
-                  extra: Sequence[str]) -> str:
+def _known_issues(
+    summary: DatasetSummary, reader: LeRobotReader, licence_rows: list[tuple], extra: Sequence[str]
+) -> str:
     issues = list(extra)
     if summary.episodes_without_task:
-        issues.append(f"{summary.episodes_without_task} of {summary.episodes} episodes have no recorded "
-                      "instruction (they carry the feature spec's default task)")
+        issues.append(
+            f"{summary.episodes_without_task} of {summary.episodes} episodes have no recorded "
+            "instruction (they carry the feature spec's default task)"
+        )
     unknown = sum(r[1] for r in licence_rows if r[3] == UNKNOWN)
     if unknown:
         issues.append(f"{unknown} episodes have no known licence: record it in their capture lineage before release")
@@ -114,24 +152,34 @@ def _known_issues(summary: DatasetSummary, reader: LeRobotReader, licence_rows: 
     if flagged:
         issues.append("retarget quality: " + ", ".join(f"{n} episodes '{v}'" for v, n in sorted(flagged.items())))
     if q["not_retargeted"]:
-        issues.append(f"{q['not_retargeted']} episodes carry no retarget quality report (robot-motion captures "
-                      "or motions retargeted outside wbdata)")
+        issues.append(
+            f"{q['not_retargeted']} episodes carry no retarget quality report (robot-motion captures "
+            "or motions retargeted outside wbdata)"
+        )
     for profile, info in summary.profiles.items():
         partial = [name for name, n in info["episodes_providing"].items() if n < summary.episodes]
         if partial:
-            issues.append(f"profile {profile}: {len(partial)} slots are provided by only some episodes and are masked "
-                          f"for the whole dataset ({', '.join(partial[:6])}{', ...' if len(partial) > 6 else ''})")
+            issues.append(
+                f"profile {profile}: {len(partial)} slots are provided by only some episodes and are masked "
+                f"for the whole dataset ({', '.join(partial[:6])}{', ...' if len(partial) > 6 else ''})"
+            )
     if "label.gate_g_arm" not in reader.features:
-        issues.append("no coordination-gate parts (labels made without a gate map): label.gate is 0 and "
-                      "label.gate_valid False where the gate was not computed")
+        issues.append(
+            "no coordination-gate parts (labels made without a gate map): label.gate is 0 and "
+            "label.gate_valid False where the gate was not computed"
+        )
     videos = [k for k, ft in reader.features.items() if ft["dtype"] == "video"]
     if videos:
-        issues.append(f"video ({', '.join(videos)}): h264 re-encodes of the capture's camera video, each frame the "
-                      "source frame nearest in time (no interpolation; lossy)")
+        issues.append(
+            f"video ({', '.join(videos)}): h264 re-encodes of the capture's camera video, each frame the "
+            "source frame nearest in time (no interpolation; lossy)"
+        )
     else:
         issues.append("no video: the dataset holds joint, root and label streams only")
-    issues.append("stats.json quantiles (q01..q99) are count-weighted means of per-episode quantiles (LeRobot's "
-                  "aggregation), not pooled quantiles")
+    issues.append(
+        "stats.json quantiles (q01..q99) are count-weighted means of per-episode quantiles (LeRobot's "
+        "aggregation), not pooled quantiles"
+    )
     return "\n".join(f"- {i}" for i in issues)
 
 
@@ -150,8 +198,16 @@ def _stats_table(reader: LeRobotReader) -> str:
     comps = ((uwbc.get("normalization") or {}).get("features", {}).get("action.uwbc") or {}).get("components")
     rows = []
     for i, name in enumerate(uwbc["slot_names"]):
-        row = [i, name, units[i], _fmt(st["mean"][i]), _fmt(st["std"][i]), _fmt(st["min"][i]), _fmt(st["max"][i]),
-               "-" if valid is None else f"{100 * valid[i]:.1f}%"]
+        row = [
+            i,
+            name,
+            units[i],
+            _fmt(st["mean"][i]),
+            _fmt(st["std"][i]),
+            _fmt(st["min"][i]),
+            _fmt(st["max"][i]),
+            "-" if valid is None else f"{100 * valid[i]:.1f}%",
+        ]
         if comps:  # binary / categorical / never valid: identity stats in stats.json, frames per code here
             c = comps[i]
             codes = ", ".join(f"{k}: {n}" for k, n in c.get("code_counts", {}).items())
@@ -174,49 +230,79 @@ def gate_distribution_text(reader: LeRobotReader) -> str:
     return format_gate_distribution(gate_distribution(columns["label.gate"], valid))
 
 
-def card_fields(record: Mapping[str, Any], summary: DatasetSummary, reader: LeRobotReader,
-                known_issues: Sequence[str] = ()) -> dict[str, str]:
+def card_fields(
+    record: Mapping[str, Any], summary: DatasetSummary, reader: LeRobotReader, known_issues: Sequence[str] = ()
+) -> dict[str, str]:
     """The value of every placeholder (``PLACEHOLDERS``)."""
     uwbc = reader.meta_json(UWBC_PATH)
     licence_rows = _licences(summary)
     ref = record["ref"]
-    overview = _table(["", ""], [
-        ("episodes", summary.episodes), ("frames", summary.frames),
-        ("hours", f"{summary.duration_s / 3600:.3f} ({summary.duration_s:.1f} s)"), ("fps", summary.fps),
-        ("robot_type", summary.robot_type), ("hand model", summary.hand_model or "none"),
-        ("tasks", len(summary.tasks)), ("data files", len(summary.data_files)),
-    ])
+    overview = _table(
+        ["", ""],
+        [
+            ("episodes", summary.episodes),
+            ("frames", summary.frames),
+            ("hours", f"{summary.duration_s / 3600:.3f} ({summary.duration_s:.1f} s)"),
+            ("fps", summary.fps),
+            ("robot_type", summary.robot_type),
+            ("hand model", summary.hand_model or "none"),
+            ("tasks", len(summary.tasks)),
+            ("data files", len(summary.data_files)),
+        ],
+    )
     tasks = sorted(summary.tasks.items(), key=lambda kv: (-kv[1], kv[0]))
     task_rows = [(t, n, _tags_cell(summary.task_tags.get(t, {}))) for t, n in tasks[:MAX_TASK_ROWS]]
     if len(tasks) > MAX_TASK_ROWS:
-        task_rows.append((f"... {len(tasks) - MAX_TASK_ROWS} more tasks", sum(n for _, n in tasks[MAX_TASK_ROWS:]),
-                          ""))
+        task_rows.append((f"... {len(tasks) - MAX_TASK_ROWS} more tasks", sum(n for _, n in tasks[MAX_TASK_ROWS:]), ""))
     features = []
     for key, ft in reader.features.items():
         info = ft.get("info") or {}
-        features.append((key, ft["dtype"], ft["shape"], info.get("unit", ""), info.get("frame", ""),
-                         info.get("meaning", "LeRobot index column")))
-    masks = [(p, len(info["active_slots"]), ", ".join(info["active_slots"]) or "(none)")
-             for p, info in summary.profiles.items()]
+        features.append(
+            (
+                key,
+                ft["dtype"],
+                ft["shape"],
+                info.get("unit", ""),
+                info.get("frame", ""),
+                info.get("meaning", "LeRobot index column"),
+            )
+        )
+    masks = [
+        (p, len(info["active_slots"]), ", ".join(info["active_slots"]) or "(none)")
+        for p, info in summary.profiles.items()
+    ]
     gate = uwbc.get("gate")
-    rates = sorted({float(v["control_rate_hz"]) for v in (uwbc.get("profile_versions") or {}).values()
-                    if isinstance(v, dict) and "control_rate_hz" in v})
-    rate_text = (f"the controllers' command rate ({', '.join(f'{r:g}' for r in rates)} Hz)" if rates == [summary.fps]
-                 else f"controller command rates {', '.join(f'{r:g}' for r in rates) or 'unknown'} Hz")
+    rates = sorted(
+        {
+            float(v["control_rate_hz"])
+            for v in (uwbc.get("profile_versions") or {}).values()
+            if isinstance(v, dict) and "control_rate_hz" in v
+        }
+    )
+    rate_text = (
+        f"the controllers' command rate ({', '.join(f'{r:g}' for r in rates)} Hz)"
+        if rates == [summary.fps]
+        else f"controller command rates {', '.join(f'{r:g}' for r in rates) or 'unknown'} Hz"
+    )
     target = uwbc.get("target_profile")
-    label_spec = "\n".join([
-        f"- slot table: `{uwbc.get('spec')}` revision {uwbc.get('spec_revision', 1)} (sha256 "
-        f"`{uwbc.get('spec_hash')}`), {uwbc['dim']} slots in `action.uwbc`, validity in `label.uwbc_valid`; slot "
-        "names, units, frames, residual codes and per-slot normalisation in `meta/uwbc.json` "
-        f"(`{uwbc.get('format')}`, dataset schema `{uwbc.get('dataset_schema', 'wbdata.dataset_features/1')}`)",
-        f"- labels at {summary.fps} Hz; {rate_text}",
-        (f"- `action.uwbc`'s residual slots carry the derivation of the target profile `{target}`; every profile's "
-         "own in `label.uwbc_residuals` (`reader.uwbc_for_profile(PROFILE, EPISODE)` assembles a controller's "
-         "vector and mask)") if target else
-        f"- residual slots carry the derivation of: {json.dumps(uwbc.get('residual_source'))}",
-        f"- label settings shared by all episodes: {json.dumps(uwbc.get('labels', {}))}",
-        f"- coordination gate: {'parameters in meta/uwbc.json gate' if gate else 'not computed'}",
-    ])
+    label_spec = "\n".join(
+        [
+            f"- slot table: `{uwbc.get('spec')}` revision {uwbc.get('spec_revision', 1)} (sha256 "
+            f"`{uwbc.get('spec_hash')}`), {uwbc['dim']} slots in `action.uwbc`, validity in `label.uwbc_valid`; slot "
+            "names, units, frames, residual codes and per-slot normalisation in `meta/uwbc.json` "
+            f"(`{uwbc.get('format')}`, dataset schema `{uwbc.get('dataset_schema', 'wbdata.dataset_features/1')}`)",
+            f"- labels at {summary.fps} Hz; {rate_text}",
+            (
+                f"- `action.uwbc`'s residual slots carry the derivation of the target profile `{target}`; every profile's "
+                "own in `label.uwbc_residuals` (`reader.uwbc_for_profile(PROFILE, EPISODE)` assembles a controller's "
+                "vector and mask)"
+            )
+            if target
+            else f"- residual slots carry the derivation of: {json.dumps(uwbc.get('residual_source'))}",
+            f"- label settings shared by all episodes: {json.dumps(uwbc.get('labels', {}))}",
+            f"- coordination gate: {'parameters in meta/uwbc.json gate' if gate else 'not computed'}",
+        ]
+    )
     q = summary.quality
     quality_rows = [(f"verdict {v}", n) for v, n in sorted(q["verdicts"].items())]
     quality_rows.append(("no quality report", q["not_retargeted"]))
@@ -224,45 +310,67 @@ def card_fields(record: Mapping[str, Any], summary: DatasetSummary, reader: LeRo
     quality = _table(["episodes", "count"], quality_rows)
     if metric_rows:
         quality += "\n\n" + _table(["metric", "mean over episodes", "max", "episodes"], metric_rows)
-    loading = "\n".join([
-        "```python",
-        "from wbdata.dataset import open_version",
-        f'path = open_version("{ref}", REGISTRY_ROOT).path',
-        "from lerobot.datasets.lerobot_dataset import LeRobotDataset  # lerobot 0.6.1",
-        f'ds = LeRobotDataset("{record["name"]}", root=path)',
-        f'# from the Hub: LeRobotDataset(REPO_ID, revision="{record["hub_tag"]}")',
-        "# one controller's UWBC target, validity and mask for episode 0:",
-        f'values, valid, mask = open_version("{ref}", REGISTRY_ROOT).reader().uwbc_for_profile('
-        f'"{target or "PROFILE"}", 0)',
-        "```",
-    ])
+    loading = "\n".join(
+        [
+            "```python",
+            "from wbdata.dataset import open_version",
+            f'path = open_version("{ref}", REGISTRY_ROOT).path',
+            "from lerobot.datasets.lerobot_dataset import LeRobotDataset  # lerobot 0.6.1",
+            f'ds = LeRobotDataset("{record["name"]}", root=path)',
+            f'# from the Hub: LeRobotDataset(REPO_ID, revision="{record["hub_tag"]}")',
+            "# one controller's UWBC target, validity and mask for episode 0:",
+            f'values, valid, mask = open_version("{ref}", REGISTRY_ROOT).reader().uwbc_for_profile('
+            f'"{target or "PROFILE"}", 0)',
+            "```",
+        ]
+    )
     lineage_json = summary.lineage
-    lineage = "\n".join([
-        f"- code: `{json.dumps(lineage_json.get('code_version'))}`",
-        f"- robot model hash: `{lineage_json.get('robot_model_hash')}`",
-        f"- feature spec: `{record['feature_spec']['name']}` (sha256 `{record['feature_spec']['content_hash']}`)",
-        "- per-episode provenance (raw capture hashes, artifact keys, configs): `meta/lineage.json`",
-    ])
+    lineage = "\n".join(
+        [
+            f"- code: `{json.dumps(lineage_json.get('code_version'))}`",
+            f"- robot model hash: `{lineage_json.get('robot_model_hash')}`",
+            f"- feature spec: `{record['feature_spec']['name']}` (sha256 `{record['feature_spec']['content_hash']}`)",
+            "- per-episode provenance (raw capture hashes, artifact keys, configs): `meta/lineage.json`",
+        ]
+    )
     return {
-        "front_matter": _front_matter(licence_rows), "ref": ref,
+        "front_matter": _front_matter(licence_rows),
+        "ref": ref,
         "description": record.get("description") or "Unitree G1 whole-body demonstrations with UWBC labels.",
-        "hub_tag": record["hub_tag"], "parent": f"`{record['parent']}`" if record.get("parent") else "none",
-        "content_hash": record["content_hash"], "created_utc": record["created_utc"],
-        "codebase_version": reader.info["codebase_version"], "overview_table": overview,
+        "hub_tag": record["hub_tag"],
+        "parent": f"`{record['parent']}`" if record.get("parent") else "none",
+        "content_hash": record["content_hash"],
+        "created_utc": record["created_utc"],
+        "codebase_version": reader.info["codebase_version"],
+        "overview_table": overview,
         "sources_table": _table(["format", "episodes", "frames", "licence", "note"], licence_rows),
         "tasks_table": _table(["task (instruction)", "episodes", "tags (episodes)"], task_rows),
         "features_table": _table(["key", "dtype", "shape", "unit", "frame", "meaning"], features),
-        "label_spec": label_spec, "masks_table": _table(["profile", "active slots", "slots"], masks),
-        "quality_table": quality, "stats_table": _stats_table(reader),
-        "known_issues": _known_issues(summary, reader, licence_rows, known_issues), "loading": loading,
-        "lineage": lineage, "gate_distribution": gate_distribution_text(reader),
-        "videos": ", ".join(f"`{k}` ({ft.get('info', {}).get('video.codec', 'video')})"
-                            for k, ft in reader.features.items() if ft.get("dtype") == "video") or "no video",
+        "label_spec": label_spec,
+        "masks_table": _table(["profile", "active slots", "slots"], masks),
+        "quality_table": quality,
+        "stats_table": _stats_table(reader),
+        "known_issues": _known_issues(summary, reader, licence_rows, known_issues),
+        "loading": loading,
+        "lineage": lineage,
+        "gate_distribution": gate_distribution_text(reader),
+        "videos": ", ".join(
+            f"`{k}` ({ft.get('info', {}).get('video.codec', 'video')})"
+            for k, ft in reader.features.items()
+            if ft.get("dtype") == "video"
+        )
+        or "no video",
     }
 
 
-def render_card(record: Mapping[str, Any], summary: DatasetSummary, reader: LeRobotReader, *,
-                template: str | Path | None = None, known_issues: Sequence[str] = ()) -> str:
+def render_card(
+    record: Mapping[str, Any],
+    summary: DatasetSummary,
+    reader: LeRobotReader,
+    *,
+    template: str | Path | None = None,
+    known_issues: Sequence[str] = (),
+) -> str:
     """The card text: the template with every ``{{field}}`` replaced.
 
     Raises:

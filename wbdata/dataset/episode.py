@@ -121,8 +121,11 @@ class EpisodeLabels:
             raise EpisodeInputError(f"{src}: key 'manipulation_names': {len(names)} names for {manip.shape[1]} columns")
         set_(self, "manipulation_names", names)
         if self.manipulation_valid is not None:
-            set_(self, "manipulation_valid",
-                 _frozen(_checked(src, "manipulation_valid", self.manipulation_valid, "b", manip.shape)))
+            set_(
+                self,
+                "manipulation_valid",
+                _frozen(_checked(src, "manipulation_valid", self.manipulation_valid, "b", manip.shape)),
+            )
         gate = _checked(src, "gate", self.gate, "f", (num_frames,)).astype(np.float32, copy=False)
         set_(self, "gate", _frozen(gate))
         gate_valid = np.isfinite(gate) if self.gate_valid is None else self.gate_valid
@@ -141,8 +144,9 @@ class EpisodeLabels:
             if res.shape[1] > dim:
                 raise EpisodeInputError(f"{src}: key 'residuals_{name}': {res.shape[1]} residual slots of {dim}")
             residuals[name] = _frozen(res.astype(np.float32, copy=False))
-            residuals_valid[name] = _frozen(_checked(src, f"residuals_valid_{name}", self.residuals_valid[name], "b",
-                                                     res.shape))
+            residuals_valid[name] = _frozen(
+                _checked(src, f"residuals_valid_{name}", self.residuals_valid[name], "b", res.shape)
+            )
         set_(self, "residuals", MappingProxyType(residuals))
         set_(self, "residuals_valid", MappingProxyType(residuals_valid))
         fps = float(self.fps)
@@ -173,18 +177,25 @@ class EpisodeLabels:
         """
         names = tuple(sorted(profiles))
         if target_profile not in names:
-            raise EpisodeInputError(f"{self.source}: target profile '{target_profile}' is not one of the dataset's "
-                                    f"profiles ({', '.join(names)})")
+            raise EpisodeInputError(
+                f"{self.source}: target profile '{target_profile}' is not one of the dataset's "
+                f"profiles ({', '.join(names)})"
+            )
         for name in names:
             if name not in self.masks or name not in self.residuals:
                 have = ", ".join(sorted(set(self.masks) & set(self.residuals))) or "none"
-                raise EpisodeInputError(f"{self.source}: no mask for profile '{name}' or no residuals (the labels "
-                                        f"have: {have}); label it with that profile")
+                raise EpisodeInputError(
+                    f"{self.source}: no mask for profile '{name}' or no residuals (the labels "
+                    f"have: {have}); label it with that profile"
+                )
         start = self.uwbc.shape[1] - self.residual_width
         uwbc, valid = self.uwbc.copy(), self.uwbc_valid.copy()
         uwbc[:, start:], valid[:, start:] = self.residuals[target_profile], self.residuals_valid[target_profile]
         return dataclasses.replace(
-            self, uwbc=uwbc, uwbc_valid=valid, masks={n: self.masks[n] for n in names},
+            self,
+            uwbc=uwbc,
+            uwbc_valid=valid,
+            masks={n: self.masks[n] for n in names},
             residuals={n: self.residuals[n] for n in names},
             residuals_valid={n: self.residuals_valid[n] for n in names},
             meta={**dict(self.meta), "target_profile": target_profile},
@@ -198,8 +209,10 @@ class EpisodeLabels:
         if not self.residuals:
             return None
         names = sorted(self.residuals)
-        return (np.concatenate([self.residuals[n] for n in names], axis=1),
-                np.concatenate([self.residuals_valid[n] for n in names], axis=1))
+        return (
+            np.concatenate([self.residuals[n] for n in names], axis=1),
+            np.concatenate([self.residuals_valid[n] for n in names], axis=1),
+        )
 
 
 def read_label_file(path: str | Path, data: bytes | None = None) -> EpisodeLabels:
@@ -221,7 +234,7 @@ def read_label_file(path: str | Path, data: bytes | None = None) -> EpisodeLabel
     return EpisodeLabels(
         uwbc=arrays["uwbc"],
         uwbc_valid=arrays["uwbc_valid"],
-        masks={k[len("mask_"):]: v for k, v in arrays.items() if k.startswith("mask_")},
+        masks={k[len("mask_") :]: v for k, v in arrays.items() if k.startswith("mask_")},
         manipulation=arrays["manipulation"],
         manipulation_names=tuple(_checked(str(path), "manipulation_names", arrays["manipulation_names"], "U", (None,))),
         gate=arrays["gate"],
@@ -229,9 +242,14 @@ def read_label_file(path: str | Path, data: bytes | None = None) -> EpisodeLabel
         manipulation_valid=arrays.get("manipulation_valid"),
         gate_valid=arrays.get("gate_valid"),
         gate_parts={p: arrays[f"gate_{p}"] for p in GATE_PARTS if f"gate_{p}" in arrays},
-        residuals={k[len("residuals_"):]: v for k, v in arrays.items()
-                   if k.startswith("residuals_") and not k.startswith("residuals_valid_")},
-        residuals_valid={k[len("residuals_valid_"):]: v for k, v in arrays.items() if k.startswith("residuals_valid_")},
+        residuals={
+            k[len("residuals_") :]: v
+            for k, v in arrays.items()
+            if k.startswith("residuals_") and not k.startswith("residuals_valid_")
+        },
+        residuals_valid={
+            k[len("residuals_valid_") :]: v for k, v in arrays.items() if k.startswith("residuals_valid_")
+        },
         slot_names=() if names is None else tuple(_checked(str(path), "slot_names", names, "U", (None,))),
         meta=meta,
         source=str(path),
@@ -277,17 +295,22 @@ class EpisodeInput:
         if not isinstance(self.labels, EpisodeLabels):
             raise EpisodeInputError(f"{where}: labels: expected EpisodeLabels, found {type(self.labels).__name__}")
         if self.labels.num_frames != self.motion.num_frames:
-            raise EpisodeInputError(f"{where}: the labels have {self.labels.num_frames} frames, the motion "
-                                    f"{self.motion.num_frames} ({self.labels.source})")
+            raise EpisodeInputError(
+                f"{where}: the labels have {self.labels.num_frames} frames, the motion "
+                f"{self.motion.num_frames} ({self.labels.source})"
+            )
         if abs(self.labels.fps - self.motion.fps) > 1e-9 * self.motion.fps:
             raise EpisodeInputError(f"{where}: labels at {self.labels.fps:g} fps, motion at {self.motion.fps:g} fps")
         for camera, ref in dict(self.videos).items():
             if not isinstance(camera, str) or not isinstance(ref, VideoRef):
-                raise EpisodeInputError(f"{where}: videos[{camera!r}]: expected a VideoRef (path, sha256, offset_s), "
-                                        f"found {type(ref).__name__}")
+                raise EpisodeInputError(
+                    f"{where}: videos[{camera!r}]: expected a VideoRef (path, sha256, offset_s), "
+                    f"found {type(ref).__name__}"
+                )
             if not math.isfinite(float(ref.offset_s)):
-                raise EpisodeInputError(f"{where}: videos[{camera!r}].offset_s: expected a finite time, found "
-                                        f"{ref.offset_s!r}")
+                raise EpisodeInputError(
+                    f"{where}: videos[{camera!r}].offset_s: expected a finite time, found {ref.offset_s!r}"
+                )
         if not isinstance(self.task, str):
             raise EpisodeInputError(f"{where}: task: expected a string, found {type(self.task).__name__}")
         try:
@@ -309,10 +332,17 @@ class EpisodeInput:
         return observable_state(self.motion)
 
 
-def load_episode(robot_path: str | Path, label_path: str | Path, *, episode_id: str | None = None, task: str = "",
-                 lineage: Mapping[str, Any] | None = None, source_format: str = "unknown",
-                 quality: Mapping[str, Any] | None = None,
-                 videos: Mapping[str, VideoRef] | None = None) -> EpisodeInput:
+def load_episode(
+    robot_path: str | Path,
+    label_path: str | Path,
+    *,
+    episode_id: str | None = None,
+    task: str = "",
+    lineage: Mapping[str, Any] | None = None,
+    source_format: str = "unknown",
+    quality: Mapping[str, Any] | None = None,
+    videos: Mapping[str, VideoRef] | None = None,
+) -> EpisodeInput:
     """An episode from a RobotMotion npz and its label npz; the files' sha256 join the lineage (``files``).
     Each file is read once and parsed from those bytes, so its sha256 is of exactly the bytes used (a file rewritten
     meanwhile cannot be published under another content's hash).
@@ -337,11 +367,18 @@ def load_episode(robot_path: str | Path, label_path: str | Path, *, episode_id: 
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise EpisodeInputError(f"{robot_path}: cannot read as a RobotMotion npz: {exc}") from None
     labels = read_label_file(label_path, label_bytes)
-    files = {"robot_motion": {"name": robot_path.name, "sha256": robot_sha},
-             "labels": {"name": label_path.name, "sha256": label_sha}}
+    files = {
+        "robot_motion": {"name": robot_path.name, "sha256": robot_sha},
+        "labels": {"name": label_path.name, "sha256": label_sha},
+    }
     return EpisodeInput(
-        episode_id=episode_id or robot_path.stem, motion=motion, labels=labels, task=task,
-        lineage={**dict(lineage or {}), "files": files}, source_format=source_format, quality=quality,
+        episode_id=episode_id or robot_path.stem,
+        motion=motion,
+        labels=labels,
+        task=task,
+        lineage={**dict(lineage or {}), "files": files},
+        source_format=source_format,
+        quality=quality,
         videos=dict(videos or {}),
     )
 
@@ -357,8 +394,9 @@ def _sidecar(path: Path) -> dict[str, Any]:
         raise EpisodeInputError(f"{path}: expected a JSON object")
     unknown = set(data) - {"episode_id", "task", "lineage", "source_format", "quality"}
     if unknown:
-        raise EpisodeInputError(f"{path}: key '{sorted(unknown)[0]}': unknown (known: episode_id, task, lineage, "
-                                "source_format, quality)")
+        raise EpisodeInputError(
+            f"{path}: key '{sorted(unknown)[0]}': unknown (known: episode_id, task, lineage, source_format, quality)"
+        )
     return data
 
 
@@ -380,8 +418,9 @@ def episode_files(directory: str | Path) -> list[tuple[Path, Path, Path]]:
         candidates = [directory / f"{stem}.npz", directory / f"{stem}.robot.npz"]
         robot = next((c for c in candidates if c.is_file()), None)
         if robot is None:
-            raise EpisodeInputError(f"{label_path}: no robot motion beside it ({candidates[0].name} or "
-                                    f"{candidates[1].name})")
+            raise EpisodeInputError(
+                f"{label_path}: no robot motion beside it ({candidates[0].name} or {candidates[1].name})"
+            )
         triples.append((robot, label_path, directory / f"{stem}{SIDECAR_SUFFIX}"))
     if not triples:
         raise EpisodeInputError(f"{directory}: no episode files (<stem>{LABELS_SUFFIX} + <stem>.npz)")
@@ -397,6 +436,12 @@ def episodes_from_dir(directory: str | Path, *, task: str = "") -> Iterator[Epis
     for robot, labels, sidecar in episode_files(directory):
         extra = _sidecar(sidecar)
         stem = labels.name[: -len(LABELS_SUFFIX)]
-        yield load_episode(robot, labels, episode_id=extra.get("episode_id", stem), task=extra.get("task", task),
-                           lineage=extra.get("lineage"), source_format=extra.get("source_format", "unknown"),
-                           quality=extra.get("quality"))
+        yield load_episode(
+            robot,
+            labels,
+            episode_id=extra.get("episode_id", stem),
+            task=extra.get("task", task),
+            lineage=extra.get("lineage"),
+            source_format=extra.get("source_format", "unknown"),
+            quality=extra.get("quality"),
+        )

@@ -257,15 +257,22 @@ def _parse_part(ck: _Check, value: Any, key: str) -> PartDef:
 def _parse_feature(ck: _Check, value: Any, index: int) -> FeatureDef:
     raw_key = value.get("key") if isinstance(value, dict) else None
     key = f"features[{raw_key}]" if isinstance(raw_key, str) else f"features[{index}]"
-    entry = ck.mapping(value, key, {"key", "dtype", "parts", "unit", "frame", "meaning"},
-                       {"optional", "scalar", "fill_nonfinite", "valid"})
+    entry = ck.mapping(
+        value,
+        key,
+        {"key", "dtype", "parts", "unit", "frame", "meaning"},
+        {"optional", "scalar", "fill_nonfinite", "valid"},
+    )
     name = ck.text(entry["key"], f"{key}.key")
     if "/" in name:
         raise ck.fail(f"{key}.key", "LeRobot feature names cannot contain '/'")
     role = name.split(".", 1)[0]
     if role not in ROLES or "." not in name:
-        raise ck.fail(f"{key}.key", f"the key must start with its role and a dot ({', '.join(r + '.' for r in ROLES)});"
-                                    " per-frame labels must not start with observation or action")
+        raise ck.fail(
+            f"{key}.key",
+            f"the key must start with its role and a dot ({', '.join(r + '.' for r in ROLES)});"
+            " per-frame labels must not start with observation or action",
+        )
     dtype = entry["dtype"]
     if dtype not in DTYPES:
         raise ck.fail(f"{key}.dtype", f"expected one of {', '.join(DTYPES)}, found {dtype!r}")
@@ -274,9 +281,12 @@ def _parse_feature(ck: _Check, value: Any, index: int) -> FeatureDef:
     parts = tuple(_parse_part(ck, p, f"{key}.parts[{i}]") for i, p in enumerate(entry["parts"]))
     for i, part in enumerate(parts):
         if role not in SOURCE_ROLES[part.source]:
-            raise ck.fail(f"{key}.key", f"source {part.source} (parts[{i}]) cannot be a {role} feature (allowed: "
-                                        f"{', '.join(SOURCE_ROLES[part.source])}); per-frame labels must not start "
-                                        "with observation or action")
+            raise ck.fail(
+                f"{key}.key",
+                f"source {part.source} (parts[{i}]) cannot be a {role} feature (allowed: "
+                f"{', '.join(SOURCE_ROLES[part.source])}); per-frame labels must not start "
+                "with observation or action",
+            )
     if parts[0].optional:
         raise ck.fail(f"{key}.parts[0].optional", "the first part cannot be optional (make the feature optional)")
     scalar = ck.flag(entry.get("scalar", False), f"{key}.scalar")
@@ -293,16 +303,27 @@ def _parse_feature(ck: _Check, value: Any, index: int) -> FeatureDef:
     if fill is not None and valid is None:
         raise ck.fail(f"{key}.valid", "a feature with fill_nonfinite names the bool feature that carries its validity")
     return FeatureDef(
-        key=name, role=role, dtype=dtype, parts=parts,
-        optional=ck.flag(entry.get("optional", False), f"{key}.optional"), scalar=scalar, fill_nonfinite=fill,
-        valid=None if valid is None else ck.text(valid, f"{key}.valid"), unit=ck.text(entry["unit"], f"{key}.unit"),
-        frame=ck.text(entry["frame"], f"{key}.frame"), meaning=ck.text(entry["meaning"], f"{key}.meaning"),
+        key=name,
+        role=role,
+        dtype=dtype,
+        parts=parts,
+        optional=ck.flag(entry.get("optional", False), f"{key}.optional"),
+        scalar=scalar,
+        fill_nonfinite=fill,
+        valid=None if valid is None else ck.text(valid, f"{key}.valid"),
+        unit=ck.text(entry["unit"], f"{key}.unit"),
+        frame=ck.text(entry["frame"], f"{key}.frame"),
+        meaning=ck.text(entry["meaning"], f"{key}.meaning"),
     )
 
 
 def _parse_range(ck: _Check, value: Any, key: str) -> tuple[int, int]:
-    if (not isinstance(value, list) or len(value) != 2 or not all(isinstance(v, int) and not isinstance(v, bool)
-                                                                  for v in value) or not 0 <= value[0] < value[1]):
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+        or not 0 <= value[0] < value[1]
+    ):
         raise ck.fail(key, f"expected [start, stop) with 0 <= start < stop, found {value!r}")
     return value[0], value[1]
 
@@ -330,23 +351,45 @@ def parse_feature_spec(data: Any, source: str | Path) -> FeatureSpec:
         SchemaError: naming the file and the bad key.
     """
     ck = _Check(source)
-    data = ck.mapping(data, "", {"schema", "version", "name", "codebase_version", "robot_type", "layout",
-                                 "default_task", "quantiles", "joint_sdk_names", "features", "modality"},
-                      {"videos"})
+    data = ck.mapping(
+        data,
+        "",
+        {
+            "schema",
+            "version",
+            "name",
+            "codebase_version",
+            "robot_type",
+            "layout",
+            "default_task",
+            "quantiles",
+            "joint_sdk_names",
+            "features",
+            "modality",
+        },
+        {"videos"},
+    )
     if data["schema"] != SPEC_KIND:
         raise ck.fail("schema", f"expected '{SPEC_KIND}', found {data['schema']!r}")
     if data["version"] != SPEC_VERSION:
         raise ck.fail("version", f"expected {SPEC_VERSION}, found {data['version']!r}")
     if data["codebase_version"] != SUPPORTED_CODEBASE:
-        raise ck.fail("codebase_version", f"only LeRobot {SUPPORTED_CODEBASE} is written, found "
-                                          f"{data['codebase_version']!r}")
+        raise ck.fail(
+            "codebase_version", f"only LeRobot {SUPPORTED_CODEBASE} is written, found {data['codebase_version']!r}"
+        )
     robot_type = ck.mapping(data["robot_type"], "robot_type", {"default"})
-    layout = ck.mapping(data["layout"], "layout", {"chunks_size", "data_files_size_in_mb", "video_files_size_in_mb",
-                                                   "max_episodes_per_file"})
+    layout = ck.mapping(
+        data["layout"],
+        "layout",
+        {"chunks_size", "data_files_size_in_mb", "video_files_size_in_mb", "max_episodes_per_file"},
+    )
     quantiles = data["quantiles"]
-    if (not isinstance(quantiles, list) or not quantiles
-            or not all(isinstance(q, (int, float)) and not isinstance(q, bool) and 0 < q < 1 for q in quantiles)
-            or sorted(quantiles) != quantiles):
+    if (
+        not isinstance(quantiles, list)
+        or not quantiles
+        or not all(isinstance(q, (int, float)) and not isinstance(q, bool) and 0 < q < 1 for q in quantiles)
+        or sorted(quantiles) != quantiles
+    ):
         raise ck.fail("quantiles", "expected an increasing list of fractions in (0, 1)")
     pairs = data["joint_sdk_names"]
     urdf = g1_joint_names()
@@ -354,8 +397,10 @@ def parse_feature_spec(data: Any, source: str | Path) -> FeatureSpec:
         raise ck.fail("joint_sdk_names", f"expected {len(urdf)} [urdf name, sdk name] pairs")
     for i, pair in enumerate(pairs):
         if not isinstance(pair, list) or len(pair) != 2 or pair[0] != urdf[i] or not isinstance(pair[1], str):
-            raise ck.fail(f"joint_sdk_names[{i}]", f"expected [{urdf[i]}, <G1_29_JointIndex name>] (Unitree SDK "
-                                                   f"order), found {pair!r}")
+            raise ck.fail(
+                f"joint_sdk_names[{i}]",
+                f"expected [{urdf[i]}, <G1_29_JointIndex name>] (Unitree SDK order), found {pair!r}",
+            )
     if not isinstance(data["features"], list) or not data["features"]:
         raise ck.fail("features", "expected a non-empty list")
     features = tuple(_parse_feature(ck, f, i) for i, f in enumerate(data["features"]))
@@ -378,15 +423,21 @@ def parse_feature_spec(data: Any, source: str | Path) -> FeatureSpec:
     videos = parse_video_defs(data.get("videos"), str(source), set(keys))
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
     return FeatureSpec(
-        name=ck.text(data["name"], "name"), codebase_version=data["codebase_version"],
+        name=ck.text(data["name"], "name"),
+        codebase_version=data["codebase_version"],
         robot_type_default=ck.text(robot_type["default"], "robot_type.default"),
         chunks_size=ck.positive_int(layout["chunks_size"], "layout.chunks_size"),
         data_files_size_in_mb=ck.positive_int(layout["data_files_size_in_mb"], "layout.data_files_size_in_mb"),
         video_files_size_in_mb=ck.positive_int(layout["video_files_size_in_mb"], "layout.video_files_size_in_mb"),
         max_episodes_per_file=ck.positive_int(layout["max_episodes_per_file"], "layout.max_episodes_per_file"),
-        default_task=ck.text(data["default_task"], "default_task"), quantiles=tuple(float(q) for q in quantiles),
-        joint_sdk_names=tuple(p[1] for p in pairs), features=features, modality=modality, path=str(source),
-        content_hash=hashlib.sha256(text.encode()).hexdigest(), videos=videos,
+        default_task=ck.text(data["default_task"], "default_task"),
+        quantiles=tuple(float(q) for q in quantiles),
+        joint_sdk_names=tuple(p[1] for p in pairs),
+        features=features,
+        modality=modality,
+        path=str(source),
+        content_hash=hashlib.sha256(text.encode()).hexdigest(),
+        videos=videos,
     )
 
 
@@ -422,8 +473,10 @@ def uwbc_slot_names(label_names: tuple[str, ...], dim: int) -> tuple[str, ...]:
             raise DatasetError(f"the labels have {dim} UWBC slots, the slot table {len(names)}")
         if label_names and tuple(label_names) != tuple(names):
             first = next(i for i, (a, b) in enumerate(zip(label_names, names)) if a != b)
-            raise DatasetError(f"the label file names slot {first} {label_names[first]!r}, the slot table "
-                               f"{names[first]!r}: it was labelled with another slot table; label it again")
+            raise DatasetError(
+                f"the label file names slot {first} {label_names[first]!r}, the slot table "
+                f"{names[first]!r}: it was labelled with another slot table; label it again"
+            )
         return tuple(names)
     if label_names:
         return tuple(label_names)
@@ -580,35 +633,43 @@ class DatasetSchema:
             for part, width in zip(feat.parts, feat.widths):
                 arr = _column(SOURCES[part.source](episode))
                 if arr is None:
-                    raise DatasetError(f"episode '{episode.episode_id}': feature {feat.key}: no {part.source} "
-                                       f"(the first episode, '{self.first_episode_id}', had it)")
+                    raise DatasetError(
+                        f"episode '{episode.episode_id}': feature {feat.key}: no {part.source} "
+                        f"(the first episode, '{self.first_episode_id}', had it)"
+                    )
                 if arr.shape[1] != width:
-                    raise DatasetError(f"episode '{episode.episode_id}': feature {feat.key}: {part.source} has "
-                                       f"{arr.shape[1]} components, the dataset {width}")
+                    raise DatasetError(
+                        f"episode '{episode.episode_id}': feature {feat.key}: {part.source} has "
+                        f"{arr.shape[1]} components, the dataset {width}"
+                    )
                 blocks.append(arr)
             values = np.concatenate(blocks, axis=1) if len(blocks) > 1 else blocks[0]
             out[feat.key] = _cast(values, feat.definition, episode.episode_id)
         for feat in self.spec.features:
             if feat.optional and not any(f.key == feat.key for f in self.features):
                 if all(_column(SOURCES[p.source](episode)) is not None for p in feat.parts if not p.optional):
-                    raise DatasetError(f"episode '{episode.episode_id}': has {feat.key} but the first episode "
-                                       f"('{self.first_episode_id}') had not: publish episodes labelled the same way")
+                    raise DatasetError(
+                        f"episode '{episode.episode_id}': has {feat.key} but the first episode "
+                        f"('{self.first_episode_id}') had not: publish episodes labelled the same way"
+                    )
         return out
 
 
 def _cast(values: np.ndarray, definition: FeatureDef, episode_id: str) -> np.ndarray:
     if definition.dtype == "bool":
         if values.dtype.kind != "b":
-            raise DatasetError(f"episode '{episode_id}': feature {definition.key}: expected bool values, found "
-                               f"{values.dtype}")
+            raise DatasetError(
+                f"episode '{episode_id}': feature {definition.key}: expected bool values, found {values.dtype}"
+            )
         return np.ascontiguousarray(values)
     out = np.array(values, dtype=np.float32, order="C")
     bad = ~np.isfinite(out)
     if bad.any():
         if definition.fill_nonfinite is None:
             frame, comp = np.argwhere(bad)[0]
-            raise DatasetError(f"episode '{episode_id}': feature {definition.key}: non-finite value at frame "
-                               f"{frame}, component {comp}")
+            raise DatasetError(
+                f"episode '{episode_id}': feature {definition.key}: non-finite value at frame {frame}, component {comp}"
+            )
         out[bad] = definition.fill_nonfinite
     return out
 
@@ -617,8 +678,10 @@ def integer_fps(fps: float, episode_id: str) -> int:
     """LeRobot stores an integer fps: ``fps`` rounded, or DatasetError when it is not (close to) an integer."""
     rounded = round(fps)
     if rounded <= 0 or abs(fps - rounded) > 1e-6 * max(1.0, fps):
-        raise DatasetError(f"episode '{episode_id}': {fps:g} fps is not an integer rate; LeRobot v3.0 stores an "
-                           "integer fps (resample at ingest, e.g. --target-fps 30)")
+        raise DatasetError(
+            f"episode '{episode_id}': {fps:g} fps is not an integer rate; LeRobot v3.0 stores an "
+            "integer fps (resample at ingest, e.g. --target-fps 30)"
+        )
     return int(rounded)
 
 
@@ -627,33 +690,43 @@ def check_episode_fits(schema: DatasetSchema, episode: EpisodeInput) -> None:
     where = f"episode '{episode.episode_id}'"
     fps = integer_fps(episode.motion.fps, episode.episode_id)
     if fps != schema.fps:
-        raise DatasetError(f"{where}: {fps} fps, the dataset {schema.fps} fps (first episode "
-                           f"'{schema.first_episode_id}'); one dataset has one rate")
+        raise DatasetError(
+            f"{where}: {fps} fps, the dataset {schema.fps} fps (first episode "
+            f"'{schema.first_episode_id}'); one dataset has one rate"
+        )
     if episode.motion.hand_model != schema.hand_model or episode.motion.hand_joint_names != schema.hand_joint_names:
-        raise DatasetError(f"{where}: hand model {episode.motion.hand_model or 'none'!r}, the dataset "
-                           f"{schema.hand_model or 'none'!r}; one dataset has one hand")
+        raise DatasetError(
+            f"{where}: hand model {episode.motion.hand_model or 'none'!r}, the dataset "
+            f"{schema.hand_model or 'none'!r}; one dataset has one hand"
+        )
     if episode.labels.uwbc.shape[1] != schema.uwbc_dim:
         raise DatasetError(f"{where}: {episode.labels.uwbc.shape[1]} UWBC slots, the dataset {schema.uwbc_dim}")
     if episode.labels.slot_names and episode.labels.slot_names != schema.uwbc_slot_names:
         uwbc_slot_names(episode.labels.slot_names, schema.uwbc_dim)  # raises naming the first differing slot
         raise DatasetError(f"{where}: its label file names the UWBC slots differently from the dataset's")
     if episode.labels.manipulation_names != schema.manipulation_names:
-        raise DatasetError(f"{where}: manipulation columns {list(episode.labels.manipulation_names)} differ from the "
-                           f"dataset's {list(schema.manipulation_names)}")
+        raise DatasetError(
+            f"{where}: manipulation columns {list(episode.labels.manipulation_names)} differ from the "
+            f"dataset's {list(schema.manipulation_names)}"
+        )
     cameras = {v.camera for v in schema.videos}
     if set(episode.videos) != cameras:
         _check_cameras(schema.spec, episode)
-        raise DatasetError(f"{where}: cameras {sorted(episode.videos) or 'none'}, the dataset "
-                           f"{sorted(cameras) or 'none'} (first episode '{schema.first_episode_id}'); every episode "
-                           "of a dataset carries the same cameras")
+        raise DatasetError(
+            f"{where}: cameras {sorted(episode.videos) or 'none'}, the dataset "
+            f"{sorted(cameras) or 'none'} (first episode '{schema.first_episode_id}'); every episode "
+            "of a dataset carries the same cameras"
+        )
 
 
 def _check_cameras(spec: FeatureSpec, episode: EpisodeInput) -> None:
     known = {v.camera for v in spec.videos}
     for camera in episode.videos:
         if camera not in known:
-            raise DatasetError(f"episode '{episode.episode_id}': camera {camera!r} has no video feature in "
-                               f"{spec.path} (videos[].camera: {', '.join(sorted(known)) or 'none'})")
+            raise DatasetError(
+                f"episode '{episode.episode_id}': camera {camera!r} has no video feature in "
+                f"{spec.path} (videos[].camera: {', '.join(sorted(known)) or 'none'})"
+            )
 
 
 def resolve_schema(spec: FeatureSpec, first: EpisodeInput) -> DatasetSchema:
@@ -663,8 +736,11 @@ def resolve_schema(spec: FeatureSpec, first: EpisodeInput) -> DatasetSchema:
         DatasetError: the first episode cannot be written (non-integer fps, videos, bad slot names).
     """
     _check_cameras(spec, first)
-    videos = tuple(ResolvedVideo(v, *probe_video(first.videos[v.camera].path, f"episode '{first.episode_id}'"))
-                   for v in spec.videos if v.camera in first.videos)
+    videos = tuple(
+        ResolvedVideo(v, *probe_video(first.videos[v.camera].path, f"episode '{first.episode_id}'"))
+        for v in spec.videos
+        if v.camera in first.videos
+    )
     fps = integer_fps(first.motion.fps, first.episode_id)
     model = _hand_model(first.motion.hand_model)
     robot_type = model.lerobot_robot_type if model is not None else spec.robot_type_default
@@ -683,8 +759,10 @@ def resolve_schema(spec: FeatureSpec, first: EpisodeInput) -> DatasetSchema:
             width = arr.shape[1]
             part_names = part.names if isinstance(part.names, tuple) else NAME_RULES[part.names](first, spec, width)
             if len(part_names) != width:
-                raise DatasetError(f"episode '{first.episode_id}': feature {feat.key}: {len(part_names)} names for "
-                                   f"the {width} components of {part.source}")
+                raise DatasetError(
+                    f"episode '{first.episode_id}': feature {feat.key}: {len(part_names)} names for "
+                    f"the {width} components of {part.source}"
+                )
             parts.append(part)
             widths.append(width)
             names.extend(part_names)
@@ -693,11 +771,17 @@ def resolve_schema(spec: FeatureSpec, first: EpisodeInput) -> DatasetSchema:
             raise DatasetError(f"feature {feat.key}: duplicate component names")
         features.append(ResolvedFeature(feat, tuple(parts), tuple(names), tuple(widths), tuple(source_names)))
     schema = DatasetSchema(
-        spec=spec, fps=fps, robot_type=robot_type, hand_model=first.motion.hand_model,
-        hand_joint_names=first.motion.hand_joint_names, uwbc_dim=int(first.labels.uwbc.shape[1]),
+        spec=spec,
+        fps=fps,
+        robot_type=robot_type,
+        hand_model=first.motion.hand_model,
+        hand_joint_names=first.motion.hand_joint_names,
+        uwbc_dim=int(first.labels.uwbc.shape[1]),
         uwbc_slot_names=uwbc_slot_names(first.labels.slot_names, int(first.labels.uwbc.shape[1])),
-        manipulation_names=first.labels.manipulation_names, features=tuple(features),
-        first_episode_id=first.episode_id, videos=videos,
+        manipulation_names=first.labels.manipulation_names,
+        features=tuple(features),
+        first_episode_id=first.episode_id,
+        videos=videos,
     )
     return schema
 
@@ -744,8 +828,10 @@ def _groups(schema: DatasetSchema, block: Mapping[str, Any]) -> dict[str, dict[s
                 out[block["hand_groups"][side]] = {"start": offset + start, "end": offset + stop, "original_key": key}
     for name, group in out.items():
         if group["end"] > width:
-            raise DatasetError(f"{schema.spec.path}: modality group {name} ends at {group['end']}, beyond the "
-                               f"{width} components of {key}")
+            raise DatasetError(
+                f"{schema.spec.path}: modality group {name} ends at {group['end']}, beyond the "
+                f"{width} components of {key}"
+            )
     return out
 
 

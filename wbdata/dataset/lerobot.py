@@ -64,8 +64,19 @@ UWBC_META_FORMAT = "wbdata.dataset_uwbc/2"
 EPISODE_ROWS_PER_FLUSH = 10
 #: Keys of a label file's metadata copied into each episode's lineage (the rest, e.g. range reports, stay in the
 #: label artifact).
-LABEL_META_KEYS = ("format", "spec", "spec_revision", "spec_hash", "profiles", "residual_source", "model_hash",
-                   "smoothing", "episode_frame", "hand_model", "gate")
+LABEL_META_KEYS = (
+    "format",
+    "spec",
+    "spec_revision",
+    "spec_hash",
+    "profiles",
+    "residual_source",
+    "model_hash",
+    "smoothing",
+    "episode_frame",
+    "hand_model",
+    "gate",
+)
 #: Label-metadata keys that must agree across the episodes of one dataset (a label means one thing per dataset).
 LABEL_META_CONSISTENT = ("spec_hash", "residual_source", "model_hash", "smoothing")
 PARQUET_COMPRESSION = "snappy"
@@ -131,8 +142,17 @@ class RollingParquetWriter:
     group), so memory does not grow with the number of episodes (lerobot caps by size only).
     """
 
-    def __init__(self, root: Path, template: str, schema: pa.Schema, *, max_mb: int, chunks_size: int,
-                 max_appends: int, on_file: FileCallback | None = None):
+    def __init__(
+        self,
+        root: Path,
+        template: str,
+        schema: pa.Schema,
+        *,
+        max_mb: int,
+        chunks_size: int,
+        max_appends: int,
+        on_file: FileCallback | None = None,
+    ):
         self.root, self.template, self.schema = root, template, schema
         self.max_bytes = max_mb * 1024 * 1024
         self.max_appends = max_appends
@@ -179,8 +199,9 @@ class RollingParquetWriter:
             path = self.current_path
             path.parent.mkdir(parents=True, exist_ok=True)
             self._sink = pa.OSFile(str(path), "wb")
-            self._writer = pq.ParquetWriter(self._sink, self.schema, compression=PARQUET_COMPRESSION,
-                                            use_dictionary=self.dictionary_columns)
+            self._writer = pq.ParquetWriter(
+                self._sink, self.schema, compression=PARQUET_COMPRESSION, use_dictionary=self.dictionary_columns
+            )
             self._rows_in_file = self._appends_in_file = 0
         self._writer.write_table(table, row_group_size=max(table.num_rows, 1))
         self._rows_in_file += table.num_rows
@@ -302,9 +323,16 @@ class LeRobotWriter:
         on_file: called with each file's path when it is complete (crash tests, progress).
     """
 
-    def __init__(self, root: str | Path, spec: FeatureSpec, *, profiles: Sequence[str] | None = None,
-                 target_profile: str | None = None, dataset_lineage: Mapping[str, Any] | None = None,
-                 on_file: FileCallback | None = None):
+    def __init__(
+        self,
+        root: str | Path,
+        spec: FeatureSpec,
+        *,
+        profiles: Sequence[str] | None = None,
+        target_profile: str | None = None,
+        dataset_lineage: Mapping[str, Any] | None = None,
+        on_file: FileCallback | None = None,
+    ):
         self.root = Path(root)
         if self.root.exists() and any(self.root.iterdir()):
             raise DatasetError(f"{self.root}: the output directory is not empty")
@@ -312,8 +340,9 @@ class LeRobotWriter:
         self.spec = spec
         self.requested_profiles = None if profiles is None else tuple(sorted(set(profiles)))
         if target_profile is not None and profiles is not None and target_profile not in profiles:
-            raise DatasetError(f"target profile '{target_profile}' is not one of the profiles "
-                               f"({', '.join(self.requested_profiles)})")
+            raise DatasetError(
+                f"target profile '{target_profile}' is not one of the profiles ({', '.join(self.requested_profiles)})"
+            )
         self.target_profile = target_profile
         self.dataset_lineage = dict(dataset_lineage or {})
         self.on_file = on_file
@@ -379,14 +408,22 @@ class LeRobotWriter:
         for video in schema.videos:
             ref = episode.videos[video.camera]
             if Path(ref.path).is_file() and sha256_file(ref.path) != ref.sha256:
-                raise DatasetError(f"episode '{episode.episode_id}': video {ref.path} has changed since ingest (its "
-                                   f"sha256 is not the recorded {ref.sha256[:12]}...): re-ingest the capture")
-            placed = self._videos[video.key].append(ref.path, ref.offset_s, num_frames,
-                                                    f"episode '{episode.episode_id}'")
+                raise DatasetError(
+                    f"episode '{episode.episode_id}': video {ref.path} has changed since ingest (its "
+                    f"sha256 is not the recorded {ref.sha256[:12]}...): re-ingest the capture"
+                )
+            placed = self._videos[video.key].append(
+                ref.path, ref.offset_s, num_frames, f"episode '{episode.episode_id}'"
+            )
             prefix = f"videos/{video.key}"
-            video_rows.update({f"{prefix}/chunk_index": placed.chunk_index, f"{prefix}/file_index": placed.file_index,
-                               f"{prefix}/from_timestamp": placed.from_timestamp,
-                               f"{prefix}/to_timestamp": placed.to_timestamp})
+            video_rows.update(
+                {
+                    f"{prefix}/chunk_index": placed.chunk_index,
+                    f"{prefix}/file_index": placed.file_index,
+                    f"{prefix}/from_timestamp": placed.from_timestamp,
+                    f"{prefix}/to_timestamp": placed.to_timestamp,
+                }
+            )
             self._stats.add_external(video.key, placed.stats)
             for stat, value in image_stats_shape(placed.stats).items():
                 video_rows[f"stats/{video.key}/{stat}"] = value.tolist()
@@ -397,9 +434,14 @@ class LeRobotWriter:
         chunk_index, file_index = self._data.append(table)
 
         row: dict[str, Any] = {
-            "episode_index": episode_index, "tasks": [task], "length": num_frames,
-            "data/chunk_index": chunk_index, "data/file_index": file_index,
-            "dataset_from_index": start, "dataset_to_index": start + num_frames, **video_rows,
+            "episode_index": episode_index,
+            "tasks": [task],
+            "length": num_frames,
+            "data/chunk_index": chunk_index,
+            "data/file_index": file_index,
+            "dataset_from_index": start,
+            "dataset_to_index": start + num_frames,
+            **video_rows,
         }
         # Statistics of every column (over valid frames where a feature names its validity; dataset/stats.py).
         for key, ep_stats in self._stats.add_episode(columns, num_frames).items():
@@ -437,20 +479,39 @@ class LeRobotWriter:
         self.schema = resolve_schema(self.spec, first)
         self._arrow = arrow_schema(self.schema)
         spec = self.spec
-        self._data = RollingParquetWriter(self.root, DATA_PATH, self._arrow, max_mb=spec.data_files_size_in_mb,
-                                          chunks_size=spec.chunks_size, max_appends=spec.max_episodes_per_file,
-                                          on_file=self.on_file)
-        self._stats = DatasetStats(self._arrow.names, dataset_column_plans(self.schema), spec.quantiles,
-                                   spec.quantile_keys)
+        self._data = RollingParquetWriter(
+            self.root,
+            DATA_PATH,
+            self._arrow,
+            max_mb=spec.data_files_size_in_mb,
+            chunks_size=spec.chunks_size,
+            max_appends=spec.max_episodes_per_file,
+            on_file=self.on_file,
+        )
+        self._stats = DatasetStats(
+            self._arrow.names, dataset_column_plans(self.schema), spec.quantiles, spec.quantile_keys
+        )
         for video in self.schema.videos:
             self._videos[video.key] = RollingVideoWriter(
-                self.root, video, self.schema.fps, max_mb=spec.video_files_size_in_mb, chunks_size=spec.chunks_size,
-                quantiles=spec.quantiles, quantile_keys=spec.quantile_keys, on_file=self.on_file)
+                self.root,
+                video,
+                self.schema.fps,
+                max_mb=spec.video_files_size_in_mb,
+                chunks_size=spec.chunks_size,
+                quantiles=spec.quantiles,
+                quantile_keys=spec.quantile_keys,
+                on_file=self.on_file,
+            )
         self._episode_schema = self._make_episode_schema()
         self._episodes = RollingParquetWriter(
-            self.root, EPISODES_PATH, self._episode_schema, max_mb=spec.data_files_size_in_mb,
-            chunks_size=spec.chunks_size, max_appends=max(1, spec.max_episodes_per_file // EPISODE_ROWS_PER_FLUSH),
-            on_file=self.on_file)
+            self.root,
+            EPISODES_PATH,
+            self._episode_schema,
+            max_mb=spec.data_files_size_in_mb,
+            chunks_size=spec.chunks_size,
+            max_appends=max(1, spec.max_episodes_per_file // EPISODE_ROWS_PER_FLUSH),
+            on_file=self.on_file,
+        )
         path = self.root / LINEAGE_PATH
         path.parent.mkdir(parents=True, exist_ok=True)
         self._lineage_fh = open(path, "w", encoding="utf-8")
@@ -460,19 +521,27 @@ class LeRobotWriter:
         self.summary.hand_model = self.schema.hand_model
 
     def _make_episode_schema(self) -> pa.Schema:
-        fields = [pa.field("episode_index", pa.int64()), pa.field("tasks", pa.list_(pa.string())),
-                  pa.field("length", pa.int64()), pa.field("data/chunk_index", pa.int64()),
-                  pa.field("data/file_index", pa.int64()), pa.field("dataset_from_index", pa.int64()),
-                  pa.field("dataset_to_index", pa.int64())]
+        fields = [
+            pa.field("episode_index", pa.int64()),
+            pa.field("tasks", pa.list_(pa.string())),
+            pa.field("length", pa.int64()),
+            pa.field("data/chunk_index", pa.int64()),
+            pa.field("data/file_index", pa.int64()),
+            pa.field("dataset_from_index", pa.int64()),
+            pa.field("dataset_to_index", pa.int64()),
+        ]
         for key in self._arrow.names:
             for stat in ("min", "max", "mean", "std", "count", *self.spec.quantile_keys):
                 value_type = pa.int64() if stat == "count" else pa.float64()
                 fields.append(pa.field(f"stats/{key}/{stat}", pa.list_(value_type)))
         for video in self.schema.videos:
             prefix = f"videos/{video.key}"
-            fields += [pa.field(f"{prefix}/chunk_index", pa.int64()), pa.field(f"{prefix}/file_index", pa.int64()),
-                       pa.field(f"{prefix}/from_timestamp", pa.float64()),
-                       pa.field(f"{prefix}/to_timestamp", pa.float64())]
+            fields += [
+                pa.field(f"{prefix}/chunk_index", pa.int64()),
+                pa.field(f"{prefix}/file_index", pa.int64()),
+                pa.field(f"{prefix}/from_timestamp", pa.float64()),
+                pa.field(f"{prefix}/to_timestamp", pa.float64()),
+            ]
             for stat in ("min", "max", "mean", "std", "count", *self.spec.quantile_keys):
                 # lerobot keeps image/video stats per channel as (3, 1, 1); count as (1,)
                 value_type = pa.list_(pa.int64()) if stat == "count" else pa.list_(pa.list_(pa.list_(pa.float64())))
@@ -503,16 +572,20 @@ class LeRobotWriter:
             if key not in self._label_facts:
                 self._label_facts[key] = meta[key]
             elif self._label_facts[key] != meta[key]:
-                raise DatasetError(f"{where}: label metadata '{key}' is {meta[key]!r}, the dataset's "
-                                   f"{self._label_facts[key]!r}: label every episode with the same spec and profiles")
+                raise DatasetError(
+                    f"{where}: label metadata '{key}' is {meta[key]!r}, the dataset's "
+                    f"{self._label_facts[key]!r}: label every episode with the same spec and profiles"
+                )
         for key in ("profiles", "gate"):
             if key in meta and meta[key] is not None:
                 first = self._label_facts.setdefault(f"{key}_by_name", {})
                 entries = meta[key] if key == "profiles" else {"gate": meta[key]}
                 for name, value in entries.items():
                     if name in first and first[name] != value:
-                        raise DatasetError(f"{where}: label metadata '{key}.{name}' differs from the first episode's "
-                                           "(labelled with another profile or gate version)")
+                        raise DatasetError(
+                            f"{where}: label metadata '{key}.{name}' differs from the first episode's "
+                            "(labelled with another profile or gate version)"
+                        )
                     first.setdefault(name, value)
         profiles = self.requested_profiles
         if profiles is None:
@@ -520,8 +593,10 @@ class LeRobotWriter:
             self.requested_profiles = profiles
         for name in profiles:
             if name not in episode.labels.masks:
-                raise DatasetError(f"{where}: its label file has no mask for profile '{name}' (it has: "
-                                   f"{', '.join(sorted(episode.labels.masks)) or 'none'}); label it with that profile")
+                raise DatasetError(
+                    f"{where}: its label file has no mask for profile '{name}' (it has: "
+                    f"{', '.join(sorted(episode.labels.masks)) or 'none'}); label it with that profile"
+                )
             mask = episode.labels.masks[name]
             if name not in self._mask_and:
                 self._mask_and[name] = mask.copy()
@@ -531,20 +606,31 @@ class LeRobotWriter:
                 self._mask_count[name] += mask
         return profiles
 
-    def _write_lineage(self, episode: EpisodeInput, index: int, task: str, content_sha256: str,
-                       profiles: Sequence[str]) -> None:
+    def _write_lineage(
+        self, episode: EpisodeInput, index: int, task: str, content_sha256: str, profiles: Sequence[str]
+    ) -> None:
         entry = {
-            "episode_index": index, "episode_id": episode.episode_id, "task": task, "length": episode.num_frames,
-            "source_format": episode.source_format, "content_sha256": content_sha256,
-            "quality": episode.quality, "lineage": dict(episode.lineage),
+            "episode_index": index,
+            "episode_id": episode.episode_id,
+            "task": task,
+            "length": episode.num_frames,
+            "source_format": episode.source_format,
+            "content_sha256": content_sha256,
+            "quality": episode.quality,
+            "lineage": dict(episode.lineage),
             "labels": {k: episode.labels.meta[k] for k in LABEL_META_KEYS if k in episode.labels.meta},
             "masks": {p: [int(i) for i in np.flatnonzero(episode.labels.masks[p])] for p in profiles},
         }
         if self.schema.videos:
-            entry["videos"] = {v.key: {"camera": v.camera, "source_path": episode.videos[v.camera].path,
-                                       "source_sha256": episode.videos[v.camera].sha256,
-                                       "offset_s": float(episode.videos[v.camera].offset_s)}
-                               for v in self.schema.videos}
+            entry["videos"] = {
+                v.key: {
+                    "camera": v.camera,
+                    "source_path": episode.videos[v.camera].path,
+                    "source_sha256": episode.videos[v.camera].sha256,
+                    "offset_s": float(episode.videos[v.camera].offset_s),
+                }
+                for v in self.schema.videos
+            }
         sep = ",\n" if index else ""
         self._lineage_fh.write(sep + json.dumps(entry, sort_keys=True, allow_nan=False))
 
@@ -584,8 +670,9 @@ class LeRobotWriter:
         s.stats = stats_to_json(stats)
         _write_file(self.root / STATS_PATH, _json_bytes(s.stats), self.on_file)
 
-        tasks = pd.DataFrame({"task_index": list(self._task_index.values())},
-                             index=pd.Index(list(self._task_index), name="task"))
+        tasks = pd.DataFrame(
+            {"task_index": list(self._task_index.values())}, index=pd.Index(list(self._task_index), name="task")
+        )
         (self.root / TASKS_PATH).parent.mkdir(parents=True, exist_ok=True)
         tasks.to_parquet(self.root / TASKS_PATH)
         if self.on_file is not None:
@@ -593,12 +680,19 @@ class LeRobotWriter:
 
         features = schema.info_features()
         info = {
-            "codebase_version": CODEBASE_VERSION, "fps": schema.fps, "features": features,
-            "total_episodes": s.episodes, "total_frames": s.frames, "total_tasks": len(self._task_index),
-            "chunks_size": spec.chunks_size, "data_files_size_in_mb": spec.data_files_size_in_mb,
-            "video_files_size_in_mb": spec.video_files_size_in_mb, "data_path": DATA_PATH,
+            "codebase_version": CODEBASE_VERSION,
+            "fps": schema.fps,
+            "features": features,
+            "total_episodes": s.episodes,
+            "total_frames": s.frames,
+            "total_tasks": len(self._task_index),
+            "chunks_size": spec.chunks_size,
+            "data_files_size_in_mb": spec.data_files_size_in_mb,
+            "video_files_size_in_mb": spec.video_files_size_in_mb,
+            "data_path": DATA_PATH,
             "video_path": VIDEO_PATH if schema.videos else None,
-            "robot_type": schema.robot_type, "splits": {"train": f"0:{s.episodes}"},
+            "robot_type": schema.robot_type,
+            "splits": {"train": f"0:{s.episodes}"},
         }
         _write_file(self.root / INFO_PATH, _json_bytes(info), self.on_file)
         _write_file(self.root / UWBC_PATH, _json_bytes(self._uwbc_meta()), self.on_file)
@@ -618,19 +712,47 @@ class LeRobotWriter:
         names = schema.uwbc_slot_names
         from wbdata.dataset.features import SPEC_KIND, SPEC_VERSION
 
-        out: dict[str, Any] = {"format": UWBC_META_FORMAT, "dataset_schema": f"{SPEC_KIND}/{SPEC_VERSION}",
-                               "feature_spec": self.spec.name, "feature": "action.uwbc",
-                               "valid_feature": "label.uwbc_valid", "dim": schema.uwbc_dim, "slot_names": list(names)}
+        out: dict[str, Any] = {
+            "format": UWBC_META_FORMAT,
+            "dataset_schema": f"{SPEC_KIND}/{SPEC_VERSION}",
+            "feature_spec": self.spec.name,
+            "feature": "action.uwbc",
+            "valid_feature": "label.uwbc_valid",
+            "dim": schema.uwbc_dim,
+            "slot_names": list(names),
+        }
         try:
             from wbdata.uwbc.spec import default_spec
 
             uspec = default_spec()
-            out.update(spec=uspec.name, spec_revision=uspec.revision, spec_hash=uspec.content_hash,
-                       slot_units=list(uspec.slot_units),
-                       fields=[{"name": f.name, "slots": [f.start, f.stop], "components": list(f.components),
-                                "unit": f.unit, "frame": f.frame, "meaning": f.meaning} for f in uspec.fields],
-                       residuals=[{"slot": r.slot, "name": r.name, "type": r.type, "codes": dict(r.codes),
-                                   "unit": r.unit, "meaning": r.meaning} for r in uspec.residuals])
+            out.update(
+                spec=uspec.name,
+                spec_revision=uspec.revision,
+                spec_hash=uspec.content_hash,
+                slot_units=list(uspec.slot_units),
+                fields=[
+                    {
+                        "name": f.name,
+                        "slots": [f.start, f.stop],
+                        "components": list(f.components),
+                        "unit": f.unit,
+                        "frame": f.frame,
+                        "meaning": f.meaning,
+                    }
+                    for f in uspec.fields
+                ],
+                residuals=[
+                    {
+                        "slot": r.slot,
+                        "name": r.name,
+                        "type": r.type,
+                        "codes": dict(r.codes),
+                        "unit": r.unit,
+                        "meaning": r.meaning,
+                    }
+                    for r in uspec.residuals
+                ],
+            )
         except (ImportError, WbdataError):  # no slot table: the names above (from the label files) still hold
             out.update(spec=None, spec_hash=None)
         out["labels"] = {k: v for k, v in self._label_facts.items() if k in LABEL_META_CONSISTENT}
@@ -642,7 +764,8 @@ class LeRobotWriter:
         out["residuals_rule"] = (
             "action.uwbc slots [residual start, dim) hold target_profile's residual derivation; every profile's own "
             "derivation of those slots is label.uwbc_residuals[<profile>.<slot name>] (its validity "
-            "label.uwbc_residuals_valid); wbdata.dataset.uwbc_view.uwbc_for_profile assembles a profile's vector")
+            "label.uwbc_residuals_valid); wbdata.dataset.uwbc_view.uwbc_for_profile assembles a profile's vector"
+        )
         profiles = {}
         for name in self.requested_profiles or ():
             mask = self._mask_and[name]
@@ -654,10 +777,14 @@ class LeRobotWriter:
         out["profiles"] = profiles
         # per slot: normalise or not (and why), valid frames, frames per code (dataset/stats.py, stats.json rule)
         out["normalization"] = self._stats.normalization({f.key: list(f.names) for f in schema.features})
-        out["mask_rule"] = ("a slot is active for a profile when the profile consumes it AND every episode provides it "
-                            "(episodes_providing counts the episodes whose own mask has it)")
-        self.summary.profiles = {k: {"active_slots": v["active_slots"], "episodes_providing": v["episodes_providing"]}
-                                 for k, v in profiles.items()}
+        out["mask_rule"] = (
+            "a slot is active for a profile when the profile consumes it AND every episode provides it "
+            "(episodes_providing counts the episodes whose own mask has it)"
+        )
+        self.summary.profiles = {
+            k: {"active_slots": v["active_slots"], "episodes_providing": v["episodes_providing"]}
+            for k, v in profiles.items()
+        }
         self.summary.uwbc_spec = {"spec": out.get("spec"), "spec_hash": out.get("spec_hash")}
         return out
 
@@ -714,14 +841,17 @@ def _check_spec(where: str, label_meta: Mapping[str, Any]) -> None:
     except (ImportError, WbdataError):
         return
     if label_meta["spec_hash"] != spec.content_hash:
-        raise DatasetError(f"{where}: labelled under {label_meta.get('spec', '?')} revision "
-                           f"{label_meta.get('spec_revision', 1)} (spec hash {str(label_meta['spec_hash'])[:12]}), "
-                           f"this wbdata writes {spec.name} revision {spec.revision} "
-                           f"({spec.content_hash[:12]}): label it again (`wbdata label-uwbc`)")
+        raise DatasetError(
+            f"{where}: labelled under {label_meta.get('spec', '?')} revision "
+            f"{label_meta.get('spec_revision', 1)} (spec hash {str(label_meta['spec_hash'])[:12]}), "
+            f"this wbdata writes {spec.name} revision {spec.revision} "
+            f"({spec.content_hash[:12]}): label it again (`wbdata label-uwbc`)"
+        )
 
 
-def write_dataset(root: str | Path, episodes: Iterable[EpisodeInput], spec: FeatureSpec,
-                  **kwargs: Any) -> DatasetSummary:
+def write_dataset(
+    root: str | Path, episodes: Iterable[EpisodeInput], spec: FeatureSpec, **kwargs: Any
+) -> DatasetSummary:
     """Write ``episodes`` (consumed lazily) as a LeRobot dataset at ``root``; see :class:`LeRobotWriter`."""
     with LeRobotWriter(root, spec, **kwargs) as writer:
         for episode in episodes:
@@ -750,8 +880,9 @@ class LeRobotReader:
         except (OSError, ValueError, KeyError) as exc:
             raise DatasetError(f"{self.root}: not a readable LeRobot v3.0 dataset: {exc}") from None
         if self.info.get("codebase_version") != CODEBASE_VERSION:
-            raise DatasetError(f"{self.root}: codebase_version {self.info.get('codebase_version')!r}, expected "
-                               f"{CODEBASE_VERSION}")
+            raise DatasetError(
+                f"{self.root}: codebase_version {self.info.get('codebase_version')!r}, expected {CODEBASE_VERSION}"
+            )
         self.tasks = [t for t, _ in sorted(zip(tasks.index, tasks["task_index"]), key=lambda p: p[1])]
         self._episodes: list[dict[str, Any]] | None = None
 
@@ -794,8 +925,9 @@ class LeRobotReader:
         prefix = f"videos/{key}"
         if f"{prefix}/chunk_index" not in row or not self.info.get("video_path"):
             raise DatasetError(f"{self.root}: no video feature '{key}'")
-        path = self.root / self.info["video_path"].format(video_key=key, chunk_index=row[f"{prefix}/chunk_index"],
-                                                          file_index=row[f"{prefix}/file_index"])
+        path = self.root / self.info["video_path"].format(
+            video_key=key, chunk_index=row[f"{prefix}/chunk_index"], file_index=row[f"{prefix}/file_index"]
+        )
         return path, float(row[f"{prefix}/from_timestamp"]), float(row[f"{prefix}/to_timestamp"])
 
     def data_files(self) -> list[Path]:
@@ -806,10 +938,12 @@ class LeRobotReader:
         if not 0 <= episode_index < len(self.episodes):
             raise DatasetError(f"{self.root}: no episode {episode_index} ({len(self.episodes)} episodes)")
         row = self.episodes[episode_index]
-        path = self.root / self.info["data_path"].format(chunk_index=row["data/chunk_index"],
-                                                         file_index=row["data/file_index"])
-        table = pq.read_table(path, columns=list(columns) if columns else None,
-                              filters=[("episode_index", "=", episode_index)])
+        path = self.root / self.info["data_path"].format(
+            chunk_index=row["data/chunk_index"], file_index=row["data/file_index"]
+        )
+        table = pq.read_table(
+            path, columns=list(columns) if columns else None, filters=[("episode_index", "=", episode_index)]
+        )
         return {name: column_to_numpy(table.column(name)) for name in table.column_names}
 
     def uwbc_for_profile(self, profile: str, episode_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -59,8 +59,9 @@ class Normalization:
     no_valid_frame: tuple[bool, str]
     identity: Mapping[str, float]
 
-    def identity_stats(self, width: int, quantiles: Sequence[float],
-                       quantile_keys: Sequence[str]) -> dict[str, np.ndarray]:
+    def identity_stats(
+        self, width: int, quantiles: Sequence[float], quantile_keys: Sequence[str]
+    ) -> dict[str, np.ndarray]:
         """stat -> (width,) float64 identity values (no ``count``)."""
         ident = self.identity
         out = {k: np.full(width, float(ident[k])) for k in ("min", "max", "mean", "std")}
@@ -104,8 +105,9 @@ def parse_normalization(data: Any, source: str) -> Normalization:
             raise SchemaError(source, f"identity.{k}", f"expected a finite number, found {ident[k]!r}")
     if not ident["std"] > 0 or not ident["max"] > ident["min"]:
         raise SchemaError(source, "identity", "std must be > 0 and max > min (normalising divides by them)")
-    return Normalization(by_type, decision(data["no_valid_frame"], "no_valid_frame"),
-                         {k: float(ident[k]) for k in names})
+    return Normalization(
+        by_type, decision(data["no_valid_frame"], "no_valid_frame"), {k: float(ident[k]) for k in names}
+    )
 
 
 @lru_cache(maxsize=1)
@@ -164,8 +166,9 @@ def uwbc_slot_types(uspec: Any) -> tuple[tuple[str, Mapping[str, int] | None], .
     return tuple(out)
 
 
-def column_plans(schema: Any, uwbc_types: Sequence[tuple[str, Mapping[str, int] | None]] | None,
-                 residual_start: int = 0) -> dict[str, ColumnPlan]:
+def column_plans(
+    schema: Any, uwbc_types: Sequence[tuple[str, Mapping[str, int] | None]] | None, residual_start: int = 0
+) -> dict[str, ColumnPlan]:
     """The plan of every feature of a :class:`~wbdata.dataset.features.DatasetSchema` that has a validity feature
     or typed (UWBC) components; features without a plan get plain LeRobot statistics.
 
@@ -187,11 +190,15 @@ def column_plans(schema: Any, uwbc_types: Sequence[tuple[str, Mapping[str, int] 
         if valid is not None:
             target = by_key.get(valid)
             if target is None:
-                raise DatasetError(f"{schema.spec.path}: features[{feat.key}].valid: {valid} is not in this dataset "
-                                   f"(features: {', '.join(by_key)})")
+                raise DatasetError(
+                    f"{schema.spec.path}: features[{feat.key}].valid: {valid} is not in this dataset "
+                    f"(features: {', '.join(by_key)})"
+                )
             if target.width not in (1, feat.width):
-                raise DatasetError(f"{schema.spec.path}: features[{feat.key}].valid: {valid} has {target.width} "
-                                   f"components, expected 1 (per frame) or {feat.width} (per component)")
+                raise DatasetError(
+                    f"{schema.spec.path}: features[{feat.key}].valid: {valid} has {target.width} "
+                    f"components, expected 1 (per frame) or {feat.width} (per component)"
+                )
         types: list[str] = []
         codes: list[Mapping[str, int] | None] = []
         residual_types = tuple(uwbc_types or ())[residual_start:]
@@ -199,8 +206,9 @@ def column_plans(schema: Any, uwbc_types: Sequence[tuple[str, Mapping[str, int] 
             if part.source == "labels.uwbc" and uwbc_types is not None and len(uwbc_types) == width:
                 types += [t for t, _ in uwbc_types]
                 codes += [c for _, c in uwbc_types]
-            elif (part.source == "labels.profile_residuals" and residual_types
-                  and width % len(residual_types) == 0):  # <profile>.<residual slot>, profile after profile
+            elif (
+                part.source == "labels.profile_residuals" and residual_types and width % len(residual_types) == 0
+            ):  # <profile>.<residual slot>, profile after profile
                 types += [t for t, _ in residual_types] * (width // len(residual_types))
                 codes += [c for _, c in residual_types] * (width // len(residual_types))
             else:
@@ -225,8 +233,9 @@ def dataset_column_plans(schema: Any) -> dict[str, ColumnPlan]:
 
 
 # --------------------------------------------------------------------------------------------- per episode
-def episode_stats(values: np.ndarray, quantiles: Sequence[float],
-                  quantile_keys: Sequence[str]) -> dict[str, np.ndarray]:
+def episode_stats(
+    values: np.ndarray, quantiles: Sequence[float], quantile_keys: Sequence[str]
+) -> dict[str, np.ndarray]:
     """Statistics of one episode's column.
 
     Args:
@@ -237,8 +246,13 @@ def episode_stats(values: np.ndarray, quantiles: Sequence[float],
         stat name -> (k,) float64 array; ``count`` -> (1,) int64 = [T].
     """
     x = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
-    out = {"min": x.min(axis=0), "max": x.max(axis=0), "mean": x.mean(axis=0), "std": x.std(axis=0),
-           "count": np.array([x.shape[0]], dtype=np.int64)}
+    out = {
+        "min": x.min(axis=0),
+        "max": x.max(axis=0),
+        "mean": x.mean(axis=0),
+        "std": x.std(axis=0),
+        "count": np.array([x.shape[0]], dtype=np.int64),
+    }
     qs = np.quantile(x, np.asarray(quantiles, dtype=np.float64), axis=0)
     for key, q in zip(quantile_keys, qs):
         out[key] = q
@@ -275,9 +289,13 @@ def masked_quantiles(x: np.ndarray, valid: np.ndarray, quantiles: Sequence[float
     return out
 
 
-def masked_episode_stats(values: np.ndarray, valid: np.ndarray, quantiles: Sequence[float],
-                         quantile_keys: Sequence[str],
-                         contract: Normalization | None = None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def masked_episode_stats(
+    values: np.ndarray,
+    valid: np.ndarray,
+    quantiles: Sequence[float],
+    quantile_keys: Sequence[str],
+    contract: Normalization | None = None,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Statistics of one episode's column over the valid frames of each component.
 
     Args:
@@ -299,8 +317,13 @@ def masked_episode_stats(values: np.ndarray, valid: np.ndarray, quantiles: Seque
     safe_n = np.maximum(n, 1)
     mean = np.where(v, x, 0.0).sum(axis=0) / safe_n
     var = np.where(v, (x - mean) ** 2, 0.0).sum(axis=0) / safe_n
-    out = {"min": np.where(v, x, np.inf).min(axis=0), "max": np.where(v, x, -np.inf).max(axis=0), "mean": mean,
-           "std": np.sqrt(var), "count": np.array([x.shape[0]], dtype=np.int64)}
+    out = {
+        "min": np.where(v, x, np.inf).min(axis=0),
+        "max": np.where(v, x, -np.inf).max(axis=0),
+        "mean": mean,
+        "std": np.sqrt(var),
+        "count": np.array([x.shape[0]], dtype=np.int64),
+    }
     for key, q in zip(quantile_keys, masked_quantiles(x, v, quantiles)):
         out[key] = q
     empty = n == 0
@@ -311,8 +334,13 @@ def masked_episode_stats(values: np.ndarray, valid: np.ndarray, quantiles: Seque
     return out, n
 
 
-def with_identity(stats: Mapping[str, np.ndarray], components: np.ndarray, quantiles: Sequence[float],
-                  quantile_keys: Sequence[str], contract: Normalization) -> dict[str, np.ndarray]:
+def with_identity(
+    stats: Mapping[str, np.ndarray],
+    components: np.ndarray,
+    quantiles: Sequence[float],
+    quantile_keys: Sequence[str],
+    contract: Normalization,
+) -> dict[str, np.ndarray]:
     """A copy of ``stats`` with the identity statistics at the True entries of ``components`` ((k,) bool);
     ``count`` unchanged."""
     width = len(components)
@@ -367,23 +395,34 @@ class RunningStats:
         self._n = n
         self.count += frames
 
-    def result(self, contract: Normalization | None = None, quantiles: Sequence[float] | None = None
-               ) -> dict[str, np.ndarray]:
+    def result(
+        self, contract: Normalization | None = None, quantiles: Sequence[float] | None = None
+    ) -> dict[str, np.ndarray]:
         """stat name -> (k,) float64 (``count`` -> (1,) int64 = frames), as stats.json stores them. Components
         without a valid frame get the contract's identity statistics (``quantiles``: the fractions of the
         quantile keys; default: read from the keys, ``q01`` -> 0.01)."""
         if self._n is None:
             raise ValueError("no episode was added")
         n = np.maximum(self._n, 1)
-        out = {"min": self._min, "max": self._max, "mean": self._mean,
-               "std": np.sqrt(np.maximum(self._m2 / n, 0.0)), "count": np.array([self.count], dtype=np.int64)}
+        out = {
+            "min": self._min,
+            "max": self._max,
+            "mean": self._mean,
+            "std": np.sqrt(np.maximum(self._m2 / n, 0.0)),
+            "count": np.array([self.count], dtype=np.int64),
+        }
         for k in self.quantile_keys:
             out[k] = self._qsum[k] / n
         empty = self._n == 0
         if empty.any():
             qs = quantiles if quantiles is not None else [int(k[1:]) / 100 for k in self.quantile_keys]
-            out = with_identity(out, np.broadcast_to(empty, np.shape(self._mean)), qs, self.quantile_keys,
-                                contract or load_normalization())
+            out = with_identity(
+                out,
+                np.broadcast_to(empty, np.shape(self._mean)),
+                qs,
+                self.quantile_keys,
+                contract or load_normalization(),
+            )
         return out
 
 
@@ -431,8 +470,14 @@ class DatasetStats:
         contract: the normalisation contract (default: packaged).
     """
 
-    def __init__(self, keys: Sequence[str], plans: Mapping[str, ColumnPlan], quantiles: Sequence[float],
-                 quantile_keys: Sequence[str], contract: Normalization | None = None):
+    def __init__(
+        self,
+        keys: Sequence[str],
+        plans: Mapping[str, ColumnPlan],
+        quantiles: Sequence[float],
+        quantile_keys: Sequence[str],
+        contract: Normalization | None = None,
+    ):
         self.keys = tuple(keys)
         self.plans = dict(plans)
         self.quantiles, self.quantile_keys = tuple(quantiles), tuple(quantile_keys)
@@ -456,11 +501,13 @@ class DatasetStats:
         for key in self.keys:
             plan = self.plans.get(key)
             if plan is not None and plan.valid_key is not None:
-                out[key], counts[key] = masked_episode_stats(columns[key], columns[plan.valid_key], self.quantiles,
-                                                             self.quantile_keys, self.contract)
+                out[key], counts[key] = masked_episode_stats(
+                    columns[key], columns[plan.valid_key], self.quantiles, self.quantile_keys, self.contract
+                )
             if plan is not None and self._identity[key].any():
-                out[key] = with_identity(out[key], self._identity[key], self.quantiles, self.quantile_keys,
-                                         self.contract)
+                out[key] = with_identity(
+                    out[key], self._identity[key], self.quantiles, self.quantile_keys, self.contract
+                )
             if key in self.codes:
                 self.codes[key].add(columns[key], None if plan.valid_key is None else columns[plan.valid_key])
             self.running[key].add(out[key], counts[key])
@@ -499,19 +546,27 @@ class DatasetStats:
                 normalize, reason = self.contract.by_type[typ]
                 if normalize and valid[i] == 0:
                     normalize, reason = self.contract.no_valid_frame
-                entry: dict[str, Any] = {"index": i, "name": names[i], "type": typ, "normalize": normalize,
-                                         "reason": reason, "valid_frames": int(valid[i])}
+                entry: dict[str, Any] = {
+                    "index": i,
+                    "name": names[i],
+                    "type": typ,
+                    "normalize": normalize,
+                    "reason": reason,
+                    "valid_frames": int(valid[i]),
+                }
                 if i in codes:
                     entry["code_counts"] = codes[i]
                 comps.append(entry)
             features[key] = {"valid_feature": plan.valid_key, "frames": self.running[key].count, "components": comps}
         return {
-            "rule": ("statistics of a feature with a valid_feature use, per component, only its valid frames "
-                     "(valid_frames); count in stats.json stays LeRobot's (1,) = all frames. Components with "
-                     "normalize false carry identity statistics in stats.json (mean 0, std 1, min -1, max 1, "
-                     "quantiles -1/0/1: every LeRobot normalisation mode leaves them unchanged); binary and "
-                     "categorical ones carry code_counts over their valid frames instead "
-                     "(schemas/dataset/normalization.yaml)"),
+            "rule": (
+                "statistics of a feature with a valid_feature use, per component, only its valid frames "
+                "(valid_frames); count in stats.json stays LeRobot's (1,) = all frames. Components with "
+                "normalize false carry identity statistics in stats.json (mean 0, std 1, min -1, max 1, "
+                "quantiles -1/0/1: every LeRobot normalisation mode leaves them unchanged); binary and "
+                "categorical ones carry code_counts over their valid frames instead "
+                "(schemas/dataset/normalization.yaml)"
+            ),
             "features": features,
         }
 

@@ -25,7 +25,9 @@ RESIDUALS_VALID_FEATURE = "label.uwbc_residuals_valid"
 def _profile_meta(uwbc_meta: Mapping[str, Any], profile: str) -> Mapping[str, Any]:
     profiles = uwbc_meta.get("profiles") or {}
     if profile not in profiles:
-        raise DatasetError(f"meta/uwbc.json: no profile '{profile}' (profiles: {', '.join(sorted(profiles)) or 'none'})")
+        raise DatasetError(
+            f"meta/uwbc.json: no profile '{profile}' (profiles: {', '.join(sorted(profiles)) or 'none'})"
+        )
     return profiles[profile]
 
 
@@ -49,8 +51,9 @@ def residual_columns(uwbc_meta: Mapping[str, Any], residual_names: tuple[str, ..
     return np.array([index[w] for w in wanted], dtype=np.int64)
 
 
-def uwbc_for_profile(columns: Mapping[str, np.ndarray], uwbc_meta: Mapping[str, Any], profile: str,
-                     residual_names: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def uwbc_for_profile(
+    columns: Mapping[str, np.ndarray], uwbc_meta: Mapping[str, Any], profile: str, residual_names: tuple[str, ...] = ()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``profile``'s (T, D) UWBC values, (T, D) validity and (D,) mask from a dataset's columns.
 
     Args:
@@ -67,8 +70,10 @@ def uwbc_for_profile(columns: Mapping[str, np.ndarray], uwbc_meta: Mapping[str, 
     values = np.array(columns[UWBC_FEATURE], dtype=np.float32)
     valid = np.array(columns[UWBC_VALID_FEATURE], dtype=bool)
     if values.ndim != 2 or values.shape != valid.shape or values.shape[1] != mask.shape[0]:
-        raise DatasetError(f"{UWBC_FEATURE}: shape {values.shape}, {UWBC_VALID_FEATURE} {valid.shape}, mask "
-                           f"{mask.shape}: not one dataset's columns")
+        raise DatasetError(
+            f"{UWBC_FEATURE}: shape {values.shape}, {UWBC_VALID_FEATURE} {valid.shape}, mask "
+            f"{mask.shape}: not one dataset's columns"
+        )
     if uwbc_meta.get("target_profile") == profile:
         return values, valid, mask
     if uwbc_meta.get("residuals_feature") and RESIDUALS_FEATURE in columns:
@@ -81,7 +86,9 @@ def uwbc_for_profile(columns: Mapping[str, np.ndarray], uwbc_meta: Mapping[str, 
     consumed = {r["name"]: r["slot"] for r in uwbc_meta.get("residuals", []) if mask[r["slot"]]}
     other = sorted(name for name in consumed if sources.get(name) != profile)
     if other:
-        raise DatasetError(f"this dataset's action.uwbc holds the residual '{other[0]}' as profile "
-                           f"'{sources.get(other[0])}' derives it, and it has no {RESIDUALS_FEATURE} (format "
-                           f"{uwbc_meta.get('format')}): republish it to get '{profile}''s own")
+        raise DatasetError(
+            f"this dataset's action.uwbc holds the residual '{other[0]}' as profile "
+            f"'{sources.get(other[0])}' derives it, and it has no {RESIDUALS_FEATURE} (format "
+            f"{uwbc_meta.get('format')}): republish it to get '{profile}''s own"
+        )
     return values, valid, mask

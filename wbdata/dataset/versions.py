@@ -118,15 +118,19 @@ class VersionRef:
 
 def check_name(name: str) -> str:
     if not isinstance(name, str) or not NAME_RE.fullmatch(name):
-        raise RegistryError(f"dataset name {name!r}: use letters, digits, '_', '-', '.' (starting with a letter or "
-                            "digit, at most 100 characters)")
+        raise RegistryError(
+            f"dataset name {name!r}: use letters, digits, '_', '-', '.' (starting with a letter or "
+            "digit, at most 100 characters)"
+        )
     return name
 
 
 def check_version(version: str) -> str:
     if not isinstance(version, str) or not VERSION_RE.fullmatch(version):
-        raise RegistryError(f"version {version!r}: expected X.Y.Z (three non-negative integers, e.g. 1.2.0); "
-                            "no 'v' prefix (LeRobot reads v-prefixed refs as codebase versions)")
+        raise RegistryError(
+            f"version {version!r}: expected X.Y.Z (three non-negative integers, e.g. 1.2.0); "
+            "no 'v' prefix (LeRobot reads v-prefixed refs as codebase versions)"
+        )
     return version
 
 
@@ -206,18 +210,28 @@ class PublishedVersion:
                 raise IntegrityError(f"{self.ref}: file {rel} was added after publishing ({self.path})")
             st, entry = actual[rel], recorded[rel]
             if st.st_size != entry["bytes"]:
-                raise IntegrityError(f"{self.ref}: file {rel} was modified after publishing (size {st.st_size}, "
-                                     f"recorded {entry['bytes']}) ({self.path})")
+                raise IntegrityError(
+                    f"{self.ref}: file {rel} was modified after publishing (size {st.st_size}, "
+                    f"recorded {entry['bytes']}) ({self.path})"
+                )
             stamped = entry.get("mtime_ns")
             if full or (stamped is not None and stamped != st.st_mtime_ns):
                 if sha256_file(self.path / rel) != entry["sha256"]:
-                    raise IntegrityError(f"{self.ref}: file {rel} was modified after publishing (sha256 differs) "
-                                         f"({self.path})")
+                    raise IntegrityError(
+                        f"{self.ref}: file {rel} was modified after publishing (sha256 differs) ({self.path})"
+                    )
 
     def summary_line(self) -> dict[str, Any]:
         r = self.record
-        return {"name": self.name, "version": self.version, "path": str(self.path), "episodes": r["episodes"],
-                "frames": r["frames"], "content_hash": self.content_hash, "problem": self.problem}
+        return {
+            "name": self.name,
+            "version": self.version,
+            "path": str(self.path),
+            "episodes": r["episodes"],
+            "frames": r["frames"],
+            "content_hash": self.content_hash,
+            "problem": self.problem,
+        }
 
 
 def _scan_version(ref: VersionRef, directory: Path) -> dict[str, os.stat_result]:
@@ -226,9 +240,12 @@ def _scan_version(ref: VersionRef, directory: Path) -> dict[str, os.stat_result]
     Raises:
         IntegrityError: the directory, or anything inside it, is a link or neither a file nor a directory.
     """
+
     def refuse(path: Path, what: str) -> IntegrityError:
-        return IntegrityError(f"{ref}: {path.relative_to(directory).as_posix() or '.'} is {what}; a published "
-                              f"version holds only regular files and directories ({directory})")
+        return IntegrityError(
+            f"{ref}: {path.relative_to(directory).as_posix() or '.'} is {what}; a published "
+            f"version holds only regular files and directories ({directory})"
+        )
 
     if directory.is_symlink():
         raise refuse(directory, "a symbolic link")
@@ -353,8 +370,11 @@ def list_versions(root: str | Path, name: str | None = None) -> list[PublishedVe
         return []
     _check_registry(root, create=False)
     out = []
-    names = [check_name(name)] if name is not None else sorted(
-        p.name for p in root.iterdir() if p.is_dir() and NAME_RE.fullmatch(p.name))
+    names = (
+        [check_name(name)]
+        if name is not None
+        else sorted(p.name for p in root.iterdir() if p.is_dir() and NAME_RE.fullmatch(p.name))
+    )
     for n in names:
         base = root / n
         if not base.is_dir():
@@ -409,8 +429,9 @@ def open_version(ref: str | VersionRef, root: str | Path, *, verify: bool = Fals
     path = root / ref.name / ref.version
     if not (path / RECORD_FILE).is_file():
         known = [v.version for v in list_versions(root, ref.name)] if root.exists() else []
-        raise VersionNotFoundError(f"no version {ref} in {root} (published {ref.name} versions: "
-                                   f"{', '.join(known) or 'none'})")
+        raise VersionNotFoundError(
+            f"no version {ref} in {root} (published {ref.name} versions: {', '.join(known) or 'none'})"
+        )
     _check_registry(root, create=False)
     version = PublishedVersion(ref, path, _read_record(path))
     _check_inside(root, version)
@@ -438,12 +459,17 @@ def code_version() -> dict[str, Any]:
     out: dict[str, Any] = {"wbdata": __version__}
     here = Path(__file__).resolve().parent
     try:
-        commit = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
-                                timeout=10)
+        commit = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
+        )
         if commit.returncode == 0:
             out["git_commit"] = commit.stdout.strip()
-            status = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                                    capture_output=True, text=True, timeout=10)
+            status = subprocess.run(
+                ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True,
+                text=True,
+                timeout=10,
+            )
             out["git_dirty"] = bool(status.stdout.strip()) if status.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         pass
@@ -511,11 +537,22 @@ def _freeze(directory: Path) -> None:
             path.chmod(0o444)
 
 
-def publish(name: str, version: str, episodes: Iterable[EpisodeInput], root: str | Path, *, parent: Any = LATEST,
-            profiles: Sequence[str] | None = None, target_profile: str | None = None,
-            spec: FeatureSpec | None = None, description: str = "",
-            known_issues: Sequence[str] = (), card_template: str | Path | None = None,
-            cards_dir: str | Path | None = None, dataset_lineage: Mapping[str, Any] | None = None) -> PublishedVersion:
+def publish(
+    name: str,
+    version: str,
+    episodes: Iterable[EpisodeInput],
+    root: str | Path,
+    *,
+    parent: Any = LATEST,
+    profiles: Sequence[str] | None = None,
+    target_profile: str | None = None,
+    spec: FeatureSpec | None = None,
+    description: str = "",
+    known_issues: Sequence[str] = (),
+    card_template: str | Path | None = None,
+    cards_dir: str | Path | None = None,
+    dataset_lineage: Mapping[str, Any] | None = None,
+) -> PublishedVersion:
     """Write ``episodes`` as the new immutable version ``name@version`` of the registry at ``root``, atomically.
 
     Args:
@@ -550,16 +587,17 @@ def publish(name: str, version: str, episodes: Iterable[EpisodeInput], root: str
     with _publisher_lock(root):
         final = root / ref.name / ref.version
         if final.exists():
-            raise VersionExistsError(f"{ref} is published already ({final}); published versions are immutable: "
-                                     "publish a new version number")
+            raise VersionExistsError(
+                f"{ref} is published already ({final}); published versions are immutable: publish a new version number"
+            )
         parent_ref = _resolve_parent(root, ref, parent)
         _clean_staging(root)
-        staging = Path(tempfile.mkdtemp(prefix=f"{ref.name}-{ref.version}-",
-                                        dir=_ensure_dir(root / STAGING_DIR, root)))
+        staging = Path(tempfile.mkdtemp(prefix=f"{ref.name}-{ref.version}-", dir=_ensure_dir(root / STAGING_DIR, root)))
         try:
             lineage = {"code_version": code_version(), **dict(dataset_lineage or {})}
-            with LeRobotWriter(staging, spec, profiles=profiles, target_profile=target_profile,
-                               dataset_lineage=lineage, on_file=kill) as writer:
+            with LeRobotWriter(
+                staging, spec, profiles=profiles, target_profile=target_profile, dataset_lineage=lineage, on_file=kill
+            ) as writer:
                 for episode in episodes:
                     writer.add(episode)
             summary = writer.summary
@@ -567,19 +605,32 @@ def publish(name: str, version: str, episodes: Iterable[EpisodeInput], root: str
             summary_dict = summary.as_dict()
             summary_dict.pop("stats")
             record = {
-                "format": RECORD_FORMAT, "name": ref.name, "version": ref.version, "ref": str(ref),
-                "parent": parent_ref, "content_hash": _content_hash(files), "hub_tag": hub_tag(ref.version),
+                "format": RECORD_FORMAT,
+                "name": ref.name,
+                "version": ref.version,
+                "ref": str(ref),
+                "parent": parent_ref,
+                "content_hash": _content_hash(files),
+                "hub_tag": hub_tag(ref.version),
                 "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                "wbdata_version": __version__, "episodes": summary.episodes, "frames": summary.frames,
-                "fps": summary.fps, "duration_s": summary.duration_s, "description": description,
+                "wbdata_version": __version__,
+                "episodes": summary.episodes,
+                "frames": summary.frames,
+                "fps": summary.fps,
+                "duration_s": summary.duration_s,
+                "description": description,
                 "feature_spec": {"name": spec.name, "content_hash": spec.content_hash},
-                "files": files, "summary": summary_dict,
+                "files": files,
+                "summary": summary_dict,
             }
-            card = render_card(record, summary, LeRobotReader(staging), template=card_template,
-                               known_issues=known_issues)
+            card = render_card(
+                record, summary, LeRobotReader(staging), template=card_template, known_issues=known_issues
+            )
             (staging / CARD_FILE).write_text(card, encoding="utf-8")
-            files[CARD_FILE] = {"bytes": (staging / CARD_FILE).stat().st_size,
-                                "sha256": sha256_file(staging / CARD_FILE)}
+            files[CARD_FILE] = {
+                "bytes": (staging / CARD_FILE).stat().st_size,
+                "sha256": sha256_file(staging / CARD_FILE),
+            }
             _stamp_files(staging, files)
             kill()
             (staging / RECORD_FILE).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
@@ -621,8 +672,10 @@ def diff_versions(a: str | VersionRef, b: str | VersionRef, root: str | Path) ->
     changed_features = {}
     for key in sorted(set(fa) & set(fb)):
         if fa[key] != fb[key]:
-            changed_features[key] = {"a": {k: fa[key].get(k) for k in ("dtype", "shape", "names")},
-                                     "b": {k: fb[key].get(k) for k in ("dtype", "shape", "names")}}
+            changed_features[key] = {
+                "a": {k: fa[key].get(k) for k in ("dtype", "shape", "names")},
+                "b": {k: fb[key].get(k) for k in ("dtype", "shape", "names")},
+            }
     ea, eb = _lineage_episodes(va), _lineage_episodes(vb)
     common = sorted(set(ea) & set(eb))
     stats = {}
@@ -638,36 +691,54 @@ def diff_versions(a: str | VersionRef, b: str | VersionRef, root: str | Path) ->
     lin_a = json.loads((va.path / LINEAGE_PATH).read_text())["dataset"]
     lin_b = json.loads((vb.path / LINEAGE_PATH).read_text())["dataset"]
     return {
-        "a": str(va.ref), "b": str(vb.ref),
+        "a": str(va.ref),
+        "b": str(vb.ref),
         "content_hash": {"a": va.content_hash, "b": vb.content_hash},
         "same_content": va.content_hash == vb.content_hash,
         "b_parent": vb.parent,
         "counts": {k: {"a": va.record[k], "b": vb.record[k]} for k in ("episodes", "frames")}
         | {"tasks": {"a": len(ra.tasks), "b": len(rb.tasks)}},
-        "info": {k: {"a": ra.info.get(k), "b": rb.info.get(k)} for k in ("codebase_version", "fps", "robot_type")
-                 if ra.info.get(k) != rb.info.get(k)},
-        "features": {"added": sorted(set(fb) - set(fa)), "removed": sorted(set(fa) - set(fb)),
-                     "changed": changed_features},
+        "info": {
+            k: {"a": ra.info.get(k), "b": rb.info.get(k)}
+            for k in ("codebase_version", "fps", "robot_type")
+            if ra.info.get(k) != rb.info.get(k)
+        },
+        "features": {
+            "added": sorted(set(fb) - set(fa)),
+            "removed": sorted(set(fa) - set(fb)),
+            "changed": changed_features,
+        },
         "tasks": {"added": sorted(set(rb.tasks) - set(ra.tasks)), "removed": sorted(set(ra.tasks) - set(rb.tasks))},
         "episodes": {
-            "added": sorted(set(eb) - set(ea)), "removed": sorted(set(ea) - set(eb)),
-            "changed": [i for i in common if ea[i]["content_sha256"] != eb[i]["content_sha256"]
-                        or ea[i]["task"] != eb[i]["task"]],
-            "unchanged": sum(ea[i]["content_sha256"] == eb[i]["content_sha256"] and ea[i]["task"] == eb[i]["task"]
-                             for i in common),
+            "added": sorted(set(eb) - set(ea)),
+            "removed": sorted(set(ea) - set(eb)),
+            "changed": [
+                i
+                for i in common
+                if ea[i]["content_sha256"] != eb[i]["content_sha256"] or ea[i]["task"] != eb[i]["task"]
+            ],
+            "unchanged": sum(
+                ea[i]["content_sha256"] == eb[i]["content_sha256"] and ea[i]["task"] == eb[i]["task"] for i in common
+            ),
         },
         "stats": stats,
-        "files": {"added": sorted(set(files_b) - set(files_a)), "removed": sorted(set(files_a) - set(files_b)),
-                  "changed": sorted(k for k in set(files_a) & set(files_b)
-                                    if files_a[k]["sha256"] != files_b[k]["sha256"])},
-        "lineage": {k: {"a": lin_a.get(k), "b": lin_b.get(k)} for k in sorted(set(lin_a) | set(lin_b))
-                    if lin_a.get(k) != lin_b.get(k)},
+        "files": {
+            "added": sorted(set(files_b) - set(files_a)),
+            "removed": sorted(set(files_a) - set(files_b)),
+            "changed": sorted(k for k in set(files_a) & set(files_b) if files_a[k]["sha256"] != files_b[k]["sha256"]),
+        },
+        "lineage": {
+            k: {"a": lin_a.get(k), "b": lin_b.get(k)}
+            for k in sorted(set(lin_a) | set(lin_b))
+            if lin_a.get(k) != lin_b.get(k)
+        },
     }
 
 
 # --------------------------------------------------------------------------------------------- hub
-def push_to_hub(ref: str | VersionRef, root: str | Path, repo_id: str, *, private: bool | None = None,
-                token: str | None = None) -> dict[str, Any]:
+def push_to_hub(
+    ref: str | VersionRef, root: str | Path, repo_id: str, *, private: bool | None = None, token: str | None = None
+) -> dict[str, Any]:
     """Upload a published version to the Hugging Face Hub dataset repo ``repo_id`` and tag it ``data-X.Y.Z``.
 
     The commit also moves the ``v3.0`` tag (as ``LeRobotDataset.push_to_hub`` does), so a plain
@@ -690,8 +761,12 @@ def push_to_hub(ref: str | VersionRef, root: str | Path, repo_id: str, *, privat
         refs = api.list_repo_refs(repo_id, repo_type="dataset")
         if any(t.name == tag for t in refs.tags):
             raise RegistryError(f"{repo_id} already has tag {tag}: Hub tags of published versions are immutable")
-        commit = api.upload_folder(repo_id=repo_id, repo_type="dataset", folder_path=str(version.path),
-                                   commit_message=f"{version.ref} (content {version.content_hash[:12]})")
+        commit = api.upload_folder(
+            repo_id=repo_id,
+            repo_type="dataset",
+            folder_path=str(version.path),
+            commit_message=f"{version.ref} (content {version.content_hash[:12]})",
+        )
         api.create_tag(repo_id, tag=tag, revision=commit.oid, repo_type="dataset")
         with contextlib.suppress(RevisionNotFoundError):
             api.delete_tag(repo_id, tag="v3.0", repo_type="dataset")

@@ -107,8 +107,11 @@ def parse_video_defs(value: Any, source: str, feature_keys: set[str]) -> tuple[V
         if item["gop"] == 0:
             raise SchemaError(source, f"{where}.gop", "expected a positive keyframe interval")
         if not item["key"].startswith("observation.images."):
-            raise SchemaError(source, f"{where}.key", "a camera key starts with 'observation.images.' (LeRobot's "
-                                                      f"camera convention), found {item['key']!r}")
+            raise SchemaError(
+                source,
+                f"{where}.key",
+                f"a camera key starts with 'observation.images.' (LeRobot's camera convention), found {item['key']!r}",
+            )
         if item["key"] in feature_keys or any(v.key == item["key"] for v in out):
             raise SchemaError(source, f"{where}.key", f"duplicate feature {item['key']!r}")
         if any(v.camera == item["camera"] for v in out):
@@ -119,8 +122,18 @@ def parse_video_defs(value: Any, source: str, feature_keys: set[str]) -> tuple[V
             av.codec.Codec(item["encoder"], "w")
         except Exception as exc:  # av.codec.codec.UnknownCodecError and friends
             raise SchemaError(source, f"{where}.encoder", f"not an FFmpeg encoder available to PyAV: {exc}") from None
-        out.append(VideoDef(item["key"], item["camera"], item["encoder"], item["pix_fmt"], item["gop"], item["crf"],
-                            item["preset"], item["meaning"]))
+        out.append(
+            VideoDef(
+                item["key"],
+                item["camera"],
+                item["encoder"],
+                item["pix_fmt"],
+                item["gop"],
+                item["crf"],
+                item["preset"],
+                item["meaning"],
+            )
+        )
     return tuple(out)
 
 
@@ -146,13 +159,25 @@ class ResolvedVideo:
         import av
 
         return {
-            "dtype": "video", "shape": [self.height, self.width, 3], "names": list(VIDEO_NAMES),
-            "info": {"video.height": self.height, "video.width": self.width,
-                     "video.codec": av.codec.Codec(d.encoder, "w").canonical_name, "video.pix_fmt": d.pix_fmt,
-                     "video.fps": fps, "video.channels": 3, "has_audio": False, "video.g": d.gop,
-                     "video.crf": d.crf, "video.preset": d.preset, "is_depth_map": False,
-                     "unit": "1 (RGB, uint8 in the file; lerobot decodes to float in [0, 1])", "frame": "camera",
-                     "meaning": d.meaning},
+            "dtype": "video",
+            "shape": [self.height, self.width, 3],
+            "names": list(VIDEO_NAMES),
+            "info": {
+                "video.height": self.height,
+                "video.width": self.width,
+                "video.codec": av.codec.Codec(d.encoder, "w").canonical_name,
+                "video.pix_fmt": d.pix_fmt,
+                "video.fps": fps,
+                "video.channels": 3,
+                "has_audio": False,
+                "video.g": d.gop,
+                "video.crf": d.crf,
+                "video.preset": d.preset,
+                "is_depth_map": False,
+                "unit": "1 (RGB, uint8 in the file; lerobot decodes to float in [0, 1])",
+                "frame": "camera",
+                "meaning": d.meaning,
+            },
         }
 
 
@@ -215,15 +240,19 @@ def nearest_source_frames(path: str | Path, times_s: np.ndarray, where: str) -> 
             cur_t = None if cur is None else float(cur.time) - t0
             for t, tau in enumerate(times_s):
                 if tau < prev_t - gap:
-                    raise DatasetError(f"{where}: frame {t}: video time {tau:.4f} s is before the video {path} starts "
-                                       "(its offset_s places the motion before the first video frame)")
+                    raise DatasetError(
+                        f"{where}: frame {t}: video time {tau:.4f} s is before the video {path} starts "
+                        "(its offset_s places the motion before the first video frame)"
+                    )
                 while cur is not None and (prev_t + cur_t) / 2 <= tau:
                     prev, prev_t = cur, cur_t
                     cur = next(frames, None)
                     cur_t = None if cur is None else float(cur.time) - t0
                 if cur is None and tau > prev_t + gap:
-                    raise DatasetError(f"{where}: frame {t}: video time {tau:.4f} s is after the last frame of video "
-                                       f"{path} ({prev_t:.4f} s): the video is shorter than the motion")
+                    raise DatasetError(
+                        f"{where}: frame {t}: video time {tau:.4f} s is after the last frame of video "
+                        f"{path} ({prev_t:.4f} s): the video is shorter than the motion"
+                    )
                 yield prev
         except av.FFmpegError as exc:
             raise DatasetError(f"{where}: video {path}: decoding failed: {exc}") from None
@@ -233,7 +262,7 @@ def nearest_source_frames(path: str | Path, times_s: np.ndarray, where: str) -> 
 def estimate_num_samples(num_frames: int) -> int:
     """lerobot 0.6.1 ``estimate_num_samples``: frames sampled per episode for image statistics."""
     low = min(LEROBOT_MIN_SAMPLES, num_frames)
-    return max(low, min(int(num_frames ** LEROBOT_SAMPLES_POWER), LEROBOT_MAX_SAMPLES))
+    return max(low, min(int(num_frames**LEROBOT_SAMPLES_POWER), LEROBOT_MAX_SAMPLES))
 
 
 def sample_indices(num_frames: int) -> np.ndarray:
@@ -270,10 +299,13 @@ class ChannelHistogram:
         mean = (self.hist * values).sum(axis=1) / n
         var = (self.hist * (values[None, :] - mean[:, None]) ** 2).sum(axis=1) / n
         nonzero = self.hist > 0
-        out = {"min": nonzero.argmax(axis=1).astype(np.float64) / 255,
-               "max": (255 - nonzero[:, ::-1].argmax(axis=1)).astype(np.float64) / 255,
-               "mean": mean / 255, "std": np.sqrt(var) / 255,
-               "count": np.array([self.frames], dtype=np.int64)}
+        out = {
+            "min": nonzero.argmax(axis=1).astype(np.float64) / 255,
+            "max": (255 - nonzero[:, ::-1].argmax(axis=1)).astype(np.float64) / 255,
+            "mean": mean / 255,
+            "std": np.sqrt(var) / 255,
+            "count": np.array([self.frames], dtype=np.int64),
+        }
         cum = np.cumsum(self.hist, axis=1)
         for q, key in zip(quantiles, quantile_keys):
             vals = np.empty(3)
@@ -307,8 +339,18 @@ class VideoEpisode:
 class RollingVideoWriter:
     """Appends episodes' frames to ``videos/<key>/chunk-CCC/file-FFF.mp4``, rolling over by size like lerobot."""
 
-    def __init__(self, root: Path, video: ResolvedVideo, fps: int, *, max_mb: int, chunks_size: int,
-                 quantiles: Sequence[float], quantile_keys: Sequence[str], on_file: FileCallback | None = None):
+    def __init__(
+        self,
+        root: Path,
+        video: ResolvedVideo,
+        fps: int,
+        *,
+        max_mb: int,
+        chunks_size: int,
+        quantiles: Sequence[float],
+        quantile_keys: Sequence[str],
+        on_file: FileCallback | None = None,
+    ):
         self.root, self.video, self.fps = root, video, int(fps)
         self.max_bytes = max_mb * 1024 * 1024
         self.chunks_size = chunks_size
@@ -322,8 +364,9 @@ class RollingVideoWriter:
 
     @property
     def current_path(self) -> Path:
-        return self.root / VIDEO_PATH.format(video_key=self.video.key, chunk_index=self.chunk_index,
-                                             file_index=self.file_index)
+        return self.root / VIDEO_PATH.format(
+            video_key=self.video.key, chunk_index=self.chunk_index, file_index=self.file_index
+        )
 
     def _rolls_over(self, num_frames: int) -> bool:
         if self._container is None or not self._frames_in_file:
@@ -354,8 +397,10 @@ class RollingVideoWriter:
 
         height, width = probe_video(source, where)
         if (height, width) != (self.video.height, self.video.width):
-            raise DatasetError(f"{where}: video {source} is {width}x{height} px, the dataset's {self.video.key} "
-                               f"{self.video.width}x{self.video.height} px; one feature has one frame size")
+            raise DatasetError(
+                f"{where}: video {source} is {width}x{height} px, the dataset's {self.video.key} "
+                f"{self.video.width}x{self.video.height} px; one feature has one frame size"
+            )
         if self._rolls_over(num_frames):
             self._close_file()
             if self.file_index == self.chunks_size - 1:
@@ -385,8 +430,13 @@ class RollingVideoWriter:
         except av.FFmpegError as exc:
             raise DatasetError(f"{where}: encoding {self.video.key} failed: {exc}") from None
         self._frames_in_file = start + num_frames
-        return VideoEpisode(self.chunk_index, self.file_index, start / self.fps, (start + num_frames) / self.fps,
-                            hist.stats(self.quantiles, self.quantile_keys))
+        return VideoEpisode(
+            self.chunk_index,
+            self.file_index,
+            start / self.fps,
+            (start + num_frames) / self.fps,
+            hist.stats(self.quantiles, self.quantile_keys),
+        )
 
     def _close_file(self) -> None:
         if self._container is None:

@@ -60,10 +60,16 @@ class EpisodeSource:
     videos: dict[str, VideoRef] | None = None
 
     def load(self) -> EpisodeInput:
-        return load_episode(self.robot_path, self.label_path, episode_id=self.episode_id, task=self.task,
-                            lineage=self.lineage, source_format=self.source_format,
-                            quality=quality_summary(self.quality_path) if self.quality_path else None,
-                            videos=self.videos)
+        return load_episode(
+            self.robot_path,
+            self.label_path,
+            episode_id=self.episode_id,
+            task=self.task,
+            lineage=self.lineage,
+            source_format=self.source_format,
+            quality=quality_summary(self.quality_path) if self.quality_path else None,
+            videos=self.videos,
+        )
 
 
 def segment_video(path: Path) -> VideoRef | None:
@@ -101,15 +107,20 @@ def quality_summary(path: Path) -> dict[str, Any] | None:
                     metrics[f"{key}.{stat}"] = float(value[stat])
         elif key in wanted and isinstance(value, (int, float)) and not isinstance(value, bool):
             metrics[key] = float(value)
-    return {"verdict": str(report.get("verdict", "unknown")), "reasons": list(report.get("reasons", [])),
-            "metrics": metrics}
+    return {
+        "verdict": str(report.get("verdict", "unknown")),
+        "reasons": list(report.get("reasons", [])),
+        "metrics": metrics,
+    }
 
 
 def _matches(patterns: Sequence[str], capture: Any, episode_id: str) -> bool:
     if not patterns:
         return True
-    return any(capture.capture_id.startswith(p) or fnmatch.fnmatch(capture.path, p) or fnmatch.fnmatch(episode_id, p)
-               for p in patterns)
+    return any(
+        capture.capture_id.startswith(p) or fnmatch.fnmatch(capture.path, p) or fnmatch.fnmatch(episode_id, p)
+        for p in patterns
+    )
 
 
 def _qualifies(artifact: dict[str, Any], profiles: Sequence[str] | None, fps: float | None) -> bool:
@@ -119,9 +130,14 @@ def _qualifies(artifact: dict[str, Any], profiles: Sequence[str] | None, fps: fl
     return fps is None or abs(float(json.loads(artifact["summary_json"]).get("fps", -1.0)) - fps) <= 1e-9 * fps
 
 
-def _labels_of(catalog: Any, current: dict[str, Any] | None, motion_sha: str, profiles: Sequence[str] | None,
-               fps: float | None,
-               labels_by_input: dict[str, list[dict[str, Any]]]) -> tuple[dict[str, Any] | None, str]:
+def _labels_of(
+    catalog: Any,
+    current: dict[str, Any] | None,
+    motion_sha: str,
+    profiles: Sequence[str] | None,
+    fps: float | None,
+    labels_by_input: dict[str, list[dict[str, Any]]],
+) -> tuple[dict[str, Any] | None, str]:
     """The label artifact to publish for a motion, or (None, why not)."""
     if current is not None:
         art = catalog.artifact(current["artifact_key"])
@@ -133,10 +149,13 @@ def _labels_of(catalog: Any, current: dict[str, Any] | None, motion_sha: str, pr
     if current is None and not labels_by_input.get(motion_sha):
         return None, "not labelled (run `wbdata label-uwbc --ws WS`)"
     if (profiles or fps) and labels_by_input.get(motion_sha):
-        wanted = " ".join(filter(None, [profiles and f"with profiles {', '.join(profiles)}",
-                                        fps and f"at {fps:g} fps"]))
-        return None, (f"no labels {wanted} (run `wbdata label-uwbc --ws WS"
-                      f"{' --profiles ...' if profiles else ''}{f' --fps {fps:g}' if fps else ''}`)")
+        wanted = " ".join(
+            filter(None, [profiles and f"with profiles {', '.join(profiles)}", fps and f"at {fps:g} fps"])
+        )
+        return None, (
+            f"no labels {wanted} (run `wbdata label-uwbc --ws WS"
+            f"{' --profiles ...' if profiles else ''}{f' --fps {fps:g}' if fps else ''}`)"
+        )
     return None, "its labels are of another motion (retargeted since labelling: run `wbdata label-uwbc --ws WS`)"
 
 
@@ -150,17 +169,22 @@ def retarget_staleness(retarget: dict[str, Any], ingest_key: str, segment_index:
     from pipelines.retarget import segment_input_id
 
     if segment_input_id(ingest_key, segment_index) not in json.loads(retarget["inputs_json"]):
-        return ("its retarget is of an earlier ingest of this capture (re-ingested since, e.g. with another config: "
-                "run `wbdata retarget --ws WS` and `wbdata label-uwbc --ws WS`)")
+        return (
+            "its retarget is of an earlier ingest of this capture (re-ingested since, e.g. with another config: "
+            "run `wbdata retarget --ws WS` and `wbdata label-uwbc --ws WS`)"
+        )
     used = (json.loads(retarget["summary_json"]).get("input_sha256") or {}).get("human")
     if used is not None and (not segment_path.is_file() or sha256_file(segment_path) != used):
-        return (f"its retarget was made from other bytes than the segment file {segment_path} holds now "
-                "(changed since: run `wbdata retarget --ws WS`)")
+        return (
+            f"its retarget was made from other bytes than the segment file {segment_path} holds now "
+            "(changed since: run `wbdata retarget --ws WS`)"
+        )
     return ""
 
 
-def plan_workspace_episodes(ws: Workspace, *, profiles: Sequence[str] | None = None, fps: float | None = None,
-                            select: Sequence[str] = ()) -> tuple[list[EpisodeSource], list[dict[str, Any]]]:
+def plan_workspace_episodes(
+    ws: Workspace, *, profiles: Sequence[str] | None = None, fps: float | None = None, select: Sequence[str] = ()
+) -> tuple[list[EpisodeSource], list[dict[str, Any]]]:
     """The labelled episodes of ``ws`` in catalog order, and the segments skipped (``{"episode_id", "reason"}``).
 
     Args:
@@ -191,8 +215,9 @@ def plan_workspace_episodes(ws: Workspace, *, profiles: Sequence[str] | None = N
                     current = catalog.segment_artifact(capture.capture_id, index, RETARGET_STAGE)
                     retarget = catalog.artifact(current["artifact_key"]) if current else None
                     if current is None or retarget is None:
-                        skipped.append({"episode_id": episode_id,
-                                        "reason": "not retargeted (run `wbdata retarget --ws WS`)"})
+                        skipped.append(
+                            {"episode_id": episode_id, "reason": "not retargeted (run `wbdata retarget --ws WS`)"}
+                        )
                         continue
                     robot_rel = current["relpath"]
                     human_path = ws.resolve(seg["relpath"])
@@ -208,8 +233,14 @@ def plan_workspace_episodes(ws: Workspace, *, profiles: Sequence[str] | None = N
                     skipped.append({"episode_id": episode_id, "reason": f"robot motion {robot_path} is missing"})
                     continue
                 sha = sha256_file(robot_path)
-                label, why = _labels_of(catalog, catalog.segment_artifact(capture.capture_id, index, LABEL_STAGE),
-                                        sha, profiles, fps, labels_by_input)
+                label, why = _labels_of(
+                    catalog,
+                    catalog.segment_artifact(capture.capture_id, index, LABEL_STAGE),
+                    sha,
+                    profiles,
+                    fps,
+                    labels_by_input,
+                )
                 if label is None:
                     skipped.append({"episode_id": episode_id, "reason": why})
                     continue
@@ -222,27 +253,44 @@ def plan_workspace_episodes(ws: Workspace, *, profiles: Sequence[str] | None = N
                     versions[RETARGET_STAGE] = retarget["stage_version"]
                     configs[RETARGET_STAGE] = json.loads(retarget["config_json"])
                 lineage = {
-                    "capture_id": capture.capture_id, "segment_index": index, "source_path": capture.path,
-                    "raw_sha256": capture.raw_sha256, "capture_format": capture.format, "artifact_keys": keys,
-                    "stage_versions": versions, "configs": configs,
+                    "capture_id": capture.capture_id,
+                    "segment_index": index,
+                    "source_path": capture.path,
+                    "raw_sha256": capture.raw_sha256,
+                    "capture_format": capture.format,
+                    "artifact_keys": keys,
+                    "stage_versions": versions,
+                    "configs": configs,
                     "robot_model_hash": label_config.get("model_hash"),
                     # the capture's annotation (catalog, wbdata/capture/instructions.py): the task is its instruction
-                    "task_tags": list(capture.tags), "instruction_source": capture.instruction_source,
+                    "task_tags": list(capture.tags),
+                    "instruction_source": capture.instruction_source,
                 }
                 summary = json.loads(label["summary_json"])
                 # every path read from the catalog (and the file names its summaries hold) goes through ws.resolve:
                 # relative, no '..', and its real location (links followed) inside the workspace
-                quality_path = (ws.resolve(str(PurePosixPath(robot_rel).parent / RETARGET_QUALITY_FILE))
-                                if retarget is not None else None)
+                quality_path = (
+                    ws.resolve(str(PurePosixPath(robot_rel).parent / RETARGET_QUALITY_FILE))
+                    if retarget is not None
+                    else None
+                )
                 if summary.get("motion_file"):
-                    lineage["labelled_motion"] = {"resampled_from_fps": summary.get("source_fps"),
-                                                  "fps": summary.get("fps"), "file": summary["motion_file"]}
+                    lineage["labelled_motion"] = {
+                        "resampled_from_fps": summary.get("source_fps"),
+                        "fps": summary.get("fps"),
+                        "file": summary["motion_file"],
+                    }
                     robot_path = ws.resolve(str(PurePosixPath(label["relpath"]) / summary["motion_file"]))
-                sources.append(EpisodeSource(
-                    episode_id=episode_id, robot_path=robot_path,
-                    label_path=ws.resolve(str(PurePosixPath(label["relpath"]) / summary.get("file", "labels.npz"))),
-                    task=capture.instruction, source_format=capture.format, lineage=lineage,
-                    quality_path=quality_path,
-                    videos=videos,
-                ))
+                sources.append(
+                    EpisodeSource(
+                        episode_id=episode_id,
+                        robot_path=robot_path,
+                        label_path=ws.resolve(str(PurePosixPath(label["relpath"]) / summary.get("file", "labels.npz"))),
+                        task=capture.instruction,
+                        source_format=capture.format,
+                        lineage=lineage,
+                        quality_path=quality_path,
+                        videos=videos,
+                    )
+                )
     return sources, skipped

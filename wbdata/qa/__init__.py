@@ -16,8 +16,11 @@ from typing import Any
 
 __all__ = ["qa_for_file", "read_recording_index", "write_qa_recording"]
 
-_HOMES = {"write_qa_recording": "wbdata.qa.recording", "qa_for_file": "wbdata.qa.for_file",
-          "read_recording_index": "wbdata.qa.readback"}
+_HOMES = {
+    "write_qa_recording": "wbdata.qa.recording",
+    "qa_for_file": "wbdata.qa.for_file",
+    "read_recording_index": "wbdata.qa.readback",
+}
 
 
 def __getattr__(name: str) -> Any:

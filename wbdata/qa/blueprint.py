@@ -34,14 +34,20 @@ def time_series_view(panel: Panel) -> rrb.TimeSeriesView:
 
 def qa_blueprint(config: QaConfig) -> rrb.Blueprint:
     """The QA blueprint (see the module docstring)."""
-    spatial = rrb.Spatial3DView(name="robot vs human", origin=entities.ROOT,
-                                contents=[f"/{root}/**" for root in entities.SPATIAL_ROOTS])
-    texts = rrb.Tabs(rrb.TextDocumentView(name="quality", origin=f"/{entities.QUALITY_REPORT}"),
-                     rrb.TextDocumentView(name="masks", origin=f"/{entities.LABEL_MASKS}"))
+    spatial = rrb.Spatial3DView(
+        name="robot vs human", origin=entities.ROOT, contents=[f"/{root}/**" for root in entities.SPATIAL_ROOTS]
+    )
+    texts = rrb.Tabs(
+        rrb.TextDocumentView(name="quality", origin=f"/{entities.QUALITY_REPORT}"),
+        rrb.TextDocumentView(name="masks", origin=f"/{entities.LABEL_MASKS}"),
+    )
     left = rrb.Vertical(spatial, texts, row_shares=list(SPATIAL_ROW_SHARES))
     right_parts: list[rrb.Container | rrb.View] = [time_series_view(p) for p in config.panels]
     if config.tabs:
         right_parts.append(rrb.Tabs(*[time_series_view(p) for p in config.tabs]))
     right = rrb.Vertical(*right_parts)
-    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=list(COLUMN_SHARES)),
-                         rrb.TimePanel(state="expanded", timeline=config.timeline), collapse_panels=False)
+    return rrb.Blueprint(
+        rrb.Horizontal(left, right, column_shares=list(COLUMN_SHARES)),
+        rrb.TimePanel(state="expanded", timeline=config.timeline),
+        collapse_panels=False,
+    )

@@ -24,10 +24,26 @@ CONFIG_VERSION = 1
 DEFAULT_CONFIG = "qa/rerun_recording.yaml"
 
 #: The style keys, by kind (every one is required).
-COLOR_KEYS = ("robot_link_rgba", "robot_bone_rgba", "human_joint_rgba", "human_bone_rgba", "hand_joint_rgba",
-              "hand_bone_rgba", "target_rgba", "error_rgba")
-RADIUS_KEYS = ("robot_link_radius_m", "robot_bone_radius_m", "human_joint_radius_m", "human_bone_radius_m",
-               "hand_joint_radius_m", "hand_bone_radius_m", "target_radius_m", "error_radius_m")
+COLOR_KEYS = (
+    "robot_link_rgba",
+    "robot_bone_rgba",
+    "human_joint_rgba",
+    "human_bone_rgba",
+    "hand_joint_rgba",
+    "hand_bone_rgba",
+    "target_rgba",
+    "error_rgba",
+)
+RADIUS_KEYS = (
+    "robot_link_radius_m",
+    "robot_bone_radius_m",
+    "human_joint_radius_m",
+    "human_bone_radius_m",
+    "hand_joint_radius_m",
+    "hand_bone_radius_m",
+    "target_radius_m",
+    "error_radius_m",
+)
 
 
 @dataclass(frozen=True)
@@ -92,8 +108,11 @@ def _text(source: Path, value: Any, key: str) -> str:
 
 
 def _rgba(source: Path, value: Any, key: str) -> tuple[int, int, int, int]:
-    if (not isinstance(value, list) or len(value) != 4
-            or any(isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 255 for v in value)):
+    if (
+        not isinstance(value, list)
+        or len(value) != 4
+        or any(isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 255 for v in value)
+    ):
         raise _fail(source, key, f"expected [r, g, b, a] integers in 0..255, found {value!r}")
     return tuple(value)  # type: ignore[return-value]
 
@@ -132,9 +151,12 @@ def _panels(source: Path, value: Any, key: str, uwbc_fields: tuple[str, ...]) ->
         series = entry["series"]
         if not isinstance(series, list) or not series:
             raise _fail(source, f"{where}.series", f"expected a non-empty list of entity paths, found {series!r}")
-        panels.append(Panel(_text(source, entry["name"], f"{where}.name"),
-                            tuple(_series(source, s, f"{where}.series[{j}]", uwbc_fields)
-                                  for j, s in enumerate(series))))
+        panels.append(
+            Panel(
+                _text(source, entry["name"], f"{where}.name"),
+                tuple(_series(source, s, f"{where}.series[{j}]", uwbc_fields) for j, s in enumerate(series)),
+            )
+        )
     return tuple(panels)
 
 
@@ -166,15 +188,22 @@ def parse_qa_config(data: Any, source: str | Path, uwbc_fields: tuple[str, ...])
         raise _fail(source, f"style.{key}", "missing")
     for key in sorted(set(style_data) - set(COLOR_KEYS + RADIUS_KEYS)):
         raise _fail(source, f"style.{key}", "unknown key")
-    style = Style(**{k: _rgba(source, style_data[k], f"style.{k}") for k in COLOR_KEYS},
-                  **{k: _radius(source, style_data[k], f"style.{k}") for k in RADIUS_KEYS})
+    style = Style(
+        **{k: _rgba(source, style_data[k], f"style.{k}") for k in COLOR_KEYS},
+        **{k: _radius(source, style_data[k], f"style.{k}") for k in RADIUS_KEYS},
+    )
     timeline = _text(source, data["timeline"], "timeline")
     frame_timeline = _text(source, data["frame_timeline"], "frame_timeline")
     if timeline == frame_timeline:
         raise _fail(source, "frame_timeline", f"must differ from timeline ('{timeline}')")
-    return QaConfig(timeline=timeline, frame_timeline=frame_timeline, style=style,
-                    panels=_panels(source, data["panels"], "panels", uwbc_fields),
-                    tabs=_panels(source, data["tabs"], "tabs", uwbc_fields), path=str(source))
+    return QaConfig(
+        timeline=timeline,
+        frame_timeline=frame_timeline,
+        style=style,
+        panels=_panels(source, data["panels"], "panels", uwbc_fields),
+        tabs=_panels(source, data["tabs"], "tabs", uwbc_fields),
+        path=str(source),
+    )
 
 
 def load_qa_config(path: str | Path | None = None) -> QaConfig:

@@ -35,8 +35,10 @@ def _retarget(human: HumanMotion, path: Path, retarget_config: Any, hand_model: 
         from wbdata.retarget import retarget_motion
         from wbdata.retarget.retarget import retarget_targets
     except ImportError as exc:
-        raise QaError(f"{path}: a human capture, and retargeting is not available in this installation ({exc}); "
-                      "give a robot-motion file instead") from None
+        raise QaError(
+            f"{path}: a human capture, and retargeting is not available in this installation ({exc}); "
+            "give a robot-motion file instead"
+        ) from None
     robot, report = retarget_motion(human, retarget_config, hand_model=hand_model)
     targets = retarget_targets(human, retarget_config)[0]
     return robot, report, targets
@@ -51,10 +53,20 @@ def _gate_map(gate: bool, gate_cache: str | Path | None):
     return load_or_build_gate_map(params, gate_cache), params
 
 
-def qa_for_file(path: str | Path, output: str | Path, *, profiles: str = DEFAULT_PROFILES, gate: bool = True,
-                gate_cache: str | Path | None = None, hand_model: str | None = None,
-                retarget_config: Any = None, official_dir: str | Path | None = None, trust_pickle: bool = False,
-                csv_fps: float | None = None, spawn: bool = False) -> list[dict[str, Any]]:
+def qa_for_file(
+    path: str | Path,
+    output: str | Path,
+    *,
+    profiles: str = DEFAULT_PROFILES,
+    gate: bool = True,
+    gate_cache: str | Path | None = None,
+    hand_model: str | None = None,
+    retarget_config: Any = None,
+    official_dir: str | Path | None = None,
+    trust_pickle: bool = False,
+    csv_fps: float | None = None,
+    spawn: bool = False,
+) -> list[dict[str, Any]]:
     """Write the QA recording(s) of one capture file; returns one summary per segment.
 
     Args:
@@ -98,22 +110,39 @@ def qa_for_file(path: str | Path, output: str | Path, *, profiles: str = DEFAULT
             robot = segment
         else:
             raise QaError(f"{path}: segment {index} is a {type(segment).__name__}, not a motion")
-        labels = label_motion(robot, profile_list, gate_map=gate_map, gate_params=gate_params,
-                              hand_model=hand_model)
+        labels = label_motion(robot, profile_list, gate_map=gate_map, gate_params=gate_params, hand_model=hand_model)
         out = segment_output(output, index, len(result.segments))
-        written.append(write_qa_recording(out, robot, human=human, labels=label_arrays(labels, slot_names),
-                                          quality=report, targets=targets, official_dir=official_dir,
-                                          recording_name=f"{path.name} segment {index}"))
+        written.append(
+            write_qa_recording(
+                out,
+                robot,
+                human=human,
+                labels=label_arrays(labels, slot_names),
+                quality=report,
+                targets=targets,
+                official_dir=official_dir,
+                recording_name=f"{path.name} segment {index}",
+            )
+        )
         contents = read_recording_index(written[-1])
         first_ns, last_ns = contents.time_range_ns.get(default_qa_config().timeline, (0, 0))
-        summaries.append({
-            "path": str(path), "output": str(written[-1]), "segment_index": index, "format": result.format,
-            "kind": result.kind, "frames": robot.num_frames, "fps": robot.fps,
-            "duration_s": (robot.num_frames - 1) / robot.fps, "verdict": report.verdict if report else None,
-            "profiles": list(labels.profiles), "gate": labels.gate is not None,
-            "entities": len(contents.entity_paths), "time_range_s": [first_ns / 1e9, last_ns / 1e9],
-        })
+        summaries.append(
+            {
+                "path": str(path),
+                "output": str(written[-1]),
+                "segment_index": index,
+                "format": result.format,
+                "kind": result.kind,
+                "frames": robot.num_frames,
+                "fps": robot.fps,
+                "duration_s": (robot.num_frames - 1) / robot.fps,
+                "verdict": report.verdict if report else None,
+                "profiles": list(labels.profiles),
+                "gate": labels.gate is not None,
+                "entities": len(contents.entity_paths),
+                "time_range_s": [first_ns / 1e9, last_ns / 1e9],
+            }
+        )
     if spawn and written:
         spawn_viewer(*written)
     return summaries
-

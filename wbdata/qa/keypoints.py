@@ -44,8 +44,9 @@ def keypoint_position_errors_m(targets: Any, poses: FramePoses) -> tuple[tuple[s
     return tuple(names[k] for k in keep), robot_pos, errors
 
 
-def log_keypoints(rec: rr.RecordingStream, robot: RobotMotion, targets: Any, poses: FramePoses, index: TimeIndex,
-                  config: QaConfig) -> dict[str, float]:
+def log_keypoints(
+    rec: rr.RecordingStream, robot: RobotMotion, targets: Any, poses: FramePoses, index: TimeIndex, config: QaConfig
+) -> dict[str, float]:
     """Log targets, error segments and per-target error series; returns the mean error per target (m)."""
     names, robot_pos, errors = keypoint_position_errors_m(targets, poses)
     valid = np.asarray(robot.frame_valid, bool)
@@ -55,14 +56,28 @@ def log_keypoints(rec: rr.RecordingStream, robot: RobotMotion, targets: Any, pos
     style = config.style
     shown = index.subset(valid)
     count = np.full(len(shown), len(names))
-    rec.log(entities.RETARGET_TARGETS, rr.Points3D.from_fields(radii=style.target_radius_m, colors=[style.target_rgba],
-                                                                labels=list(names), show_labels=False), static=True)
-    rec.send_columns(entities.RETARGET_TARGETS, indexes=shown.columns(),
-                     columns=rr.Points3D.columns(positions=target_pos[valid].reshape(-1, 3)).partition(count))
+    rec.log(
+        entities.RETARGET_TARGETS,
+        rr.Points3D.from_fields(
+            radii=style.target_radius_m, colors=[style.target_rgba], labels=list(names), show_labels=False
+        ),
+        static=True,
+    )
+    rec.send_columns(
+        entities.RETARGET_TARGETS,
+        indexes=shown.columns(),
+        columns=rr.Points3D.columns(positions=target_pos[valid].reshape(-1, 3)).partition(count),
+    )
     segments = np.stack([target_pos[valid], robot_pos[valid]], axis=2)  # (T_valid, K, 2, 3)
-    rec.log(entities.RETARGET_ERRORS, rr.LineStrips3D.from_fields(radii=style.error_radius_m,
-                                                                   colors=[style.error_rgba]), static=True)
-    rec.send_columns(entities.RETARGET_ERRORS, indexes=shown.columns(),
-                     columns=rr.LineStrips3D.columns(strips=segments_array(segments.reshape(-1, 2, 3))).partition(count))
+    rec.log(
+        entities.RETARGET_ERRORS,
+        rr.LineStrips3D.from_fields(radii=style.error_radius_m, colors=[style.error_rgba]),
+        static=True,
+    )
+    rec.send_columns(
+        entities.RETARGET_ERRORS,
+        indexes=shown.columns(),
+        columns=rr.LineStrips3D.columns(strips=segments_array(segments.reshape(-1, 2, 3))).partition(count),
+    )
     send_scalars(rec, entities.KEYPOINT_POS_ERR, index, errors, names, valid)
     return {name: float(errors[valid, k].mean()) for k, name in enumerate(names)}

@@ -30,8 +30,11 @@ from wbdata.uwbc.spec import UwbcSpec
 
 ARMS = ("left", "right")
 #: Gate parts of the label contract -> (entity under gate/, unit).
-GATE_PARTS = {"gate_g_arm": ("g_arm", "1"), "gate_c_arm": ("c_arm_m_s", "m/s"),
-              "gate_c_ref_arm": ("c_ref_arm_m_s", "m/s")}
+GATE_PARTS = {
+    "gate_g_arm": ("g_arm", "1"),
+    "gate_c_arm": ("c_arm_m_s", "m/s"),
+    "gate_c_ref_arm": ("c_ref_arm_m_s", "m/s"),
+}
 
 
 def _array(labels: Mapping[str, Any], key: str, shape: tuple[int | None, ...], kind: str) -> np.ndarray:
@@ -48,7 +51,7 @@ def _array(labels: Mapping[str, Any], key: str, shape: tuple[int | None, ...], k
 
 def profiles_of(labels: Mapping[str, Any]) -> tuple[str, ...]:
     """The controller profiles of the labels (``mask_<profile>`` keys), sorted."""
-    return tuple(sorted(k[len("mask_"):] for k in labels if k.startswith("mask_")))
+    return tuple(sorted(k[len("mask_") :] for k in labels if k.startswith("mask_")))
 
 
 def check_labels(labels: Mapping[str, Any], spec: UwbcSpec, num_frames: int, fps: float) -> None:
@@ -74,15 +77,16 @@ def _send_fields(rec: rr.RecordingStream, labels: Mapping[str, Any], spec: UwbcS
     valid = np.asarray(labels["uwbc_valid"], bool)
     sent = []
     for f in spec.fields:
-        rows = valid[:, f.start:f.stop].all(axis=1)
+        rows = valid[:, f.start : f.stop].all(axis=1)
         names = [f"{c} [{f.unit}]" for c in f.components]
-        if send_scalars(rec, entities.uwbc_field_entity(f.name), index, values[:, f.start:f.stop], names, rows):
+        if send_scalars(rec, entities.uwbc_field_entity(f.name), index, values[:, f.start : f.stop], names, rows):
             sent.append(entities.uwbc_field_entity(f.name))
     return sent
 
 
-def _send_residuals(rec: rr.RecordingStream, labels: Mapping[str, Any], spec: UwbcSpec, index: TimeIndex,
-                    profiles: tuple[str, ...]) -> list[str]:
+def _send_residuals(
+    rec: rr.RecordingStream, labels: Mapping[str, Any], spec: UwbcSpec, index: TimeIndex, profiles: tuple[str, ...]
+) -> list[str]:
     width = spec.dim - spec.residual_start
     sent = []
     for profile in profiles:
@@ -133,16 +137,21 @@ def _send_manipulation(rec: rr.RecordingStream, labels: Mapping[str, Any], index
 
 def masks_markdown(labels: Mapping[str, Any], spec: UwbcSpec) -> str:
     """Markdown: per profile, the active slots grouped by field (components listed), and the residuals."""
-    lines = [f"# UWBC masks ({spec.name})", "",
-             "Active slots: consumed by the controller profile AND provided by the motion.", ""]
+    lines = [
+        f"# UWBC masks ({spec.name})",
+        "",
+        "Active slots: consumed by the controller profile AND provided by the motion.",
+        "",
+    ]
     for profile in profiles_of(labels):
         mask = _array(labels, f"mask_{profile}", (spec.dim,), "b")
         lines += [f"## {profile}: {int(mask.sum())} of {spec.dim} slots", ""]
         for f in spec.fields:
             on = [c for i, c in enumerate(f.components) if mask[f.start + i]]
             if on:
-                lines.append(f"- `{f.name}` ({f.unit}, {f.frame} frame): " +
-                             ("all" if len(on) == f.width else ", ".join(on)))
+                lines.append(
+                    f"- `{f.name}` ({f.unit}, {f.frame} frame): " + ("all" if len(on) == f.width else ", ".join(on))
+                )
         residuals = [r.name for r in spec.residuals if mask[r.slot]]
         if residuals:
             lines.append("- residuals: " + ", ".join(f"`{r}`" for r in residuals))
@@ -150,8 +159,9 @@ def masks_markdown(labels: Mapping[str, Any], spec: UwbcSpec) -> str:
     return "\n".join(lines)
 
 
-def log_labels(rec: rr.RecordingStream, labels: Mapping[str, Any], spec: UwbcSpec, index: TimeIndex,
-               fps: float) -> list[str]:
+def log_labels(
+    rec: rr.RecordingStream, labels: Mapping[str, Any], spec: UwbcSpec, index: TimeIndex, fps: float
+) -> list[str]:
     """Log every part of the labels; returns the time-series entity paths written.
 
     Args:
@@ -167,6 +177,9 @@ def log_labels(rec: rr.RecordingStream, labels: Mapping[str, Any], spec: UwbcSpe
     sent += _send_residuals(rec, labels, spec, index, profiles)
     sent += _send_gate(rec, labels, index)
     sent += _send_manipulation(rec, labels, index)
-    rec.log(entities.LABEL_MASKS, rr.TextDocument(masks_markdown(labels, spec), media_type=rr.MediaType.MARKDOWN),
-            static=True)
+    rec.log(
+        entities.LABEL_MASKS,
+        rr.TextDocument(masks_markdown(labels, spec), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
     return sent

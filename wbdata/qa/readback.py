@@ -80,9 +80,13 @@ def read_recording_index(path: str | Path) -> RecordingIndex:
         for timeline, (lo, hi) in ranges.items():
             old = overall.get(timeline)
             overall[timeline] = (lo, hi) if old is None else (min(old[0], lo), max(old[1], hi))
-    return RecordingIndex(application_id=recordings[0].application_id, entity_paths=frozenset(entity_paths),
-                          time_range_ns=overall, entity_time_range=per_entity,
-                          has_blueprint=bool(reader.blueprints()))
+    return RecordingIndex(
+        application_id=recordings[0].application_id,
+        entity_paths=frozenset(entity_paths),
+        time_range_ns=overall,
+        entity_time_range=per_entity,
+        has_blueprint=bool(reader.blueprints()),
+    )
 
 
 def entity_rows(path: str | Path, entity_path: str, *, static: bool = False) -> list[dict[str, Any]]:
@@ -102,8 +106,10 @@ def entity_rows(path: str | Path, entity_path: str, *, static: bool = False) -> 
         timelines = timelines or list(chunk.timeline_names)
         batch = chunk.to_record_batch()
         names = [n for n in batch.schema.names if not n.startswith("rerun.controls.")]
-        columns = {n: (_as_int64(batch.column(n)).tolist() if n in chunk.timeline_names
-                       else batch.column(n).to_pylist()) for n in names}
+        columns = {
+            n: (_as_int64(batch.column(n)).tolist() if n in chunk.timeline_names else batch.column(n).to_pylist())
+            for n in names
+        }
         rows += [{n: columns[n][i] for n in names} for i in range(batch.num_rows)]
     if timelines and not static:
         rows.sort(key=lambda row: row.get(timelines[0], 0))
@@ -138,5 +144,6 @@ def blueprint_views(path: str | Path) -> list[BlueprintView]:
                 view["name"] = batch.column("ViewBlueprint:display_name").to_pylist()[-1][0]
         elif "ViewContents:query" in names and entity.endswith("/ViewContents"):
             views.setdefault(entity[: -len("/ViewContents")], {})["contents"] = tuple(
-                batch.column("ViewContents:query").to_pylist()[-1])
+                batch.column("ViewContents:query").to_pylist()[-1]
+            )
     return [BlueprintView(v.get("kind", ""), v.get("name", ""), v.get("contents", ())) for v in views.values()]

@@ -55,8 +55,16 @@ def _quality_dict(quality: Any) -> Mapping[str, Any] | None:
     raise QaError(f"quality: expected a mapping or a QualityReport, got {type(quality).__name__}")
 
 
-def _log_all(rec: rr.RecordingStream, robot: RobotMotion, human: HumanMotion | None, labels: Mapping | None,
-             quality: Mapping | None, targets: Any, official_dir: str | Path | None, config: QaConfig) -> None:
+def _log_all(
+    rec: rr.RecordingStream,
+    robot: RobotMotion,
+    human: HumanMotion | None,
+    labels: Mapping | None,
+    quality: Mapping | None,
+    targets: Any,
+    official_dir: str | Path | None,
+    config: QaConfig,
+) -> None:
     rec.log(entities.ROOT, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     robot_index = TimeIndex.of_fps(config.timeline, config.frame_timeline, robot.num_frames, robot.fps)
     logged = log_robot(rec, robot, robot_index, config, official_dir=official_dir)
@@ -69,10 +77,16 @@ def _log_all(rec: rr.RecordingStream, robot: RobotMotion, human: HumanMotion | N
 
         log_labels(rec, labels, default_spec(), robot_index, robot.fps)
     else:
-        rec.log(entities.LABEL_MASKS, rr.TextDocument("# UWBC masks\n\nNo labels in this recording.\n",
-                                                      media_type=rr.MediaType.MARKDOWN), static=True)
-    text = (quality_markdown(quality) if quality is not None
-            else no_report_markdown("the motion was not retargeted here (a robot-motion input)"))
+        rec.log(
+            entities.LABEL_MASKS,
+            rr.TextDocument("# UWBC masks\n\nNo labels in this recording.\n", media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
+    text = (
+        quality_markdown(quality)
+        if quality is not None
+        else no_report_markdown("the motion was not retargeted here (a robot-motion input)")
+    )
     rec.log(entities.QUALITY_REPORT, rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
 
 
@@ -86,10 +100,19 @@ def spawn_viewer(*paths: Path) -> subprocess.Popen:
     return subprocess.Popen(command + [str(p) for p in paths], start_new_session=True, stdin=subprocess.DEVNULL)
 
 
-def write_qa_recording(out_path: str | Path, robot: RobotMotion, *, human: HumanMotion | None = None,
-                       labels: Mapping[str, Any] | None = None, quality: Any = None, targets: Any = None,
-                       official_dir: str | Path | None = None, spawn: bool = False, recording_name: str = "",
-                       config: QaConfig | None = None) -> Path:
+def write_qa_recording(
+    out_path: str | Path,
+    robot: RobotMotion,
+    *,
+    human: HumanMotion | None = None,
+    labels: Mapping[str, Any] | None = None,
+    quality: Any = None,
+    targets: Any = None,
+    official_dir: str | Path | None = None,
+    spawn: bool = False,
+    recording_name: str = "",
+    config: QaConfig | None = None,
+) -> Path:
     """Write the QA recording of one retarget to ``out_path`` (.rrd), atomically; returns its absolute path.
 
     Args:
@@ -115,8 +138,10 @@ def write_qa_recording(out_path: str | Path, robot: RobotMotion, *, human: Human
     if human is not None and not isinstance(human, HumanMotion):
         raise QaError(f"human: expected a HumanMotion, got {type(human).__name__}")
     if labels is not None and not isinstance(labels, Mapping):
-        raise QaError(f"labels: expected the label arrays (a mapping, see wbdata.uwbc.io.label_arrays), got "
-                      f"{type(labels).__name__}")
+        raise QaError(
+            f"labels: expected the label arrays (a mapping, see wbdata.uwbc.io.label_arrays), got "
+            f"{type(labels).__name__}"
+        )
     config = config or default_qa_config()
     quality = _quality_dict(quality)
     out = Path(out_path).expanduser().resolve()

@@ -91,18 +91,26 @@ def kinematic_segments(description: RobotDescription) -> np.ndarray:
     return np.array(pairs, dtype=np.int64)
 
 
-def _log_urdf(rec: rr.RecordingStream, urdf: Path, robot: RobotMotion, q_rad: np.ndarray,
-              description: RobotDescription, index: TimeIndex) -> None:
-    tree = rr.urdf.UrdfTree.from_file_path(urdf, entities.ROBOT_MODEL_PREFIX,
-                                           static_transform_entity_path=entities.ROBOT_TF_STATIC)
+def _log_urdf(
+    rec: rr.RecordingStream,
+    urdf: Path,
+    robot: RobotMotion,
+    q_rad: np.ndarray,
+    description: RobotDescription,
+    index: TimeIndex,
+) -> None:
+    tree = rr.urdf.UrdfTree.from_file_path(
+        urdf, entities.ROBOT_MODEL_PREFIX, static_transform_entity_path=entities.ROBOT_TF_STATIC
+    )
     tree.log_urdf_to_recording(rec)
     column = {name: k for k, name in enumerate(description.actuated_joint_names)}
     for joint in tree.joints():
         if joint.joint_type == "fixed":
             continue
         if joint.name not in column:
-            raise QaError(f"{urdf}: joint '{joint.name}' ({joint.joint_type}) is not an actuated joint of the "
-                          f"description")
+            raise QaError(
+                f"{urdf}: joint '{joint.name}' ({joint.joint_type}) is not an actuated joint of the description"
+            )
         transforms = joint.compute_transform_columns(q_rad[:, column[joint.name]], clamp=False)
         rec.send_columns(f"{entities.ROBOT_JOINTS}/{joint.name}", indexes=index.columns(), columns=transforms)
     num = len(index)
@@ -115,28 +123,43 @@ def _log_urdf(rec: rr.RecordingStream, urdf: Path, robot: RobotMotion, q_rad: np
     rec.send_columns(entities.ROBOT_ROOT_TRANSFORM, indexes=index.columns(), columns=root)
 
 
-def _log_tree(rec: rr.RecordingStream, poses: FramePoses, description: RobotDescription, index: TimeIndex,
-              config: QaConfig) -> None:
+def _log_tree(
+    rec: rr.RecordingStream, poses: FramePoses, description: RobotDescription, index: TimeIndex, config: QaConfig
+) -> None:
     style = config.style
     num_frames, num_links = poses.pos_world_m.shape[:2]
-    rec.log(entities.ROBOT_LINKS, rr.Points3D.from_fields(radii=style.robot_link_radius_m,
-                                                           colors=[style.robot_link_rgba],
-                                                           labels=list(poses.names), show_labels=False),
-            static=True)
+    rec.log(
+        entities.ROBOT_LINKS,
+        rr.Points3D.from_fields(
+            radii=style.robot_link_radius_m, colors=[style.robot_link_rgba], labels=list(poses.names), show_labels=False
+        ),
+        static=True,
+    )
     points = rr.Points3D.columns(positions=poses.pos_world_m.reshape(-1, 3))
-    rec.send_columns(entities.ROBOT_LINKS, indexes=index.columns(),
-                     columns=points.partition(np.full(num_frames, num_links)))
+    rec.send_columns(
+        entities.ROBOT_LINKS, indexes=index.columns(), columns=points.partition(np.full(num_frames, num_links))
+    )
     pairs = kinematic_segments(description)
     strips = poses.pos_world_m[:, pairs]  # (T, B, 2, 3)
-    rec.log(entities.ROBOT_BONES, rr.LineStrips3D.from_fields(radii=style.robot_bone_radius_m,
-                                                               colors=[style.robot_bone_rgba]), static=True)
+    rec.log(
+        entities.ROBOT_BONES,
+        rr.LineStrips3D.from_fields(radii=style.robot_bone_radius_m, colors=[style.robot_bone_rgba]),
+        static=True,
+    )
     lines = rr.LineStrips3D.columns(strips=segments_array(strips.reshape(-1, 2, 3)))
-    rec.send_columns(entities.ROBOT_BONES, indexes=index.columns(),
-                     columns=lines.partition(np.full(num_frames, len(pairs))))
+    rec.send_columns(
+        entities.ROBOT_BONES, indexes=index.columns(), columns=lines.partition(np.full(num_frames, len(pairs)))
+    )
 
 
-def log_robot(rec: rr.RecordingStream, robot: RobotMotion, index: TimeIndex, config: QaConfig, *,
-              official_dir: str | Path | None = None) -> LoggedRobot:
+def log_robot(
+    rec: rr.RecordingStream,
+    robot: RobotMotion,
+    index: TimeIndex,
+    config: QaConfig,
+    *,
+    official_dir: str | Path | None = None,
+) -> LoggedRobot:
     """Log the robot model, its joint and root transforms, its kinematic tree and its root/hand series.
 
     Args:

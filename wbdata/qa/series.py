@@ -11,8 +11,14 @@ from wbdata.qa.errors import QaError
 from wbdata.qa.timeline import TimeIndex
 
 
-def send_scalars(rec: rr.RecordingStream, entity: str, index: TimeIndex, values: np.ndarray,
-                 names: Sequence[str], rows: np.ndarray | None = None) -> int:
+def send_scalars(
+    rec: rr.RecordingStream,
+    entity: str,
+    index: TimeIndex,
+    values: np.ndarray,
+    names: Sequence[str],
+    rows: np.ndarray | None = None,
+) -> int:
     """Send (T, C) ``values`` as C named series of one entity; returns the number of rows sent.
 
     Args:

@@ -53,5 +53,7 @@ class TimeIndex:
 
     def columns(self) -> list[rr.TimeColumn]:
         """The index columns for ``send_columns``."""
-        return [rr.TimeColumn(self.timeline, duration=self.times_ns.astype("timedelta64[ns]")),
-                rr.TimeColumn(self.frame_timeline, sequence=self.frames)]
+        return [
+            rr.TimeColumn(self.timeline, duration=self.times_ns.astype("timedelta64[ns]")),
+            rr.TimeColumn(self.frame_timeline, sequence=self.frames),
+        ]

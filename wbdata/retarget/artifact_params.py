@@ -110,8 +110,14 @@ def params_from_mapping(cls: type[P], values: Mapping[str, Any], source: str, se
     return obj
 
 
-def resolve_params(cls: type[P], params: P | Mapping[str, Any] | None, *, section: str,
-                   relative_path: str = ARTIFACTS_FILE, kind: str = ARTIFACTS_KIND) -> P:
+def resolve_params(
+    cls: type[P],
+    params: P | Mapping[str, Any] | None,
+    *,
+    section: str,
+    relative_path: str = ARTIFACTS_FILE,
+    kind: str = ARTIFACTS_KIND,
+) -> P:
     """The parameters of one step: packaged defaults, a partial override mapping on top of them, or an instance.
 
     Raises:
@@ -123,8 +129,9 @@ def resolve_params(cls: type[P], params: P | Mapping[str, Any] | None, *, sectio
     if params is None:
         return defaults
     if not isinstance(params, Mapping):
-        raise SchemaError(OVERRIDE_SOURCE, section,
-                          f"expected None, a mapping or {cls.__name__}, found {type(params).__name__}")
+        raise SchemaError(
+            OVERRIDE_SOURCE, section, f"expected None, a mapping or {cls.__name__}, found {type(params).__name__}"
+        )
     merged = dataclasses.asdict(defaults) | dict(params)
     return params_from_mapping(cls, merged, OVERRIDE_SOURCE, section)
 

@@ -107,8 +107,14 @@ class SelfCollisionChecker:
         self.body_names = tuple(self.model.body(i).name for i in range(self.model.nbody))
         self.num_joints = len(self.description.actuated_joints)
 
-    def penetration(self, root_pos_world_m: np.ndarray, root_quat_world_wxyz: np.ndarray,
-                    joint_pos_rad: np.ndarray, *, stride: int = 1) -> SelfPenetration:
+    def penetration(
+        self,
+        root_pos_world_m: np.ndarray,
+        root_quat_world_wxyz: np.ndarray,
+        joint_pos_rad: np.ndarray,
+        *,
+        stride: int = 1,
+    ) -> SelfPenetration:
         """Deepest self-penetration of every ``stride``-th frame.
 
         Args:
@@ -121,9 +127,15 @@ class SelfCollisionChecker:
         pos = np.atleast_2d(np.asarray(root_pos_world_m, dtype=np.float64))
         quat = np.atleast_2d(np.asarray(root_quat_world_wxyz, dtype=np.float64))
         q = np.atleast_2d(np.asarray(joint_pos_rad, dtype=np.float64))
-        if pos.shape[1:] != (3,) or quat.shape[1:] != (4,) or q.shape[1:] != (self.num_joints,) \
-                or not len(pos) == len(quat) == len(q):
-            raise ValueError(f"expected (T, 3), (T, 4), (T, {self.num_joints}); got {pos.shape}, {quat.shape}, {q.shape}")
+        if (
+            pos.shape[1:] != (3,)
+            or quat.shape[1:] != (4,)
+            or q.shape[1:] != (self.num_joints,)
+            or not len(pos) == len(quat) == len(q)
+        ):
+            raise ValueError(
+                f"expected (T, 3), (T, 4), (T, {self.num_joints}); got {pos.shape}, {quat.shape}, {q.shape}"
+            )
         frames = np.arange(0, len(q), stride)
         qpos = np.concatenate([pos, quat, q], axis=1)[frames]
         depth = np.zeros(len(frames))

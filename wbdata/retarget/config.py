@@ -32,8 +32,20 @@ CONFIG_KIND = "wbdata.retarget_config"
 CONFIG_VERSION = 1
 CONFIG_DIR = "retarget"
 
-_TOP_KEYS = {"schema", "version", "name", "description", "applies_to", "robot", "scaling", "targets", "target_filter",
-             "feet", "initial_pose", "solver"}
+_TOP_KEYS = {
+    "schema",
+    "version",
+    "name",
+    "description",
+    "applies_to",
+    "robot",
+    "scaling",
+    "targets",
+    "target_filter",
+    "feet",
+    "initial_pose",
+    "solver",
+}
 
 
 @dataclass(frozen=True)
@@ -243,8 +255,17 @@ class RetargetConfig:
 
     def canonical(self) -> dict[str, Any]:
         """The content as plain JSON-able data with a fixed key order (what :attr:`sha256` hashes)."""
-        return _canonical(self.name, self.description, self.applies_to, self.robot, self.scaling, self.targets,
-                          self.target_filter, self.feet, self.solver)
+        return _canonical(
+            self.name,
+            self.description,
+            self.applies_to,
+            self.robot,
+            self.scaling,
+            self.targets,
+            self.target_filter,
+            self.feet,
+            self.solver,
+        )
 
     def stage_costs(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
         """(K,) position costs and (K,) orientation costs of one stage (0-based)."""
@@ -265,34 +286,60 @@ def _canonical(name, description, applies_to, robot, scaling, targets, target_fi
             "root_group": scaling.root_group,
             "joint_group": dict(sorted(scaling.joint_group.items())),
             "nominal_height_m": scaling.nominal_height_m,
-            "scale_at_nominal_height": (None if scaling.scale_at_nominal_height is None
-                                        else dict(sorted(scaling.scale_at_nominal_height.items()))),
-            "reference_chains": (None if scaling.reference_chains is None else
-                                 {g: [{"human": list(h), "robot": list(r)} for h, r in chains]
-                                  for g, chains in sorted(scaling.reference_chains.items())}),
+            "scale_at_nominal_height": (
+                None
+                if scaling.scale_at_nominal_height is None
+                else dict(sorted(scaling.scale_at_nominal_height.items()))
+            ),
+            "reference_chains": (
+                None
+                if scaling.reference_chains is None
+                else {
+                    g: [{"human": list(h), "robot": list(r)} for h, r in chains]
+                    for g, chains in sorted(scaling.reference_chains.items())
+                }
+            ),
             "robot_reference_pose_rad": list(scaling.robot_reference_pose_rad),
         },
         "targets": [
-            {"frame": t.frame, "human": t.human_joint, "position_cost": list(t.position_cost),
-             "orientation_cost": list(t.orientation_cost), "rotation_offset_wxyz": list(t.rotation_offset_wxyz),
-             "position_offset_m": list(t.position_offset_m)}
+            {
+                "frame": t.frame,
+                "human": t.human_joint,
+                "position_cost": list(t.position_cost),
+                "orientation_cost": list(t.orientation_cost),
+                "rotation_offset_wxyz": list(t.rotation_offset_wxyz),
+                "position_offset_m": list(t.position_offset_m),
+            }
             for t in targets
         ],
         "target_filter": {"cutoff_hz": target_filter.cutoff_hz, "order": target_filter.order},
-        "feet": {"left": feet.left_frame, "right": feet.right_frame, "flatten_in_contact": feet.flatten_in_contact,
-                 "flatten_blend_s": feet.flatten_blend_s},
+        "feet": {
+            "left": feet.left_frame,
+            "right": feet.right_frame,
+            "flatten_in_contact": feet.flatten_in_contact,
+            "flatten_blend_s": feet.flatten_blend_s,
+        },
         "solver": {
-            "damping": solver.damping, "first_frame_lm_damping": solver.first_frame_lm_damping, "posture_cost": solver.posture_cost,
-            "velocity_limit_scale": solver.velocity_limit_scale, "convergence_tol": solver.convergence_tol,
+            "damping": solver.damping,
+            "first_frame_lm_damping": solver.first_frame_lm_damping,
+            "posture_cost": solver.posture_cost,
+            "velocity_limit_scale": solver.velocity_limit_scale,
+            "convergence_tol": solver.convergence_tol,
             "first_frame_max_iterations": solver.first_frame_max_iterations,
             "max_iterations_per_frame": list(solver.max_iterations_per_frame),
             "initial_joint_pos_rad": list(solver.initial_joint_pos_rad),
             # Only when on: the option off leaves the hash (recorded in every output) as before the option existed.
-            **({"self_collision": _canonical_self_collision(solver.self_collision)}
-               if solver.self_collision.enabled else {}),
+            **(
+                {"self_collision": _canonical_self_collision(solver.self_collision)}
+                if solver.self_collision.enabled
+                else {}
+            ),
             # Likewise: only when on.
-            **({"adaptive_damping": dataclasses.asdict(solver.adaptive_damping)}
-               if solver.adaptive_damping.enabled else {}),
+            **(
+                {"adaptive_damping": dataclasses.asdict(solver.adaptive_damping)}
+                if solver.adaptive_damping.enabled
+                else {}
+            ),
             # Likewise: only when not the default.
             **({"warm_start": solver.warm_start} if solver.warm_start != "previous" else {}),
         },
@@ -300,8 +347,13 @@ def _canonical(name, description, applies_to, robot, scaling, targets, target_fi
 
 
 def _canonical_self_collision(sc: SelfCollisionConfig) -> dict[str, Any]:
-    return {"enabled": sc.enabled, "margin_m": sc.margin_m, "trigger_m": sc.trigger_m, "weight": sc.weight,
-            "excluded_pairs": [list(p) for p in sc.excluded_pairs]}
+    return {
+        "enabled": sc.enabled,
+        "margin_m": sc.margin_m,
+        "trigger_m": sc.trigger_m,
+        "weight": sc.weight,
+        "excluded_pairs": [list(p) for p in sc.excluded_pairs],
+    }
 
 
 def _digest(canonical: dict[str, Any]) -> str:
@@ -318,8 +370,11 @@ def with_self_collision(config: RetargetConfig, enabled: bool = True) -> Retarge
     if sc.enabled == enabled:
         return config
     if enabled and sc.trigger_m <= 0:
-        raise SchemaError(config.path, "solver.self_collision",
-                          "the config has no self-collision parameters (margin_m, trigger_m, weight, excluded_pairs)")
+        raise SchemaError(
+            config.path,
+            "solver.self_collision",
+            "the config has no self-collision parameters (margin_m, trigger_m, weight, excluded_pairs)",
+        )
     new = replace(config, solver=replace(config.solver, self_collision=replace(sc, enabled=enabled)))
     return replace(new, sha256=_digest(new.canonical()))
 
@@ -335,8 +390,9 @@ class _Ctx(SchemaChecker):
             raise self.fail(key, f"expected a non-empty string, found {value!r}")
         return value
 
-    def number(self, value: Any, key: str, *, ge: float | None = None, gt: float | None = None,
-               le: float | None = None) -> float:
+    def number(
+        self, value: Any, key: str, *, ge: float | None = None, gt: float | None = None, le: float | None = None
+    ) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
             raise self.fail(key, f"expected a finite number, found {value!r}")
         value = float(value)
@@ -398,8 +454,12 @@ def _applies_to(ctx: _Ctx, value: Any) -> tuple[tuple[str, str | None], ...]:
         key = f"applies_to[{i}]"
         entry = ctx.mapping(entry, key, {"format"}, {"skeleton"})
         skeleton = entry.get("skeleton")
-        out.append((ctx.string(entry["format"], f"{key}.format"),
-                    None if skeleton is None else ctx.string(skeleton, f"{key}.skeleton")))
+        out.append(
+            (
+                ctx.string(entry["format"], f"{key}.format"),
+                None if skeleton is None else ctx.string(skeleton, f"{key}.skeleton"),
+            )
+        )
     return tuple(out)
 
 
@@ -450,8 +510,12 @@ def _chains(ctx: _Ctx, value: Any, groups: set[str], frames: set[str]):
 
 
 def _scaling(ctx: _Ctx, value: Any, description: RobotDescription) -> ScalingConfig:
-    data = ctx.mapping(value, "scaling", {"method", "root_group", "joint_groups", "robot_reference_pose_rad"},
-                       {"nominal_height_m", "scale_at_nominal_height", "reference_chains"})
+    data = ctx.mapping(
+        value,
+        "scaling",
+        {"method", "root_group", "joint_groups", "robot_reference_pose_rad"},
+        {"nominal_height_m", "scale_at_nominal_height", "reference_chains"},
+    )
     method = data["method"]
     if method not in SCALING_METHODS:
         raise ctx.fail("scaling.method", f"expected one of {', '.join(SCALING_METHODS)}, found {method!r}")
@@ -479,8 +543,9 @@ def _scaling(ctx: _Ctx, value: Any, description: RobotDescription) -> ScalingCon
     group_names = set(groups)
     root_group = ctx.string(data["root_group"], "scaling.root_group")
     if root_group not in group_names:
-        raise ctx.fail("scaling.root_group", f"'{root_group}' is not a group of joint_groups "
-                                             f"({', '.join(sorted(group_names))})")
+        raise ctx.fail(
+            "scaling.root_group", f"'{root_group}' is not a group of joint_groups ({', '.join(sorted(group_names))})"
+        )
     nominal = scales = chains = None
     if method == "subject_height":
         for key in ("nominal_height_m", "scale_at_nominal_height"):
@@ -514,8 +579,9 @@ def _targets(ctx: _Ctx, value: Any, frames: set[str]) -> tuple[TargetEntry, ...]
     num_stages = None
     for i, raw in enumerate(value):
         key = f"targets[{i}]"
-        entry = ctx.mapping(raw, key, {"frame", "human", "position_cost", "orientation_cost"},
-                            {"rotation_offset", "position_offset_m"})
+        entry = ctx.mapping(
+            raw, key, {"frame", "human", "position_cost", "orientation_cost"}, {"rotation_offset", "position_offset_m"}
+        )
         frame = ctx.string(entry["frame"], f"{key}.frame")
         if frame not in frames:
             raise ctx.fail(f"{key}.frame", f"'{frame}' is not a frame of the robot model")
@@ -530,22 +596,33 @@ def _targets(ctx: _Ctx, value: Any, frames: set[str]) -> tuple[TargetEntry, ...]
         num_stages = num_stages or len(pos_cost)
         for name, costs in (("position_cost", pos_cost), ("orientation_cost", ori_cost)):
             if len(costs) != num_stages:
-                raise ctx.fail(f"{key}.{name}", f"expected {num_stages} stage costs (as targets[0]), found {len(costs)}")
+                raise ctx.fail(
+                    f"{key}.{name}", f"expected {num_stages} stage costs (as targets[0]), found {len(costs)}"
+                )
         if not any(pos_cost) and not any(ori_cost):
             raise ctx.fail(key, "every cost is 0: the entry tracks nothing")
         offset = entry.get("position_offset_m")
-        out.append(TargetEntry(
-            frame=frame, human_joint=human, position_cost=pos_cost, orientation_cost=ori_cost,
-            rotation_offset_wxyz=_rotation_offset(ctx, entry.get("rotation_offset"), f"{key}.rotation_offset"),
-            position_offset_m=(0.0, 0.0, 0.0) if offset is None else ctx.vector(offset, f"{key}.position_offset_m", 3),
-        ))
+        out.append(
+            TargetEntry(
+                frame=frame,
+                human_joint=human,
+                position_cost=pos_cost,
+                orientation_cost=ori_cost,
+                rotation_offset_wxyz=_rotation_offset(ctx, entry.get("rotation_offset"), f"{key}.rotation_offset"),
+                position_offset_m=(0.0, 0.0, 0.0)
+                if offset is None
+                else ctx.vector(offset, f"{key}.position_offset_m", 3),
+            )
+        )
     return tuple(out)
 
 
 def _target_filter(ctx: _Ctx, value: Any) -> TargetFilterConfig:
     data = ctx.mapping(value, "target_filter", {"cutoff_hz", "order"})
-    return TargetFilterConfig(ctx.number(data["cutoff_hz"], "target_filter.cutoff_hz", ge=0.0),
-                              ctx.integer(data["order"], "target_filter.order", ge=1))
+    return TargetFilterConfig(
+        ctx.number(data["cutoff_hz"], "target_filter.cutoff_hz", ge=0.0),
+        ctx.integer(data["order"], "target_filter.order", ge=1),
+    )
 
 
 def _feet(ctx: _Ctx, value: Any, target_frames: tuple[str, ...]) -> FeetConfig:
@@ -558,8 +635,12 @@ def _feet(ctx: _Ctx, value: Any, target_frames: tuple[str, ...]) -> FeetConfig:
         sides.append(frame)
     if sides[0] == sides[1]:
         raise ctx.fail("feet.right", "left and right are the same frame")
-    return FeetConfig(sides[0], sides[1], ctx.boolean(data["flatten_in_contact"], "feet.flatten_in_contact"),
-                      ctx.number(data["flatten_blend_s"], "feet.flatten_blend_s", ge=0.0))
+    return FeetConfig(
+        sides[0],
+        sides[1],
+        ctx.boolean(data["flatten_in_contact"], "feet.flatten_in_contact"),
+        ctx.number(data["flatten_blend_s"], "feet.flatten_blend_s", ge=0.0),
+    )
 
 
 def _initial_pose(ctx: _Ctx, value: Any, description: RobotDescription) -> tuple[float, ...]:
@@ -585,16 +666,32 @@ def _self_collision(ctx: _Ctx, value: Any, links: set[str]) -> SelfCollisionConf
             if link not in links:
                 raise ctx.fail(f"{key}.excluded_pairs[{i}][{j}]", f"unknown link {link!r}")
         pairs.append(tuple(sorted(pair)))
-    return SelfCollisionConfig(enabled=ctx.boolean(data["enabled"], f"{key}.enabled"), margin_m=margin,
-                               trigger_m=trigger, weight=ctx.number(data["weight"], f"{key}.weight", ge=0.0),
-                               excluded_pairs=tuple(sorted(set(pairs))))
+    return SelfCollisionConfig(
+        enabled=ctx.boolean(data["enabled"], f"{key}.enabled"),
+        margin_m=margin,
+        trigger_m=trigger,
+        weight=ctx.number(data["weight"], f"{key}.weight", ge=0.0),
+        excluded_pairs=tuple(sorted(set(pairs))),
+    )
 
 
-def _solver(ctx: _Ctx, value: Any, num_stages: int, initial: tuple[float, ...],
-            description: RobotDescription) -> SolverConfig:
-    data = ctx.mapping(value, "solver", {"damping", "first_frame_lm_damping", "posture_cost", "velocity_limit_scale", "convergence_tol",
-                                         "first_frame_max_iterations", "max_iterations_per_frame"},
-                       {"self_collision", "adaptive_damping", "warm_start"})
+def _solver(
+    ctx: _Ctx, value: Any, num_stages: int, initial: tuple[float, ...], description: RobotDescription
+) -> SolverConfig:
+    data = ctx.mapping(
+        value,
+        "solver",
+        {
+            "damping",
+            "first_frame_lm_damping",
+            "posture_cost",
+            "velocity_limit_scale",
+            "convergence_tol",
+            "first_frame_max_iterations",
+            "max_iterations_per_frame",
+        },
+        {"self_collision", "adaptive_damping", "warm_start"},
+    )
     per_frame = data["max_iterations_per_frame"]
     if not isinstance(per_frame, list) or len(per_frame) != num_stages:
         raise ctx.fail("solver.max_iterations_per_frame", f"expected a list of {num_stages} integers (one per stage)")
@@ -607,16 +704,22 @@ def _solver(ctx: _Ctx, value: Any, num_stages: int, initial: tuple[float, ...],
         posture_cost=ctx.number(data["posture_cost"], "solver.posture_cost", ge=0.0),
         velocity_limit_scale=ctx.number(data["velocity_limit_scale"], "solver.velocity_limit_scale", gt=0.0, le=1.0),
         convergence_tol=ctx.number(data["convergence_tol"], "solver.convergence_tol", gt=0.0),
-        first_frame_max_iterations=ctx.integer(data["first_frame_max_iterations"],
-                                               "solver.first_frame_max_iterations", ge=1),
+        first_frame_max_iterations=ctx.integer(
+            data["first_frame_max_iterations"], "solver.first_frame_max_iterations", ge=1
+        ),
         max_iterations_per_frame=tuple(
             ctx.integer(v, f"solver.max_iterations_per_frame[{i}]", ge=1 if i == num_stages - 1 else 0)
-            for i, v in enumerate(per_frame)),
+            for i, v in enumerate(per_frame)
+        ),
         initial_joint_pos_rad=initial,
-        self_collision=(_self_collision(ctx, data["self_collision"], {link.name for link in description.links})
-                        if "self_collision" in data else SELF_COLLISION_OFF),
-        adaptive_damping=(_adaptive_damping(ctx, data["adaptive_damping"])
-                          if "adaptive_damping" in data else ADAPTIVE_DAMPING_OFF),
+        self_collision=(
+            _self_collision(ctx, data["self_collision"], {link.name for link in description.links})
+            if "self_collision" in data
+            else SELF_COLLISION_OFF
+        ),
+        adaptive_damping=(
+            _adaptive_damping(ctx, data["adaptive_damping"]) if "adaptive_damping" in data else ADAPTIVE_DAMPING_OFF
+        ),
         warm_start=warm_start,
     )
 
@@ -626,13 +729,16 @@ def _adaptive_damping(ctx: _Ctx, value: Any) -> AdaptiveDampingConfig:
     data = ctx.mapping(value, key, {"enabled", "reversal_factor", "recovery_factor", "max_factor"})
     return AdaptiveDampingConfig(
         enabled=ctx.boolean(data["enabled"], f"{key}.enabled"),
-        **{name: ctx.number(data[name], f"{key}.{name}", ge=1.0)
-           for name in ("reversal_factor", "recovery_factor", "max_factor")},
+        **{
+            name: ctx.number(data[name], f"{key}.{name}", ge=1.0)
+            for name in ("reversal_factor", "recovery_factor", "max_factor")
+        },
     )
 
 
-def parse_config(data: Mapping[str, Any], source: str | Path,
-                 description: RobotDescription | None = None) -> RetargetConfig:
+def parse_config(
+    data: Mapping[str, Any], source: str | Path, description: RobotDescription | None = None
+) -> RetargetConfig:
     """Validate a parsed YAML mapping into a :class:`RetargetConfig`.
 
     Raises:
@@ -662,8 +768,9 @@ def parse_config(data: Mapping[str, Any], source: str | Path,
     solver = _solver(ctx, data["solver"], len(targets[0].position_cost), initial, description)
     canonical = _canonical(name, description_text, applies_to, robot, scaling, targets, target_filter, feet, solver)
     digest = _digest(canonical)
-    return RetargetConfig(name, description_text, str(source), applies_to, robot, scaling, targets, target_filter,
-                          feet, solver, digest)
+    return RetargetConfig(
+        name, description_text, str(source), applies_to, robot, scaling, targets, target_filter, feet, solver, digest
+    )
 
 
 # ------------------------------------------------------------------------------------------------------ loading
@@ -708,8 +815,11 @@ def load_config(name_or_path: str | Path) -> RetargetConfig:
     else:
         path = config_dir() / f"{text}.yaml"
         if not path.is_file() or text not in packaged_config_names():
-            raise SchemaError(f"<config {text}>", "name",
-                              f"no packaged retarget config '{text}' (known: {', '.join(packaged_config_names())})")
+            raise SchemaError(
+                f"<config {text}>",
+                "name",
+                f"no packaged retarget config '{text}' (known: {', '.join(packaged_config_names())})",
+            )
     stat = path.stat()
     config = _load_cached(str(path), stat.st_mtime_ns, stat.st_size)
     if config.name != path.stem and path.parent == config_dir():
@@ -728,8 +838,9 @@ def config_for_source(source: Mapping[str, Any]) -> RetargetConfig:
     fmt = source.get("format")
     skeleton = source.get("skeleton")
     if not isinstance(fmt, str):
-        raise SchemaError("<human motion source>", "format", "missing: cannot choose a retarget config "
-                          "(pass one explicitly)")
+        raise SchemaError(
+            "<human motion source>", "format", "missing: cannot choose a retarget config (pass one explicitly)"
+        )
     matches: dict[int, list[str]] = {}
     for name in packaged_config_names():
         config = load_config(name)
@@ -742,13 +853,20 @@ def config_for_source(source: Mapping[str, Any]) -> RetargetConfig:
                 matches.setdefault(2, []).append(name)
     if not matches:
         what = f"format '{fmt}'" + (f", skeleton '{skeleton}'" if skeleton else "")
-        raise SchemaError(config_dir(), "applies_to", f"no packaged retarget config applies to {what} "
-                          f"(configs: {', '.join(packaged_config_names())}); pass one explicitly")
+        raise SchemaError(
+            config_dir(),
+            "applies_to",
+            f"no packaged retarget config applies to {what} "
+            f"(configs: {', '.join(packaged_config_names())}); pass one explicitly",
+        )
     best = matches[max(matches)]
     if len(set(best)) > 1:
-        raise SchemaError(config_dir(), "applies_to",
-                          f"configs {', '.join(sorted(set(best)))} all apply to format '{fmt}'"
-                          + (f", skeleton '{skeleton}'" if skeleton else ""))
+        raise SchemaError(
+            config_dir(),
+            "applies_to",
+            f"configs {', '.join(sorted(set(best)))} all apply to format '{fmt}'"
+            + (f", skeleton '{skeleton}'" if skeleton else ""),
+        )
     return load_config(best[0])
 
 

@@ -40,10 +40,13 @@ class ContactParams:
     def check(self) -> list[tuple[str, str]]:
         out = []
         if self.exit_height_m < self.enter_height_m:
-            out.append(("exit_height_m", f"expected >= enter_height_m ({self.enter_height_m}), found {self.exit_height_m}"))
+            out.append(
+                ("exit_height_m", f"expected >= enter_height_m ({self.enter_height_m}), found {self.exit_height_m}")
+            )
         if self.exit_speed_m_s < self.enter_speed_m_s:
-            out.append(("exit_speed_m_s",
-                        f"expected >= enter_speed_m_s ({self.enter_speed_m_s}), found {self.exit_speed_m_s}"))
+            out.append(
+                ("exit_speed_m_s", f"expected >= enter_speed_m_s ({self.enter_speed_m_s}), found {self.exit_speed_m_s}")
+            )
         return out
 
 
@@ -142,8 +145,9 @@ def drop_short_runs(mask: np.ndarray, min_frames: int) -> np.ndarray:
     return out
 
 
-def detect_foot_contacts(foot_pos_world_m: np.ndarray, fps: float,
-                         params: ContactParams | Mapping[str, Any] | None = None) -> np.ndarray:
+def detect_foot_contacts(
+    foot_pos_world_m: np.ndarray, fps: float, params: ContactParams | Mapping[str, Any] | None = None
+) -> np.ndarray:
     """(T, 2) bool: True where the foot (left, right) is planted.
 
     Args:

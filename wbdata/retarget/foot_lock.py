@@ -84,9 +84,14 @@ def phase_pins_m(pos_m: np.ndarray, contact: np.ndarray, ground_height_m: float,
     return pins
 
 
-def lock_feet(foot_target_pos_world_m: np.ndarray, contacts: np.ndarray, fps: float,
-              params: FootLockParams | Mapping[str, Any] | None = None, *,
-              ground_height_m: float | None = None) -> np.ndarray:
+def lock_feet(
+    foot_target_pos_world_m: np.ndarray,
+    contacts: np.ndarray,
+    fps: float,
+    params: FootLockParams | Mapping[str, Any] | None = None,
+    *,
+    ground_height_m: float | None = None,
+) -> np.ndarray:
     """(T, 2, 3) foot targets with every contact phase pinned and smooth blends around it.
 
     Args:

@@ -29,8 +29,9 @@ class GroundParams:
     fallback_percentile: float = field(metadata={"ge": 0.0, "le": 100.0})
 
 
-def estimate_ground_height_m(foot_pos_world_m: np.ndarray, contacts: np.ndarray,
-                             params: GroundParams | Mapping[str, Any] | None = None) -> float:
+def estimate_ground_height_m(
+    foot_pos_world_m: np.ndarray, contacts: np.ndarray, params: GroundParams | Mapping[str, Any] | None = None
+) -> float:
     """Height (world z, m) of the given foot points when their foot stands on the ground.
 
     Args:

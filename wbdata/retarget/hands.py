@@ -87,8 +87,7 @@ def _norm(vec: np.ndarray) -> np.ndarray:
     return np.sqrt(_dot(vec, vec))
 
 
-def _flexion_rad(joints: np.ndarray, chain: tuple[str, ...], flexion_axis: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _flexion_rad(joints: np.ndarray, chain: tuple[str, ...], flexion_axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean signed flexion (rad) about ``flexion_axis`` (T, 3) at the chain's interior joints -> ((T,), ok (T,))."""
     bones = _chain_bones(joints, chain)
     axis = flexion_axis[:, None]
@@ -108,8 +107,9 @@ def _bone_angle_rad(joints: np.ndarray, chain: tuple[str, ...]) -> tuple[np.ndar
     return angles.mean(axis=1), ok
 
 
-def _thumb_opposition_rad(joints: np.ndarray, chain: tuple[str, ...], palm_normal: np.ndarray
-                          ) -> tuple[np.ndarray, np.ndarray]:
+def _thumb_opposition_rad(
+    joints: np.ndarray, chain: tuple[str, ...], palm_normal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Elevation (rad, [-pi/2, pi/2]) of bone chain[0] -> chain[1] out of the palm plane, toward the palm > 0."""
     bone = _chain_bones(joints, chain)[:, 0]
     along = _dot(bone, palm_normal)
@@ -117,8 +117,9 @@ def _thumb_opposition_rad(joints: np.ndarray, chain: tuple[str, ...], palm_norma
     return np.arctan2(along, in_plane), _norm(bone) > DEGENERATE_LENGTH_M
 
 
-def _derive(joint: HandJoint, joints: np.ndarray, normal: np.ndarray, flexion_axis: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
+def _derive(
+    joint: HandJoint, joints: np.ndarray, normal: np.ndarray, flexion_axis: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     kind = joint.derive_kind
     if kind == "flexion":
         return _flexion_rad(joints, joint.derive_joints, flexion_axis)
@@ -126,8 +127,10 @@ def _derive(joint: HandJoint, joints: np.ndarray, normal: np.ndarray, flexion_ax
         return _bone_angle_rad(joints, joint.derive_joints)
     if kind == "thumb_opposition":
         return _thumb_opposition_rad(joints, joint.derive_joints, normal)
-    raise NotImplementedError(f"derivation kind '{kind}' of joint '{joint.name}' (declared in wbdata.robot.hands."
-                              f"DERIVATION_KINDS: {sorted(DERIVATION_KINDS)}) has no implementation")
+    raise NotImplementedError(
+        f"derivation kind '{kind}' of joint '{joint.name}' (declared in wbdata.robot.hands."
+        f"DERIVATION_KINDS: {sorted(DERIVATION_KINDS)}) has no implementation"
+    )
 
 
 def _check(name: str, arr: np.ndarray, shape: tuple[int | None, ...], dtype: type) -> np.ndarray:
@@ -177,8 +180,9 @@ def _hold_last_valid(values: np.ndarray, valid: np.ndarray, before_first: np.nda
     return np.where(last >= 0, held, before_first[None, :])
 
 
-def finger_angles(hand_pos_world_m: np.ndarray, hand_quat_world_wxyz: np.ndarray, hand_active: np.ndarray,
-                  model: HandModel) -> tuple[np.ndarray, np.ndarray]:
+def finger_angles(
+    hand_pos_world_m: np.ndarray, hand_quat_world_wxyz: np.ndarray, hand_active: np.ndarray, model: HandModel
+) -> tuple[np.ndarray, np.ndarray]:
     """Captured hand joints -> the joint values of a robot hand model, per frame.
 
     Args:

@@ -122,13 +122,16 @@ def _collision_urdf(description: RobotDescription, official_dir: str | Path | No
         RetargetError: no official directory (argument or ``$WBDATA_ROBOTS``).
     """
     if resolve_mesh_dir(official_dir) is None:
-        raise RetargetError(f"self-collision avoidance needs the official G1 collision meshes: set ${ROBOTS_ENV} "
-                            "(or pass --robots DIR) to the official robot description directory (holding meshes/)")
+        raise RetargetError(
+            f"self-collision avoidance needs the official G1 collision meshes: set ${ROBOTS_ENV} "
+            "(or pass --robots DIR) to the official robot description directory (holding meshes/)"
+        )
     return str(urdf_path(description, official_dir=official_dir, geometry=True))
 
 
-def self_collision_pairs(robot: placo.RobotWrapper, excluded_links: tuple[tuple[str, str], ...] = ()
-                         ) -> list[tuple[int, int]]:
+def self_collision_pairs(
+    robot: placo.RobotWrapper, excluded_links: tuple[tuple[str, str], ...] = ()
+) -> list[tuple[int, int]]:
     """(geometry index a, geometry index b) pairs of ``robot.collision_model`` to keep apart, a < b.
 
     A rigid body is a pinocchio joint (links on fixed joints are merged into it, as MuJoCo merges them). Never
@@ -205,9 +208,16 @@ def joint_limits(description: RobotDescription) -> tuple[np.ndarray, np.ndarray,
 class _StageSolver:
     """One placo KinematicsSolver: the tasks of one IK stage plus limits (the per-frame box is the robot's)."""
 
-    def __init__(self, robot: placo.RobotWrapper, config: RetargetConfig, stage: int, dt_s: float,
-                 q_index: np.ndarray, description: RobotDescription,
-                 self_collision: SelfCollisionConfig | None = None):
+    def __init__(
+        self,
+        robot: placo.RobotWrapper,
+        config: RetargetConfig,
+        stage: int,
+        dt_s: float,
+        q_index: np.ndarray,
+        description: RobotDescription,
+        self_collision: SelfCollisionConfig | None = None,
+    ):
         self.solver = placo.KinematicsSolver(robot)
         self.solver.enable_joint_limits(True)
         self.solver.enable_velocity_limits(True)
@@ -240,9 +250,10 @@ class _StageSolver:
         self._weight: float | None = None  # the regularization weight last configured (None: not yet by step)
         if config.solver.posture_cost > 0:
             posture = self.solver.add_joints_task()
-            posture.set_joints(dict(zip(description.actuated_joint_names,
-                                        map(float, config.solver.initial_joint_pos_rad))))
-            posture.configure("posture", "soft", config.solver.posture_cost ** 2)
+            posture.set_joints(
+                dict(zip(description.actuated_joint_names, map(float, config.solver.initial_joint_pos_rad)))
+            )
+            posture.configure("posture", "soft", config.solver.posture_cost**2)
         if self_collision is not None and self_collision.enabled:
             avoid = self.solver.add_avoid_self_collisions_constraint()
             avoid.self_collisions_margin = self_collision.margin_m
@@ -276,8 +287,14 @@ class _StageSolver:
 class PlacoRetargetSolver:
     """The IK of one retarget config at one frame rate, on the embedded G1 (reusable across clips of that rate)."""
 
-    def __init__(self, config: RetargetConfig, fps: float, description: RobotDescription | None = None, *,
-                 official_dir: str | Path | None = None):
+    def __init__(
+        self,
+        config: RetargetConfig,
+        fps: float,
+        description: RobotDescription | None = None,
+        *,
+        official_dir: str | Path | None = None,
+    ):
         """
         Args:
             official_dir: the official G1 description directory (collision meshes), used only when the config's
@@ -292,8 +309,9 @@ class PlacoRetargetSolver:
         self.fps = float(fps)
         self.description = description or g1()
         if self.description.robot != config.robot:
-            raise RetargetError(f"config '{config.name}' is for robot '{config.robot}', "
-                                f"the model is '{self.description.robot}'")
+            raise RetargetError(
+                f"config '{config.name}' is for robot '{config.robot}', the model is '{self.description.robot}'"
+            )
         self_collision = config.solver.self_collision
         if self_collision.enabled:
             urdf = _collision_urdf(self.description, official_dir)
@@ -319,10 +337,15 @@ class PlacoRetargetSolver:
         self._contiguous = bool(contiguous)
         self._joints = slice(int(self.q_index[0]), int(self.q_index[0]) + n) if contiguous else self.q_index
         self._lower_view, self._upper_view = self.model.lowerPositionLimit, self.model.upperPositionLimit
-        self.stages = [_StageSolver(self.robot, config, s, 1.0 / self.fps, self.q_index, self.description,
-                                    self_collision) for s in range(config.num_stages)]
-        self.root_target = (config.frame_names.index(self.description.root_link)
-                            if self.description.root_link in config.frame_names else None)
+        self.stages = [
+            _StageSolver(self.robot, config, s, 1.0 / self.fps, self.q_index, self.description, self_collision)
+            for s in range(config.num_stages)
+        ]
+        self.root_target = (
+            config.frame_names.index(self.description.root_link)
+            if self.description.root_link in config.frame_names
+            else None
+        )
 
     # ---- state ------------------------------------------------------------------------------------------------
     def set_box(self, lower_rad: np.ndarray, upper_rad: np.ndarray) -> None:
@@ -346,8 +369,9 @@ class PlacoRetargetSolver:
         self.robot.state.qd[:] = 0.0
         self.robot.update_kinematics()
 
-    def _iterate(self, stage: _StageSolver, max_iterations: int, tol: float, adaptive: bool = False
-                 ) -> tuple[int, bool]:
+    def _iterate(
+        self, stage: _StageSolver, max_iterations: int, tol: float, adaptive: bool = False
+    ) -> tuple[int, bool]:
         """Up to ``max_iterations`` QP steps of one stage; (steps taken, converged).
 
         Converged: the last step, rescaled to the configured damping (``max |step| * lambda / damping``), is below
@@ -392,8 +416,10 @@ class PlacoRetargetSolver:
             RetargetError: the targets do not match the config, or a QP became infeasible (names the frame).
         """
         if targets.frame_names != self.config.frame_names:
-            raise RetargetError(f"targets are for frames {targets.frame_names}, config '{self.config.name}' has "
-                                f"{self.config.frame_names}")
+            raise RetargetError(
+                f"targets are for frames {targets.frame_names}, config '{self.config.name}' has "
+                f"{self.config.frame_names}"
+            )
         if not np.isclose(targets.fps, self.fps):
             raise RetargetError(f"targets at {targets.fps} fps, solver built for {self.fps} fps")
         num_frames = targets.num_frames
@@ -440,8 +466,9 @@ class PlacoRetargetSolver:
                 if not self._contiguous:
                     self.set_box(box_lower, box_upper)
                 if extrapolate and t >= 2:
-                    robot.state.q = extrapolated_configuration(self.model, q_out[t - 2], q_out[t - 1], joints,
-                                                               box_lower, box_upper)
+                    robot.state.q = extrapolated_configuration(
+                        self.model, q_out[t - 2], q_out[t - 1], joints, box_lower, box_upper
+                    )
                 ok = True
                 for stage, max_iter in zip(self.stages, per_frame):
                     if max_iter == 0:
@@ -470,8 +497,14 @@ class PlacoRetargetSolver:
         )
 
 
-def extrapolated_configuration(model: pin.Model, q_before: np.ndarray, q_last: np.ndarray, q_index: np.ndarray,
-                               lower_rad: np.ndarray, upper_rad: np.ndarray) -> np.ndarray:
+def extrapolated_configuration(
+    model: pin.Model,
+    q_before: np.ndarray,
+    q_last: np.ndarray,
+    q_index: np.ndarray,
+    lower_rad: np.ndarray,
+    upper_rad: np.ndarray,
+) -> np.ndarray:
     """(nq,) constant-velocity warm start: ``q_last`` moved on by the change from ``q_before`` to it.
 
     The base moves by the same SE(3) increment in its own frame (pinocchio difference / integrate, exact for the
@@ -489,7 +522,12 @@ def extrapolated_configuration(model: pin.Model, q_before: np.ndarray, q_last: n
     return q
 
 
-def solve_targets(targets: RetargetTargets, config: RetargetConfig,
-                  description: RobotDescription | None = None, *, official_dir: str | Path | None = None) -> IkResult:
+def solve_targets(
+    targets: RetargetTargets,
+    config: RetargetConfig,
+    description: RobotDescription | None = None,
+    *,
+    official_dir: str | Path | None = None,
+) -> IkResult:
     """One-shot :class:`PlacoRetargetSolver` (built for ``targets.fps``) over ``targets``."""
     return PlacoRetargetSolver(config, targets.fps, description, official_dir=official_dir).solve(targets)

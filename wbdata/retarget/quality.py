@@ -102,8 +102,9 @@ def _thresholds(values: Any, source: str) -> dict[str, Threshold]:
 @cache
 def _packaged_quality_params() -> QualityParams:
     source = str(schemas_root() / QUALITY_FILE)
-    measure = params_from_mapping(MeasureParams, packaged_section(QUALITY_FILE, QUALITY_KIND, "measure"),
-                                  source, "measure")
+    measure = params_from_mapping(
+        MeasureParams, packaged_section(QUALITY_FILE, QUALITY_KIND, "measure"), source, "measure"
+    )
     thresholds = _thresholds(packaged_section(QUALITY_FILE, QUALITY_KIND, "thresholds"), source)
     return QualityParams(measure, MappingProxyType(thresholds))
 
@@ -121,12 +122,15 @@ def quality_params(params: QualityParams | Mapping[str, Any] | None = None) -> Q
     if params is None:
         return base
     if not isinstance(params, Mapping):
-        raise SchemaError(OVERRIDE_SOURCE, "<root>", f"expected None, a mapping or QualityParams, found {type(params).__name__}")
+        raise SchemaError(
+            OVERRIDE_SOURCE, "<root>", f"expected None, a mapping or QualityParams, found {type(params).__name__}"
+        )
     unknown = sorted(set(params) - {"measure", "thresholds"})
     if unknown:
         raise SchemaError(OVERRIDE_SOURCE, unknown[0], "unknown key (known: measure, thresholds)")
-    measure = params_from_mapping(MeasureParams, dataclasses.asdict(base.measure) | dict(params.get("measure", {})),
-                                  OVERRIDE_SOURCE, "measure")
+    measure = params_from_mapping(
+        MeasureParams, dataclasses.asdict(base.measure) | dict(params.get("measure", {})), OVERRIDE_SOURCE, "measure"
+    )
     merged = {k: dataclasses.asdict(v) for k, v in base.thresholds.items()}
     overrides = params.get("thresholds", {})
     if not isinstance(overrides, Mapping):
@@ -158,11 +162,22 @@ class Stats:
         return cls(float(np.mean(x)), float(np.percentile(x, 95)), float(np.max(x)))
 
 
-_STATS_FIELDS = ("keypoint_pos_err_m", "keypoint_ori_err_rad", "foot_skating_m_s", "ground_penetration_m",
-                 "ground_float_m")
+_STATS_FIELDS = (
+    "keypoint_pos_err_m",
+    "keypoint_ori_err_rad",
+    "foot_skating_m_s",
+    "ground_penetration_m",
+    "ground_float_m",
+)
 # Scalar metrics that are worse when larger (so "above a threshold" flags); the report holds more figures.
-_SCALAR_METRICS = ("ground_penetration_any_frame_max_m", "self_penetration_fraction", "self_penetration_max_depth_m",
-                   "joint_limit_hit_fraction", "jitter_mean_abs_jerk_rad_s3", "ik_nonconverged_fraction")
+_SCALAR_METRICS = (
+    "ground_penetration_any_frame_max_m",
+    "self_penetration_fraction",
+    "self_penetration_max_depth_m",
+    "joint_limit_hit_fraction",
+    "jitter_mean_abs_jerk_rad_s3",
+    "ik_nonconverged_fraction",
+)
 
 
 def metric_names() -> tuple[str, ...]:
@@ -285,8 +300,12 @@ def keypoint_errors(targets: RetargetTargets, poses: FramePoses, valid: np.ndarr
     pos_err = np.linalg.norm(poses.pos_world_m[valid][:, cols[pos_k]] - targets.pos_world_m[valid][:, pos_k], axis=-1)
     target_rot = quat_wxyz_to_matrix(targets.quat_world_wxyz[valid][:, ori_k])
     ori_err = rotation_angle_rad(target_rot, poses.rot_world[valid][:, cols[ori_k]])
-    by_pos = {targets.frame_names[k]: float(np.mean(pos_err[:, i])) for i, k in enumerate(pos_k)} if len(pos_err) else {}
-    by_ori = {targets.frame_names[k]: float(np.mean(ori_err[:, i])) for i, k in enumerate(ori_k)} if len(ori_err) else {}
+    by_pos = (
+        {targets.frame_names[k]: float(np.mean(pos_err[:, i])) for i, k in enumerate(pos_k)} if len(pos_err) else {}
+    )
+    by_ori = (
+        {targets.frame_names[k]: float(np.mean(ori_err[:, i])) for i, k in enumerate(ori_k)} if len(ori_err) else {}
+    )
     per_frame_pos = pos_err.mean(axis=1) if pos_k.size else np.empty(0)
     per_frame_ori = ori_err.mean(axis=1) if ori_k.size else np.empty(0)
     return per_frame_pos, per_frame_ori, by_pos, by_ori
@@ -307,8 +326,9 @@ def sole_spheres_world_m(description: RobotDescription, poses: FramePoses) -> tu
     return np.stack(centres, axis=1), float(radius)
 
 
-def foot_measures(description: RobotDescription, poses: FramePoses, planted: np.ndarray, valid: np.ndarray,
-                  fps: float) -> dict[str, Any]:
+def foot_measures(
+    description: RobotDescription, poses: FramePoses, planted: np.ndarray, valid: np.ndarray, fps: float
+) -> dict[str, Any]:
     """Skating speed, penetration and float of the robot soles (see the module docstring)."""
     centres, radius = sole_spheres_world_m(description, poses)
     lowest_m = centres[..., 2].min(axis=2) - radius  # (T, 2)
@@ -345,9 +365,16 @@ def mean_abs_jerk_rad_s3(q_rad: np.ndarray, fps: float, valid: np.ndarray) -> fl
     return float(jerk[ok].mean()) if ok.any() else None
 
 
-def quality_report(targets: RetargetTargets, robot: RobotMotion, contacts: np.ndarray, *, solve_seconds: float,
-                   ik_converged: np.ndarray, params: QualityParams | Mapping[str, Any] | None = None,
-                   official_dir: str | Path | None = None) -> QualityReport:
+def quality_report(
+    targets: RetargetTargets,
+    robot: RobotMotion,
+    contacts: np.ndarray,
+    *,
+    solve_seconds: float,
+    ik_converged: np.ndarray,
+    params: QualityParams | Mapping[str, Any] | None = None,
+    official_dir: str | Path | None = None,
+) -> QualityReport:
     """Measure a retargeted clip and flag it ok / suspect / reject.
 
     Args:
@@ -373,7 +400,9 @@ def quality_report(targets: RetargetTargets, robot: RobotMotion, contacts: np.nd
     planted = check_contacts(contacts, num_frames)
     converged = np.asarray(ik_converged)
     if converged.shape != (num_frames,) or converged.dtype != bool:
-        raise MotionValidationError(f"ik_converged: expected ({num_frames},) bool, got {converged.shape} {converged.dtype}")
+        raise MotionValidationError(
+            f"ik_converged: expected ({num_frames},) bool, got {converged.shape} {converged.dtype}"
+        )
     solve_seconds = float(solve_seconds)
     if not np.isfinite(solve_seconds) or solve_seconds < 0:
         raise MotionValidationError(f"solve_seconds: expected a finite number >= 0, got {solve_seconds}")
@@ -383,19 +412,29 @@ def quality_report(targets: RetargetTargets, robot: RobotMotion, contacts: np.nd
     poses = forward_kinematics(description, robot.root_pos_world_m, robot.root_quat_world_wxyz, robot.joint_pos_rad)
     pos_err, ori_err, by_pos, by_ori = keypoint_errors(targets, poses, valid)
     feet = foot_measures(description, poses, planted, valid, robot.fps)
-    hit_fraction, hits_by_joint = joint_limit_hits(description, robot.joint_pos_rad[valid], p.measure.joint_limit_epsilon_rad)
+    hit_fraction, hits_by_joint = joint_limit_hits(
+        description, robot.joint_pos_rad[valid], p.measure.joint_limit_epsilon_rad
+    )
 
-    collision: dict[str, Any] = {"self_penetration_frames": None, "self_penetration_frames_checked": None,
-                                 "self_penetration_max_depth_m": None, "self_penetration_pairs": {},
-                                 "self_collision_note": ""}
+    collision: dict[str, Any] = {
+        "self_penetration_frames": None,
+        "self_penetration_frames_checked": None,
+        "self_penetration_max_depth_m": None,
+        "self_penetration_pairs": {},
+        "self_collision_note": "",
+    }
     try:
         checker = self_collision_checker(official_dir)
     except SelfCollisionUnavailable as exc:
         collision["self_collision_note"] = f"self-collision not checked: {exc}"
     else:
         frames = np.flatnonzero(valid)
-        pen = checker.penetration(robot.root_pos_world_m[frames], robot.root_quat_world_wxyz[frames],
-                                  robot.joint_pos_rad[frames], stride=p.measure.self_collision_stride)
+        pen = checker.penetration(
+            robot.root_pos_world_m[frames],
+            robot.root_quat_world_wxyz[frames],
+            robot.joint_pos_rad[frames],
+            stride=p.measure.self_collision_stride,
+        )
         threshold = p.measure.self_penetration_depth_m
         collision.update(
             self_penetration_frames=int(pen.frames_deeper_than(threshold).sum()),

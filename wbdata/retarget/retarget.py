@@ -74,8 +74,9 @@ def flatten_planted_orientations(quat_wxyz: np.ndarray, weight: np.ndarray) -> n
     return (rot * partial).as_quat(scalar_first=True, canonical=True)
 
 
-def ground_targets(targets: RetargetTargets, config: RetargetConfig, description: RobotDescription,
-                   contacts: np.ndarray) -> tuple[RetargetTargets, dict[str, float]]:
+def ground_targets(
+    targets: RetargetTargets, config: RetargetConfig, description: RobotDescription, contacts: np.ndarray
+) -> tuple[RetargetTargets, dict[str, float]]:
     """Targets on the robot's floor with the planted feet locked (step 3 of the module docstring).
 
     Returns the new targets and the figures recorded in the source (ground estimate and vertical shift, m).
@@ -83,11 +84,15 @@ def ground_targets(targets: RetargetTargets, config: RetargetConfig, description
     feet = [targets.index(config.feet.left_frame), targets.index(config.feet.right_frame)]
     foot_pos = targets.pos_world_m[:, feet]
     ground_m = estimate_ground_height_m(foot_pos, contacts)
-    planted_m = [planted_frame_height_m(description, config.feet.left_frame, "left"),
-                 planted_frame_height_m(description, config.feet.right_frame, "right")]
+    planted_m = [
+        planted_frame_height_m(description, config.feet.left_frame, "left"),
+        planted_frame_height_m(description, config.feet.right_frame, "right"),
+    ]
     if abs(planted_m[0] - planted_m[1]) > 1e-9:
-        raise MotionValidationError(f"feet frames {config.feet.left_frame} / {config.feet.right_frame} stand at "
-                                    f"different heights ({planted_m[0]:.4f} / {planted_m[1]:.4f} m)")
+        raise MotionValidationError(
+            f"feet frames {config.feet.left_frame} / {config.feet.right_frame} stand at "
+            f"different heights ({planted_m[0]:.4f} / {planted_m[1]:.4f} m)"
+        )
     shift_m = planted_m[0] - ground_m
     pos = targets.pos_world_m + np.array([0.0, 0.0, shift_m])
     pos[:, feet] = lock_feet(pos[:, feet], contacts, targets.fps, ground_height_m=planted_m[0])
@@ -98,8 +103,13 @@ def ground_targets(targets: RetargetTargets, config: RetargetConfig, description
             weight, _ = lock_weights(contacts[:, side], blend_frames)
             quat[:, k] = flatten_planted_orientations(quat[:, k], weight)
     grounded = RetargetTargets(
-        frame_names=targets.frame_names, pos_world_m=pos, quat_world_wxyz=quat, pos_weight=targets.pos_weight,
-        ori_weight=targets.ori_weight, fps=targets.fps, human_frame_names=targets.human_frame_names,
+        frame_names=targets.frame_names,
+        pos_world_m=pos,
+        quat_world_wxyz=quat,
+        pos_weight=targets.pos_weight,
+        ori_weight=targets.ori_weight,
+        fps=targets.fps,
+        human_frame_names=targets.human_frame_names,
     )
     return grounded, {"ground_height_m": ground_m, "vertical_shift_m": shift_m, "planted_foot_height_m": planted_m[0]}
 
@@ -132,14 +142,19 @@ def filter_targets(targets: RetargetTargets, cutoff_hz: float, order: int) -> Re
     pos = lowpass_zero_phase(targets.pos_world_m.reshape(num, -1), targets.fps, cutoff_hz, order)
     quat = lowpass_quat_wxyz(targets.quat_world_wxyz, targets.fps, cutoff_hz, order)
     return RetargetTargets(
-        frame_names=targets.frame_names, pos_world_m=pos.reshape(targets.pos_world_m.shape), quat_world_wxyz=quat,
-        pos_weight=targets.pos_weight, ori_weight=targets.ori_weight, fps=targets.fps,
+        frame_names=targets.frame_names,
+        pos_world_m=pos.reshape(targets.pos_world_m.shape),
+        quat_world_wxyz=quat,
+        pos_weight=targets.pos_weight,
+        ori_weight=targets.ori_weight,
+        fps=targets.fps,
         human_frame_names=targets.human_frame_names,
     )
 
 
-def smooth_robot_trajectory(ik: IkResult, fps: float, description: RobotDescription, velocity_limit_scale: float
-                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def smooth_robot_trajectory(
+    ik: IkResult, fps: float, description: RobotDescription, velocity_limit_scale: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Root position, root orientation and joints smoothed with one filter (``smoothing`` params of artifacts.yaml).
 
     The joints go through ``smooth_joint_trajectory`` (inside the position and scaled velocity limits); the root
@@ -162,20 +177,26 @@ def _hands(human: HumanMotion, hand_model: Any) -> dict[str, Any]:
     from wbdata.robot.hands import HandModel, hand_model as load_hand_model
 
     model = hand_model if isinstance(hand_model, HandModel) else load_hand_model(str(hand_model))
-    values, _valid = finger_angles(human.hand_joint_pos_world_m, human.hand_joint_quat_world_wxyz,
-                                   human.hand_active, model)
-    return {"hand_joint_pos": values, "hand_joint_names": model.joint_names,
-            "hand_joint_units": tuple(j.unit for j in model.joints), "hand_model": model.name}
+    values, _valid = finger_angles(
+        human.hand_joint_pos_world_m, human.hand_joint_quat_world_wxyz, human.hand_active, model
+    )
+    return {
+        "hand_joint_pos": values,
+        "hand_joint_names": model.joint_names,
+        "hand_joint_units": tuple(j.unit for j in model.joints),
+        "hand_model": model.name,
+    }
 
 
-def retarget_targets(human: HumanMotion, config: RetargetConfig | str | None = None,
-                     description: RobotDescription | None = None
-                     ) -> tuple[RetargetTargets, np.ndarray, RetargetConfig, dict[str, Any]]:
+def retarget_targets(
+    human: HumanMotion, config: RetargetConfig | str | None = None, description: RobotDescription | None = None
+) -> tuple[RetargetTargets, np.ndarray, RetargetConfig, dict[str, Any]]:
     """Steps 1-3: the final targets, the (T, 2) foot contacts, the config used and the figures for the source."""
     config = resolve_config(config, human.source)
     description = description or g1()
-    raw = filter_targets(human_targets(human, config, description), config.target_filter.cutoff_hz,
-                         config.target_filter.order)
+    raw = filter_targets(
+        human_targets(human, config, description), config.target_filter.cutoff_hz, config.target_filter.order
+    )
     feet = [raw.index(config.feet.left_frame), raw.index(config.feet.right_frame)]
     contacts = detect_foot_contacts(raw.pos_world_m[:, feet], human.fps)
     targets, ground = ground_targets(raw, config, description, contacts)
@@ -183,9 +204,13 @@ def retarget_targets(human: HumanMotion, config: RetargetConfig | str | None = N
     return targets, contacts, config, info
 
 
-def retarget_motion(human: HumanMotion, config: RetargetConfig | str | None = None, *,
-                    hand_model: Any = None, official_dir: str | Path | None = None
-                    ) -> tuple[RobotMotion, QualityReport]:
+def retarget_motion(
+    human: HumanMotion,
+    config: RetargetConfig | str | None = None,
+    *,
+    hand_model: Any = None,
+    official_dir: str | Path | None = None,
+) -> tuple[RobotMotion, QualityReport]:
     """Retarget ``human`` to the G1 (see the module docstring for the steps).
 
     Args:
@@ -235,6 +260,7 @@ def retarget_motion(human: HumanMotion, config: RetargetConfig | str | None = No
         source=source,
         **_hands(human, hand_model),
     )
-    report = quality_report(targets, robot, contacts, solve_seconds=ik.solve_seconds, ik_converged=ik.converged,
-                            official_dir=official_dir)
+    report = quality_report(
+        targets, robot, contacts, solve_seconds=ik.solve_seconds, ik_converged=ik.converged, official_dir=official_dir
+    )
     return robot, report

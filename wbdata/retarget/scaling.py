@@ -46,8 +46,9 @@ def ancestor_matrix(parents: np.ndarray) -> np.ndarray:
     return out
 
 
-def scale_joint_positions(joint_pos_world_m: np.ndarray, parents: np.ndarray, bone_scale: np.ndarray,
-                          root_scale: float) -> np.ndarray:
+def scale_joint_positions(
+    joint_pos_world_m: np.ndarray, parents: np.ndarray, bone_scale: np.ndarray, root_scale: float
+) -> np.ndarray:
     """(T, J, 3) joint positions scaled per bone and chained from the scaled root.
 
     Args:
@@ -80,8 +81,9 @@ def human_chain_length_m(chain: tuple[str, ...], human: HumanMotion) -> float:
     return float(np.median(np.linalg.norm(np.diff(pts, axis=1), axis=-1).sum(axis=1)))
 
 
-def group_scales(config: RetargetConfig, human: HumanMotion,
-                 description: RobotDescription | None = None) -> dict[str, float]:
+def group_scales(
+    config: RetargetConfig, human: HumanMotion, description: RobotDescription | None = None
+) -> dict[str, float]:
     """Group -> scale for this subject, by the config's scaling method.
 
     - ``subject_height``: ``scale_at_nominal_height[group] * nominal_height_m / subject_height_m`` (a taller
@@ -95,8 +97,12 @@ def group_scales(config: RetargetConfig, human: HumanMotion,
         return {group: s * ratio for group, s in scaling.scale_at_nominal_height.items()}
     description = description or g1()
     n = len(description.actuated_joint_names)
-    poses = forward_kinematics(description, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]),
-                               np.asarray(scaling.robot_reference_pose_rad).reshape(1, n))
+    poses = forward_kinematics(
+        description,
+        np.zeros(3),
+        np.array([1.0, 0.0, 0.0, 0.0]),
+        np.asarray(scaling.robot_reference_pose_rad).reshape(1, n),
+    )
     out = {}
     for group, chains in scaling.reference_chains.items():
         robot_m = sum(robot_chain_length_m(robot, poses) for _, robot in chains)
@@ -107,8 +113,9 @@ def group_scales(config: RetargetConfig, human: HumanMotion,
     return out
 
 
-def bone_scales(config: RetargetConfig, human: HumanMotion,
-                description: RobotDescription | None = None) -> tuple[np.ndarray, float, dict[str, float]]:
+def bone_scales(
+    config: RetargetConfig, human: HumanMotion, description: RobotDescription | None = None
+) -> tuple[np.ndarray, float, dict[str, float]]:
     """(24,) scale of the bone ending at each SMPL-24 joint, the root scale, and the group scales."""
     skeleton = smpl24()
     groups = group_scales(config, human, description)
@@ -119,8 +126,9 @@ def bone_scales(config: RetargetConfig, human: HumanMotion,
     return scale, groups[config.scaling.root_group], groups
 
 
-def human_targets(human: HumanMotion, config: RetargetConfig,
-                  description: RobotDescription | None = None) -> RetargetTargets:
+def human_targets(
+    human: HumanMotion, config: RetargetConfig, description: RobotDescription | None = None
+) -> RetargetTargets:
     """The scaled, offset targets of every config entry, for every frame of ``human``.
 
     Returns targets whose weights are the costs of the last IK stage (GMR-style costs, see the config).

@@ -76,8 +76,9 @@ def _clamp_pass(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, step: np.nd
     return out
 
 
-def project_to_limits(q_rad: np.ndarray, lower_rad: np.ndarray, upper_rad: np.ndarray,
-                      max_step_rad: np.ndarray) -> np.ndarray:
+def project_to_limits(
+    q_rad: np.ndarray, lower_rad: np.ndarray, upper_rad: np.ndarray, max_step_rad: np.ndarray
+) -> np.ndarray:
     """(T, N) a trajectory inside [lower, upper] whose per-frame steps are at most ``max_step_rad`` (N,).
 
     Box clip, then (only if some step is too large) the average of a forward and a backward clamping pass.
@@ -101,8 +102,11 @@ def _check_inputs(q_rad, lower_rad, upper_rad, velocity_limit_rad_s):
         raise MotionValidationError(f"q_rad: non-finite value at frame {frame}, joint {joint}")
     n = q.shape[1]
     out = []
-    for name, value in (("lower_rad", lower_rad), ("upper_rad", upper_rad),
-                        ("velocity_limit_rad_s", velocity_limit_rad_s)):
+    for name, value in (
+        ("lower_rad", lower_rad),
+        ("upper_rad", upper_rad),
+        ("velocity_limit_rad_s", velocity_limit_rad_s),
+    ):
         arr = np.asarray(value, dtype=np.float64)
         if arr.shape != (n,):
             raise MotionValidationError(f"{name}: expected shape ({n},), got {arr.shape}")
@@ -113,13 +117,20 @@ def _check_inputs(q_rad, lower_rad, upper_rad, velocity_limit_rad_s):
     if np.any(lower > upper):
         raise MotionValidationError(f"lower_rad > upper_rad at joint {int(np.argmax(lower > upper))}")
     if np.any(velocity <= 0):
-        raise MotionValidationError(f"velocity_limit_rad_s: expected > 0, found <= 0 at joint {int(np.argmax(velocity <= 0))}")
+        raise MotionValidationError(
+            f"velocity_limit_rad_s: expected > 0, found <= 0 at joint {int(np.argmax(velocity <= 0))}"
+        )
     return q, lower, upper, velocity
 
 
-def smooth_joint_trajectory(q_rad: np.ndarray, fps: float, lower_rad: np.ndarray, upper_rad: np.ndarray,
-                            velocity_limit_rad_s: np.ndarray,
-                            params: SmoothingParams | Mapping[str, Any] | None = None) -> np.ndarray:
+def smooth_joint_trajectory(
+    q_rad: np.ndarray,
+    fps: float,
+    lower_rad: np.ndarray,
+    upper_rad: np.ndarray,
+    velocity_limit_rad_s: np.ndarray,
+    params: SmoothingParams | Mapping[str, Any] | None = None,
+) -> np.ndarray:
     """(T, N) smoothed joint positions, rad, within the position and velocity limits.
 
     Args:

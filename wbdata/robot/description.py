@@ -258,7 +258,9 @@ class RobotDescription:
         try:
             return self.frame_roles[role]
         except KeyError:
-            raise KeyError(f"no frame role '{role}' in robot '{self.robot}'; roles: {sorted(self.frame_roles)}") from None
+            raise KeyError(
+                f"no frame role '{role}' in robot '{self.robot}'; roles: {sorted(self.frame_roles)}"
+            ) from None
 
     def canonical(self) -> dict[str, Any]:
         """The model content as plain JSON-able data (floats everywhere, fixed key order); what model_hash hashes."""
@@ -315,8 +317,11 @@ def _inertial(ctx: _Ctx, value: Any, key: str) -> Inertial:
     com = ctx.vector(value["com_m"], f"{key}.com_m", 3)
     ixx, ixy, ixz, iyy, iyz, izz = ctx.vector(value["inertia_kgm2"], f"{key}.inertia_kgm2", 6)
     # Positive definite (Sylvester's criterion on the symmetric 3x3 tensor).
-    minors = (ixx, ixx * iyy - ixy * ixy,
-              ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz) + ixz * (ixy * iyz - iyy * ixz))
+    minors = (
+        ixx,
+        ixx * iyy - ixy * ixy,
+        ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz) + ixz * (ixy * iyz - iyy * ixz),
+    )
     if min(minors) <= 0:
         raise ctx.fail(f"{key}.inertia_kgm2", "inertia tensor is not positive definite")
     return Inertial(mass, com, (ixx, ixy, ixz, iyy, iyz, izz))
@@ -349,7 +354,9 @@ def _geometry(ctx: _Ctx, value: Any, key: str) -> Geometry:
     if kind == "mesh":
         file = ctx.name(value["file"], f"{key}.file")
         if Path(file).name != file:
-            raise ctx.fail(f"{key}.file", f"expected a bare file name in the official meshes/ directory, found {file!r}")
+            raise ctx.fail(
+                f"{key}.file", f"expected a bare file name in the official meshes/ directory, found {file!r}"
+            )
         fields["mesh_file"] = file
     return Geometry(kind, **fields)
 
@@ -393,22 +400,31 @@ def _joint(ctx: _Ctx, value: Any, key: str) -> Joint:
         extra = {
             "axis": axis,
             "position_limits_rad": _limits(ctx, value["position_limits_rad"], f"{key}.position_limits_rad"),
-            "velocity_limit_rad_s": ctx.number(value["velocity_limit_rad_s"], f"{key}.velocity_limit_rad_s",
-                                               positive=True),
+            "velocity_limit_rad_s": ctx.number(
+                value["velocity_limit_rad_s"], f"{key}.velocity_limit_rad_s", positive=True
+            ),
             "effort_limit_nm": ctx.number(value["effort_limit_nm"], f"{key}.effort_limit_nm", positive=True),
         }
         if "mjcf_position_limits_rad" in value:
-            extra["mjcf_position_limits_rad"] = _limits(ctx, value["mjcf_position_limits_rad"],
-                                                        f"{key}.mjcf_position_limits_rad")
+            extra["mjcf_position_limits_rad"] = _limits(
+                ctx, value["mjcf_position_limits_rad"], f"{key}.mjcf_position_limits_rad"
+            )
         if "mjcf_effort_limit_nm" in value:
-            extra["mjcf_effort_limit_nm"] = ctx.number(value["mjcf_effort_limit_nm"], f"{key}.mjcf_effort_limit_nm",
-                                                       positive=True)
+            extra["mjcf_effort_limit_nm"] = ctx.number(
+                value["mjcf_effort_limit_nm"], f"{key}.mjcf_effort_limit_nm", positive=True
+            )
     if "dont_collapse" in value:
         if not isinstance(value["dont_collapse"], bool):
             raise ctx.fail(f"{key}.dont_collapse", "expected true or false")
         extra["dont_collapse"] = value["dont_collapse"]
-    return Joint(ctx.name(value["name"], f"{key}.name"), value["type"], ctx.name(value["parent"], f"{key}.parent"),
-                 ctx.name(value["child"], f"{key}.child"), _origin(ctx, value["origin"], f"{key}.origin"), **extra)
+    return Joint(
+        ctx.name(value["name"], f"{key}.name"),
+        value["type"],
+        ctx.name(value["parent"], f"{key}.parent"),
+        ctx.name(value["child"], f"{key}.child"),
+        _origin(ctx, value["origin"], f"{key}.origin"),
+        **extra,
+    )
 
 
 def _parts(ctx: _Ctx, data: dict[str, Any], prefix: str) -> tuple[list[Link], list[Joint]]:
@@ -490,8 +506,11 @@ def _feet(ctx: _Ctx, value: Any, link_names: set[str]) -> dict[str, FootContacts
         centers = foot["sphere_centers_m"]
         if not isinstance(centers, list) or len(centers) < 3:
             raise ctx.fail(f"{key}.sphere_centers_m", "expected a list of at least 3 points")
-        feet[side] = FootContacts(link, ctx.number(foot["radius_m"], f"{key}.radius_m", positive=True),
-                                  tuple(ctx.vector(c, f"{key}.sphere_centers_m[{i}]", 3) for i, c in enumerate(centers)))
+        feet[side] = FootContacts(
+            link,
+            ctx.number(foot["radius_m"], f"{key}.radius_m", positive=True),
+            tuple(ctx.vector(c, f"{key}.sphere_centers_m[{i}]", 3) for i, c in enumerate(centers)),
+        )
     return feet
 
 
@@ -502,8 +521,12 @@ def parse_description(data: dict[str, Any], source: str | Path, hands: str | Non
         SchemaError: naming ``source`` and the bad key.
     """
     ctx = _Ctx(source)
-    data = ctx.mapping(data, "", {"schema", "version", "robot", "floating_base", "links", "joints", "frames",
-                                  "foot_contacts"}, {"source", "hands"})
+    data = ctx.mapping(
+        data,
+        "",
+        {"schema", "version", "robot", "floating_base", "links", "joints", "frames", "foot_contacts"},
+        {"source", "hands"},
+    )
     if data["schema"] != SCHEMA_KIND:
         raise ctx.fail("schema", f"expected '{SCHEMA_KIND}', found {data['schema']!r}")
     if data["version"] != SCHEMA_VERSION or isinstance(data["version"], bool):
@@ -526,8 +549,9 @@ def parse_description(data: dict[str, Any], source: str | Path, hands: str | Non
             known = sorted(sections) if isinstance(sections, dict) else []
             raise ctx.fail(f"hands.{hands}", f"no such hand model; available: {known}")
         hkey = f"hands.{hands}"
-        section = ctx.mapping(sections[hands], hkey, {"robot", "replaces_links", "replaces_joints", "links", "joints"},
-                              {"frames"})
+        section = ctx.mapping(
+            sections[hands], hkey, {"robot", "replaces_links", "replaces_joints", "links", "joints"}, {"frames"}
+        )
         robot = ctx.name(section["robot"], f"{hkey}.robot")
         drop = {}
         for part, names in (("links", link_names), ("joints", {j.name for j in joints})):

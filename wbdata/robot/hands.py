@@ -146,7 +146,9 @@ class HandModel:
         """
         values = np.asarray(values, dtype=np.float64)
         if values.shape[-1:] != (self.num_joints,):
-            raise ValueError(f"expected (..., {self.num_joints}) values of hand model '{self.name}', got {values.shape}")
+            raise ValueError(
+                f"expected (..., {self.num_joints}) values of hand model '{self.name}', got {values.shape}"
+            )
         out = values.copy()
         for k, joint in enumerate(self.joints):
             if joint.unit == "rad":
@@ -231,8 +233,10 @@ def _joint(ctx: _Ctx, value: Any, key: str, side: str) -> HandJoint:
         if unit != "normalized":
             raise ctx.fail(f"{key}.urdf_angle_rad", "only normalized joints map to a URDF angle")
         urdf_map = ctx.mapping(value["urdf_angle_rad"], f"{key}.urdf_angle_rad", {"at_0", "at_1"})
-        urdf = (ctx.number(urdf_map["at_0"], f"{key}.urdf_angle_rad.at_0"),
-                ctx.number(urdf_map["at_1"], f"{key}.urdf_angle_rad.at_1"))
+        urdf = (
+            ctx.number(urdf_map["at_0"], f"{key}.urdf_angle_rad.at_0"),
+            ctx.number(urdf_map["at_1"], f"{key}.urdf_angle_rad.at_1"),
+        )
         if urdf[0] == urdf[1]:
             raise ctx.fail(f"{key}.urdf_angle_rad", "at_0 and at_1 must differ")
     return HandJoint(name, sdk_name, side, unit, (lower, upper), kind, chain, gain, offset, urdf)

@@ -53,8 +53,9 @@ def _inputs(description: RobotDescription, root_pos_world_m, root_quat_world_wxy
     return pos, quat / norm, q
 
 
-def pinocchio_configuration(model: pin.Model, description: RobotDescription, root_pos_world_m,
-                            root_quat_world_wxyz, joint_pos_rad) -> np.ndarray:
+def pinocchio_configuration(
+    model: pin.Model, description: RobotDescription, root_pos_world_m, root_quat_world_wxyz, joint_pos_rad
+) -> np.ndarray:
     """(T, nq) pinocchio configurations (inputs (T, ...) or one frame; output always 2-D).
 
     Args:
@@ -108,8 +109,9 @@ def _axis_rotation(axis: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
-def forward_kinematics(description: RobotDescription, root_pos_world_m, root_quat_world_wxyz,
-                       joint_pos_rad) -> FramePoses:
+def forward_kinematics(
+    description: RobotDescription, root_pos_world_m, root_quat_world_wxyz, joint_pos_rad
+) -> FramePoses:
     """World poses of every frame (``description.frame_names``) for T configurations.
 
     Args:

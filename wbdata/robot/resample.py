@@ -46,20 +46,30 @@ def resample_robot_motion(motion: RobotMotion, fps_hz: float) -> RobotMotion:
     channels = {"root_pos": motion.root_pos_world_m, "joints": motion.joint_pos_rad}
     if motion.hand_joint_pos is not None:
         channels["hand"] = motion.hand_joint_pos
-    out = resample_uniform(np.arange(motion.num_frames) / motion.fps, fps_hz, positions=channels,
-                           quaternions_wxyz={"root_quat": motion.root_quat_world_wxyz},
-                           flags={"valid": motion.frame_valid})
+    out = resample_uniform(
+        np.arange(motion.num_frames) / motion.fps,
+        fps_hz,
+        positions=channels,
+        quaternions_wxyz={"root_quat": motion.root_quat_world_wxyz},
+        flags={"valid": motion.frame_valid},
+    )
     if out.num_frames < 2:
-        raise WbdataError(f"resample: {motion.num_frames} frames at {motion.fps:g} Hz give fewer than 2 frames at "
-                          f"{fps_hz:g} Hz")
+        raise WbdataError(
+            f"resample: {motion.num_frames} frames at {motion.fps:g} Hz give fewer than 2 frames at {fps_hz:g} Hz"
+        )
     lower, upper = _g1_position_limits_rad()
     hand = out.positions.get("hand")
     if hand is not None:
         normalized = np.array([u == "normalized" for u in motion.hand_joint_units])
         hand[:, normalized] = np.clip(hand[:, normalized], 0.0, 1.0)
     source = dict(motion.source)
-    source[RESAMPLED_KEY] = {"from_fps": motion.fps, "to_fps": fps_hz, "positions": "linear",
-                             "rotations": "slerp", "joint_angles": "linear, clipped to the G1 position limits"}
+    source[RESAMPLED_KEY] = {
+        "from_fps": motion.fps,
+        "to_fps": fps_hz,
+        "positions": "linear",
+        "rotations": "slerp",
+        "joint_angles": "linear, clipped to the G1 position limits",
+    }
     return RobotMotion(
         root_pos_world_m=out.positions["root_pos"],
         root_quat_world_wxyz=out.quaternions_wxyz["root_quat"],

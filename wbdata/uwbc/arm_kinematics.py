@@ -111,8 +111,9 @@ def arm_chain(description: RobotDescription, arm: str) -> ArmChain:
         else:
             pending_t, pending_r = t, r
     if len(revolute) != NUM_ARM_JOINTS:
-        raise ValueError(f"the {arm} arm chain {base} -> {end} has {len(revolute)} revolute joints, "
-                         f"expected {NUM_ARM_JOINTS}")
+        raise ValueError(
+            f"the {arm} arm chain {base} -> {end} has {len(revolute)} revolute joints, expected {NUM_ARM_JOINTS}"
+        )
     actuated = description.actuated_joint_names
     origin_pos, origin_rot, axis = np.stack(origins_t), np.stack(origins_r), np.stack(axes)
     return ArmChain(
@@ -181,8 +182,9 @@ def _check_arm_q(joint_pos_rad: np.ndarray) -> np.ndarray:
     return q
 
 
-def arm_kinematics_components(chain: ArmChain, joint_pos_rad: np.ndarray,
-                              with_axes: bool = False) -> tuple[np.ndarray, ...]:
+def arm_kinematics_components(
+    chain: ArmChain, joint_pos_rad: np.ndarray, with_axes: bool = False
+) -> tuple[np.ndarray, ...]:
     """Component-major FK and Jacobian: ``pos`` (3, N) m and ``jac`` (3, 7, N) m/rad, in the torso frame.
 
     The layout the gate and the map build compute in (every operation is then one contiguous numpy op over N).
@@ -253,8 +255,9 @@ def arm_joint_positions(chain: ArmChain, joint_pos_rad: np.ndarray) -> np.ndarra
 SYMMETRIC_ENTRIES = ("xx", "yy", "zz", "xy", "xz", "yz")
 
 
-def velocity_capability(jacobian_components: np.ndarray, velocity_limit_rad_s: np.ndarray,
-                        damping_lambda_m_s: float) -> np.ndarray:
+def velocity_capability(
+    jacobian_components: np.ndarray, velocity_limit_rad_s: np.ndarray, damping_lambda_m_s: float
+) -> np.ndarray:
     """(6, N) the entries (:data:`SYMMETRIC_ENTRIES`) of ``C = J Qdot^2 J^T + lambda^2 I``, m^2/s^2.
 
     C is symmetric positive definite for lambda > 0; its ellipsoid {v : v^T C^-1 v <= 1} is the set of end-effector
@@ -267,11 +270,18 @@ def velocity_capability(jacobian_components: np.ndarray, velocity_limit_rad_s: n
         damping_lambda_m_s: lambda, m/s.
     """
     scaled = jacobian_components * np.asarray(velocity_limit_rad_s, dtype=np.float64)[None, :, None]
-    lam2 = damping_lambda_m_s ** 2
+    lam2 = damping_lambda_m_s**2
     x, y, z = scaled[0], scaled[1], scaled[2]
-    return np.stack([np.einsum("kn,kn->n", x, x) + lam2, np.einsum("kn,kn->n", y, y) + lam2,
-                     np.einsum("kn,kn->n", z, z) + lam2, np.einsum("kn,kn->n", x, y),
-                     np.einsum("kn,kn->n", x, z), np.einsum("kn,kn->n", y, z)])
+    return np.stack(
+        [
+            np.einsum("kn,kn->n", x, x) + lam2,
+            np.einsum("kn,kn->n", y, y) + lam2,
+            np.einsum("kn,kn->n", z, z) + lam2,
+            np.einsum("kn,kn->n", x, y),
+            np.einsum("kn,kn->n", x, z),
+            np.einsum("kn,kn->n", y, z),
+        ]
+    )
 
 
 def symmetric_matrix(entries: np.ndarray) -> np.ndarray:

@@ -69,8 +69,9 @@ class GateResult:
     wrist_speed_m_s: np.ndarray
 
 
-def task_directions(pos_m: np.ndarray, frame_valid: np.ndarray, fps: float, min_speed_m_s: float,
-                    hold_frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def task_directions(
+    pos_m: np.ndarray, frame_valid: np.ndarray, fps: float, min_speed_m_s: float, hold_frames: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Task directions of one end effector from its positions (paper Eq. task_direction, with the spec's hold).
 
     Args:
@@ -96,8 +97,13 @@ def task_directions(pos_m: np.ndarray, frame_valid: np.ndarray, fps: float, min_
         measured = pair_valid & (speed >= min_speed_m_s) & (speed > 0.0)
     last_measured = np.maximum.accumulate(np.where(measured, frames, -1))
     last_invalid = np.maximum.accumulate(np.where(frame_valid, -1, frames))
-    held = (~measured & frame_valid & (last_measured >= 0) & (last_measured > last_invalid)
-            & (frames - last_measured <= hold_frames))
+    held = (
+        ~measured
+        & frame_valid
+        & (last_measured >= 0)
+        & (last_measured > last_invalid)
+        & (frames - last_measured <= hold_frames)
+    )
     valid = measured | held
     direction = np.full((num_frames, 3), np.nan)
     source = last_measured[valid]
@@ -114,8 +120,10 @@ def arm_gate(c_m_s: np.ndarray, c_ref_m_s: np.ndarray, epsilon_m_s: float) -> np
 
 def _check_params(gate_map: GateMap, params: GateParams) -> None:
     if params.map_fields() != gate_map.params.map_fields():
-        raise GateMapError(f"the gate map {gate_map.key[:12]} was built with map parameters "
-                           f"{gate_map.params.map_fields()}, the gate was asked for {params.map_fields()}")
+        raise GateMapError(
+            f"the gate map {gate_map.key[:12]} was built with map parameters "
+            f"{gate_map.params.map_fields()}, the gate was asked for {params.map_fields()}"
+        )
 
 
 def compute_gate(motion: RobotMotion, gate_map: GateMap, params: GateParams) -> GateResult:
@@ -150,12 +158,12 @@ def compute_gate(motion: RobotMotion, gate_map: GateMap, params: GateParams) -> 
             block = slice(start, start + BLOCK_CONFIGURATIONS)
             p, jac, axes = arm_kinematics_components(chain, q[block], with_axes=True)
             pos_all[block, a] = p.T
-            entries[:, block] = velocity_capability(jac, chain.velocity_limit_rad_s,
-                                                    gate_map.params.damping_lambda_m_s)
+            entries[:, block] = velocity_capability(jac, chain.velocity_limit_rad_s, gate_map.params.damping_lambda_m_s)
             if axis is not None:
                 axis[block] = axes[axis_index].T
-        direction, valid, held, speed = task_directions(pos_all[:, a], valid_frames, motion.fps,
-                                                        params.min_speed_m_s, params.hold_frames)
+        direction, valid, held, speed = task_directions(
+            pos_all[:, a], valid_frames, motion.fps, params.min_speed_m_s, params.hold_frames
+        )
         c = directional_capability(entries[:, valid], direction[valid])
         c_ref = gate_map.lookup(arm, pos_all[valid, a], direction[valid], None if axis is None else axis[valid])
         out["c_arm"][valid, a] = c
@@ -166,8 +174,9 @@ def compute_gate(motion: RobotMotion, gate_map: GateMap, params: GateParams) -> 
         out["direction_held"][:, a] = held
         out["wrist_speed_m_s"][:, a] = speed
         direction_all[:, a] = direction
-    return GateResult(gate=g_arm.max(axis=1), g_arm=g_arm, direction_torso=direction_all,
-                      wrist_pos_torso_m=pos_all, **out)
+    return GateResult(
+        gate=g_arm.max(axis=1), g_arm=g_arm, direction_torso=direction_all, wrist_pos_torso_m=pos_all, **out
+    )
 
 
 #: Quantiles of :func:`gate_distribution`.
@@ -193,11 +202,20 @@ def gate_distribution(gate: np.ndarray, valid: np.ndarray) -> dict[str, float | 
     g = g[valid & np.isfinite(g)]
     names = [f"q{round(100 * q)}" for q in DISTRIBUTION_QUANTILES]
     if len(g) == 0:
-        return {"frames": 0, "fraction_zero": None, "fraction_above_half": None, "mean": None,
-                "quantiles": {name: None for name in names}}
-    return {"frames": int(len(g)), "fraction_zero": float(np.mean(g == 0.0)),
-            "fraction_above_half": float(np.mean(g > 0.5)), "mean": float(g.mean()),
-            "quantiles": dict(zip(names, (float(v) for v in np.quantile(g, DISTRIBUTION_QUANTILES))))}
+        return {
+            "frames": 0,
+            "fraction_zero": None,
+            "fraction_above_half": None,
+            "mean": None,
+            "quantiles": {name: None for name in names},
+        }
+    return {
+        "frames": int(len(g)),
+        "fraction_zero": float(np.mean(g == 0.0)),
+        "fraction_above_half": float(np.mean(g > 0.5)),
+        "mean": float(g.mean()),
+        "quantiles": dict(zip(names, (float(v) for v in np.quantile(g, DISTRIBUTION_QUANTILES)))),
+    }
 
 
 def format_gate_distribution(summary: dict) -> str:
@@ -205,9 +223,11 @@ def format_gate_distribution(summary: dict) -> str:
     if not summary["frames"]:
         return "no frame with a task direction"
     q = summary["quantiles"]
-    return (f"{summary['frames']} frames with a task direction: g = 0 on {100 * summary['fraction_zero']:.1f}%, "
-            f"g > 0.5 on {100 * summary['fraction_above_half']:.1f}%, mean {summary['mean']:.3f}, quantiles "
-            + " ".join(f"{k} {v:.3f}" for k, v in q.items()))
+    return (
+        f"{summary['frames']} frames with a task direction: g = 0 on {100 * summary['fraction_zero']:.1f}%, "
+        f"g > 0.5 on {100 * summary['fraction_above_half']:.1f}%, mean {summary['mean']:.3f}, quantiles "
+        + " ".join(f"{k} {v:.3f}" for k, v in q.items())
+    )
 
 
 def synthetic_arm_motion(num_frames: int, fps: float, seed: int) -> RobotMotion:
@@ -223,13 +243,18 @@ def synthetic_arm_motion(num_frames: int, fps: float, seed: int) -> RobotMotion:
     phase = rng.uniform(0, 2 * np.pi, size=(1, 29, 3))
     q = centre + half * np.sin(2 * np.pi * freq_hz * t + phase).mean(axis=2)
     q[:, :15] = 0.0
-    return RobotMotion(root_pos_world_m=np.tile([0.0, 0.0, 0.79], (num_frames, 1)),
-                       root_quat_world_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (num_frames, 1)),
-                       joint_pos_rad=q, fps=fps, source={"synthetic": "wbdata.uwbc.gate.synthetic_arm_motion"})
+    return RobotMotion(
+        root_pos_world_m=np.tile([0.0, 0.0, 0.79], (num_frames, 1)),
+        root_quat_world_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (num_frames, 1)),
+        joint_pos_rad=q,
+        fps=fps,
+        source={"synthetic": "wbdata.uwbc.gate.synthetic_arm_motion"},
+    )
 
 
-def benchmark_gate(gate_map: GateMap, params: GateParams, num_frames: int = 20000, repeats: int = 5,
-                   fps: float = 50.0, seed: int = 0) -> dict[str, float]:
+def benchmark_gate(
+    gate_map: GateMap, params: GateParams, num_frames: int = 20000, repeats: int = 5, fps: float = 50.0, seed: int = 0
+) -> dict[str, float]:
     """Time :func:`compute_gate` on a synthetic motion of ``num_frames`` frames; best of ``repeats``.
 
     Per-core figures need a single-threaded BLAS (``OPENBLAS_NUM_THREADS=1`` set before numpy is imported).
@@ -244,5 +269,9 @@ def benchmark_gate(gate_map: GateMap, params: GateParams, num_frames: int = 2000
         started = time.perf_counter()
         result = compute_gate(motion, gate_map, params)
         best = min(best, time.perf_counter() - started)
-    return {"num_frames": float(num_frames), "best_s": best, "frames_per_s": num_frames / best,
-            "direction_valid_fraction": float(result.direction_valid.mean())}
+    return {
+        "num_frames": float(num_frames),
+        "best_s": best,
+        "frames_per_s": num_frames / best,
+        "direction_valid_fraction": float(result.direction_valid.mean()),
+    }

@@ -76,12 +76,22 @@ class GateMapError(WbdataError):
 # ----------------------------------------------------------------------------------------------------- parameters
 
 #: Section of schemas/uwbc/gate.yaml -> its keys (= GateParams fields). The "map" section forms the cache key.
-SECTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType({
-    "map": ("voxel_size_m", "orientation_bins", "orientation_axis", "num_samples", "samples_per_voxel",
-            "probe_directions", "damping_lambda_m_s", "seed"),
-    "gate": ("epsilon_m_s", "min_speed_m_s", "hold_frames"),
-    "build": ("batch_samples",),
-})
+SECTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "map": (
+            "voxel_size_m",
+            "orientation_bins",
+            "orientation_axis",
+            "num_samples",
+            "samples_per_voxel",
+            "probe_directions",
+            "damping_lambda_m_s",
+            "seed",
+        ),
+        "gate": ("epsilon_m_s", "min_speed_m_s", "hold_frames"),
+        "build": ("batch_samples",),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -118,15 +128,23 @@ class GateParams:
             if value < 0 or (value == 0 and name != "min_speed_m_s"):
                 raise fail(name, f"expected {'>= 0' if name == 'min_speed_m_s' else '> 0'}, found {value!r}")
             object.__setattr__(self, name, float(value))
-        for name, minimum in (("orientation_bins", 1), ("num_samples", 1), ("samples_per_voxel", 1),
-                              ("probe_directions", 3), ("seed", 0), ("hold_frames", 0), ("batch_samples", 1)):
+        for name, minimum in (
+            ("orientation_bins", 1),
+            ("num_samples", 1),
+            ("samples_per_voxel", 1),
+            ("probe_directions", 3),
+            ("seed", 0),
+            ("hold_frames", 0),
+            ("batch_samples", 1),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
                 raise fail(name, f"expected an integer >= {minimum}, found {value!r}")
             object.__setattr__(self, name, int(value))
         if self.orientation_axis not in ORIENTATION_AXES:
-            raise fail("orientation_axis", f"expected one of {', '.join(ORIENTATION_AXES)}, "
-                                           f"found {self.orientation_axis!r}")
+            raise fail(
+                "orientation_axis", f"expected one of {', '.join(ORIENTATION_AXES)}, found {self.orientation_axis!r}"
+            )
 
     @property
     def pose_aware(self) -> bool:
@@ -162,8 +180,9 @@ class GateParams:
     @classmethod
     def defaults(cls) -> "GateParams":
         """The packaged defaults, ``schemas/uwbc/gate.yaml``."""
-        return cls.from_mapping(load_schema(SCHEMA_FILE, SCHEMA_KIND, max_version=SCHEMA_VERSION),
-                                schemas_root() / SCHEMA_FILE)
+        return cls.from_mapping(
+            load_schema(SCHEMA_FILE, SCHEMA_KIND, max_version=SCHEMA_VERSION), schemas_root() / SCHEMA_FILE
+        )
 
     def with_overrides(self, **overrides: Any) -> "GateParams":
         """A validated copy with the non-None overrides (field names, e.g. ``voxel_size_m=0.04``) applied."""
@@ -287,8 +306,13 @@ class ArmVoxelMap:
     @property
     def nbytes(self) -> int:
         """Bytes of the arrays (what the map costs in memory and, uncompressed, on disk)."""
-        return int(self.sample_count.nbytes + self.cell_row.nbytes + self.kept_inverse.nbytes
-                   + self.kept_start.nbytes + self.kept_count.nbytes)
+        return int(
+            self.sample_count.nbytes
+            + self.cell_row.nbytes
+            + self.kept_inverse.nbytes
+            + self.kept_start.nbytes
+            + self.kept_count.nbytes
+        )
 
     def position_voxel_index(self, pos_torso_m: np.ndarray) -> np.ndarray:
         """(N,) flat position-voxel index of each position (N, 3) m, torso frame; -1 outside the grid or not
@@ -374,8 +398,9 @@ class GateMap:
         finite = np.all(np.isfinite(axis), axis=1)
         return nearest_direction(self.orientation_directions_torso, np.where(finite[:, None], axis, 0.0))
 
-    def lookup(self, arm: str, pos_torso_m: np.ndarray, direction_torso: np.ndarray,
-               axis_torso: np.ndarray | None = None) -> np.ndarray:
+    def lookup(
+        self, arm: str, pos_torso_m: np.ndarray, direction_torso: np.ndarray, axis_torso: np.ndarray | None = None
+    ) -> np.ndarray:
         """(N,) c_ref, m/s: the maximum over the samples kept in each frame's cell of c along its task direction.
 
         Args:
@@ -405,8 +430,9 @@ class GateMap:
             block = slice(start, start + BLOCK_CONFIGURATIONS)
             rows = row[found[block]]
             width = int(voxels.kept_count[rows].max()) if len(rows) else 1
-            out[found[block]] = cell_capability(_take_rows(voxels.kept_inverse, voxels.kept_rows(rows, width)),
-                                                unit[block])
+            out[found[block]] = cell_capability(
+                _take_rows(voxels.kept_inverse, voxels.kept_rows(rows, width)), unit[block]
+            )
         return out
 
     def nbytes(self) -> int:
@@ -417,8 +443,11 @@ class GateMap:
         """What a dataset records about the map and the gate (JSON-able, deterministic: no timings, paths, or the
         ``build`` section, which does not change the map)."""
         p = self.params
-        voxels = (f"pose: position voxels x {p.orientation_bins} bins of the end-effector {p.orientation_axis} axis"
-                  if p.pose_aware else "position")
+        voxels = (
+            f"pose: position voxels x {p.orientation_bins} bins of the end-effector {p.orientation_axis} axis"
+            if p.pose_aware
+            else "position"
+        )
         return {
             "format": f"{MAP_FORMAT}/{MAP_FORMAT_VERSION}",
             "algorithm_version": MAP_ALGORITHM_VERSION,
@@ -426,16 +455,22 @@ class GateMap:
             "model_hash": self.model_hash,
             "params": {section: values for section, values in p.as_dict().items() if section != "build"},
             "voxels": voxels,
-            "reference": (f"exact: c_ref = max over the cell's kept samples (up to {p.samples_per_voxel}) of "
-                          "(d^T C^-1 d)^(-1/2) along the task direction d"),
+            "reference": (
+                f"exact: c_ref = max over the cell's kept samples (up to {p.samples_per_voxel}) of "
+                "(d^T C^-1 d)^(-1/2) along the task direction d"
+            ),
             "base_frame": self.chains[ARMS[0]].base_frame,
             "end_effector_frames": {arm: self.chains[arm].end_frame for arm in ARMS},
-            "arms": {arm: {"grid_min_index": [int(v) for v in m.grid_min_index],
-                           "grid_shape": [int(v) for v in m.grid_shape],
-                           "origin_torso_m": [float(v) for v in m.origin_torso_m],
-                           "occupied_voxels": m.occupied_voxels,
-                           "kept_samples": int(m.kept_count.sum())}
-                     for arm, m in self.arms.items()},
+            "arms": {
+                arm: {
+                    "grid_min_index": [int(v) for v in m.grid_min_index],
+                    "grid_shape": [int(v) for v in m.grid_shape],
+                    "origin_torso_m": [float(v) for v in m.origin_torso_m],
+                    "occupied_voxels": m.occupied_voxels,
+                    "kept_samples": int(m.kept_count.sum()),
+                }
+                for arm, m in self.arms.items()
+            },
         }
 
     def save(self, path: str | Path) -> None:
@@ -444,9 +479,15 @@ class GateMap:
         for arm, voxels in self.arms.items():
             for name in ARRAY_FIELDS:
                 arrays[f"{arm}_{name}"] = getattr(voxels, name)
-        meta = {"format": MAP_FORMAT, "version": MAP_FORMAT_VERSION, "algorithm_version": MAP_ALGORITHM_VERSION,
-                "key": self.key, "model_hash": self.model_hash, "params": self.params.as_dict(),
-                "build_seconds": self.build_seconds}
+        meta = {
+            "format": MAP_FORMAT,
+            "version": MAP_FORMAT_VERSION,
+            "algorithm_version": MAP_ALGORITHM_VERSION,
+            "key": self.key,
+            "model_hash": self.model_hash,
+            "params": self.params.as_dict(),
+            "build_seconds": self.build_seconds,
+        }
         save_npz_atomic(path, arrays, meta)
 
     @classmethod
@@ -463,15 +504,21 @@ class GateMap:
         except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
             raise GateMapError(f"{path}: cannot read gate map: {exc}") from None
         if meta.get("format") != MAP_FORMAT or meta.get("version") != MAP_FORMAT_VERSION:
-            raise GateMapError(f"{path}: field format: not a {MAP_FORMAT} v{MAP_FORMAT_VERSION} file "
-                               f"({meta.get('format')!r} v{meta.get('version')!r})")
+            raise GateMapError(
+                f"{path}: field format: not a {MAP_FORMAT} v{MAP_FORMAT_VERSION} file "
+                f"({meta.get('format')!r} v{meta.get('version')!r})"
+            )
         if meta.get("algorithm_version") != MAP_ALGORITHM_VERSION:
-            raise GateMapError(f"{path}: field algorithm_version: {meta.get('algorithm_version')!r}, this code "
-                               f"builds version {MAP_ALGORITHM_VERSION}")
+            raise GateMapError(
+                f"{path}: field algorithm_version: {meta.get('algorithm_version')!r}, this code "
+                f"builds version {MAP_ALGORITHM_VERSION}"
+            )
         expected_hash = model_hash(description)
         if meta.get("model_hash") != expected_hash:
-            raise GateMapError(f"{path}: field model_hash: built for robot model {meta.get('model_hash')!r}, "
-                               f"not {expected_hash!r} ({description.robot})")
+            raise GateMapError(
+                f"{path}: field model_hash: built for robot model {meta.get('model_hash')!r}, "
+                f"not {expected_hash!r} ({description.robot})"
+            )
         try:
             params = GateParams.from_mapping(meta.get("params", {}), f"{path} (params)")
         except SchemaError as exc:
@@ -491,8 +538,9 @@ class GateMap:
             count = _array(path, arrays, f"{arm}_sample_count", (num_cells,), np.int32)
             row = _array(path, arrays, f"{arm}_cell_row", (num_cells,), np.int32)
             occupied = int(np.count_nonzero(count))
-            if not np.array_equal(row >= 0, count > 0) or (occupied and not np.array_equal(
-                    np.sort(row[row >= 0]), np.arange(occupied))):
+            if not np.array_equal(row >= 0, count > 0) or (
+                occupied and not np.array_equal(np.sort(row[row >= 0]), np.arange(occupied))
+            ):
                 raise GateMapError(f"{path}: field {arm}_cell_row: does not index the occupied cells 0..{occupied - 1}")
             kept = _array(path, arrays, f"{arm}_kept_count", (occupied,), np.int32)
             if np.any(kept < 1) or np.any(kept > np.minimum(count[count > 0], params.samples_per_voxel)):
@@ -501,17 +549,32 @@ class GateMap:
             if not np.array_equal(start, np.cumsum(kept) - kept):
                 raise GateMapError(f"{path}: field {arm}_kept_start: not the running sum of {arm}_kept_count")
             inverse = _array(path, arrays, f"{arm}_kept_inverse", (int(kept.sum()), 6), np.float32)
-            arms[arm] = ArmVoxelMap(arm=arm, voxel_size_m=params.voxel_size_m, orientation_bins=bins,
-                                    grid_min_index=grid_min, grid_shape=shape, sample_count=count, cell_row=row,
-                                    kept_inverse=inverse, kept_start=start, kept_count=kept)
-        return cls(params=params, model_hash=expected_hash, key=key, orientation_directions_torso=orientation,
-                   arms=MappingProxyType(arms), chains=MappingProxyType(arm_chains(description)),
-                   build_seconds=float(meta.get("build_seconds", float("nan"))), loaded_from=str(path))
+            arms[arm] = ArmVoxelMap(
+                arm=arm,
+                voxel_size_m=params.voxel_size_m,
+                orientation_bins=bins,
+                grid_min_index=grid_min,
+                grid_shape=shape,
+                sample_count=count,
+                cell_row=row,
+                kept_inverse=inverse,
+                kept_start=start,
+                kept_count=kept,
+            )
+        return cls(
+            params=params,
+            model_hash=expected_hash,
+            key=key,
+            orientation_directions_torso=orientation,
+            arms=MappingProxyType(arms),
+            chains=MappingProxyType(arm_chains(description)),
+            build_seconds=float(meta.get("build_seconds", float("nan"))),
+            loaded_from=str(path),
+        )
 
 
 #: The per-arm arrays of a cached map file (``<arm>_<name>``).
-ARRAY_FIELDS = ("grid_min_index", "grid_shape", "sample_count", "cell_row", "kept_inverse", "kept_start",
-                "kept_count")
+ARRAY_FIELDS = ("grid_min_index", "grid_shape", "sample_count", "cell_row", "kept_inverse", "kept_start", "kept_count")
 
 
 def _take_rows(table: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -528,14 +591,16 @@ def _rows(name: str, value: np.ndarray) -> np.ndarray:
     return array
 
 
-def _array(path: str | Path, arrays: dict[str, np.ndarray], name: str, shape: tuple[int, ...],
-           dtype: type) -> np.ndarray:
+def _array(
+    path: str | Path, arrays: dict[str, np.ndarray], name: str, shape: tuple[int, ...], dtype: type
+) -> np.ndarray:
     if name not in arrays:
         raise GateMapError(f"{path}: field {name}: missing")
     array = arrays[name]
     if array.shape != shape or array.dtype != dtype:
-        raise GateMapError(f"{path}: field {name}: expected {np.dtype(dtype).name} {shape}, "
-                           f"found {array.dtype.name} {array.shape}")
+        raise GateMapError(
+            f"{path}: field {name}: expected {np.dtype(dtype).name} {shape}, found {array.dtype.name} {array.shape}"
+        )
     if not np.all(np.isfinite(array)):
         raise GateMapError(f"{path}: field {name}: not finite")
     array.setflags(write=False)
@@ -555,8 +620,9 @@ def sample_arm_configurations(chain: ArmChain, params: GateParams) -> np.ndarray
     return rng.uniform(chain.lower_rad, chain.upper_rad, size=(params.num_samples, len(chain.lower_rad)))
 
 
-def sample_kinematics(chain: ArmChain, joint_pos_rad: np.ndarray, damping_lambda_m_s: float,
-                      axis_index: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def sample_kinematics(
+    chain: ArmChain, joint_pos_rad: np.ndarray, damping_lambda_m_s: float, axis_index: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Wrist positions (N, 3) m, the entries (6, N) of C (m^2/s^2) and (``axis_index`` given) the end-effector
     axis ``axis_index`` (N, 3) (else None), torso frame, of N arm configurations."""
     n = len(joint_pos_rad)
@@ -573,8 +639,9 @@ def sample_kinematics(chain: ArmChain, joint_pos_rad: np.ndarray, damping_lambda
     return pos, entries, axis
 
 
-def select_samples(cell: np.ndarray, inverse: np.ndarray, probes: np.ndarray, keep: int,
-                   batch_samples: int) -> tuple[np.ndarray, np.ndarray]:
+def select_samples(
+    cell: np.ndarray, inverse: np.ndarray, probes: np.ndarray, keep: int, batch_samples: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Which samples each cell keeps (at most ``keep``), and in which order.
 
     A cell keeps all of its samples when it has at most ``keep``. Otherwise it keeps first the samples that have
@@ -619,8 +686,9 @@ def select_samples(cell: np.ndarray, inverse: np.ndarray, probes: np.ndarray, ke
 
 def _build_arm(chain: ArmChain, params: GateParams, orientation: np.ndarray) -> ArmVoxelMap:
     axis_index = ORIENTATION_AXES.index(params.orientation_axis) if params.pose_aware else None
-    pos, entries, axis = sample_kinematics(chain, sample_arm_configurations(chain, params),
-                                           params.damping_lambda_m_s, axis_index)
+    pos, entries, axis = sample_kinematics(
+        chain, sample_arm_configurations(chain, params), params.damping_lambda_m_s, axis_index
+    )
     voxel = np.floor(pos / params.voxel_size_m).astype(np.int64)
     grid_min = voxel.min(axis=0)
     shape = voxel.max(axis=0) - grid_min + 1
@@ -634,20 +702,33 @@ def _build_arm(chain: ArmChain, params: GateParams, orientation: np.ndarray) -> 
     cell_row = np.full(num_cells, -1, np.int32)
     cell_row[occupied] = np.arange(len(occupied), dtype=np.int32)
     inverse = inverse_entries(entries)
-    order, rank = select_samples(cell, inverse, hemisphere_directions(params.probe_directions),
-                                 params.samples_per_voxel, params.batch_samples)
+    order, rank = select_samples(
+        cell, inverse, hemisphere_directions(params.probe_directions), params.samples_per_voxel, params.batch_samples
+    )
     kept_count = np.bincount(cell_row[cell[order]], minlength=len(occupied)).astype(np.int32)
     kept_start = (np.cumsum(kept_count) - kept_count).astype(np.int64)
-    return ArmVoxelMap(arm=chain.arm, voxel_size_m=params.voxel_size_m, orientation_bins=bins,
-                       grid_min_index=grid_min, grid_shape=shape.astype(np.int64), sample_count=count,
-                       cell_row=cell_row, kept_inverse=np.ascontiguousarray(inverse[:, order].T, np.float32),
-                       kept_start=kept_start, kept_count=kept_count)
+    return ArmVoxelMap(
+        arm=chain.arm,
+        voxel_size_m=params.voxel_size_m,
+        orientation_bins=bins,
+        grid_min_index=grid_min,
+        grid_shape=shape.astype(np.int64),
+        sample_count=count,
+        cell_row=cell_row,
+        kept_inverse=np.ascontiguousarray(inverse[:, order].T, np.float32),
+        kept_start=kept_start,
+        kept_count=kept_count,
+    )
 
 
 def cache_key(params: GateParams, description: RobotDescription | None = None) -> str:
     """Hex sha256 of (map format, map algorithm version, the model hash, ``params.map_fields()``)."""
-    record = {"format": f"{MAP_FORMAT}/{MAP_FORMAT_VERSION}", "algorithm_version": MAP_ALGORITHM_VERSION,
-              "model_hash": model_hash(description or g1()), "map": params.map_fields()}
+    record = {
+        "format": f"{MAP_FORMAT}/{MAP_FORMAT_VERSION}",
+        "algorithm_version": MAP_ALGORITHM_VERSION,
+        "model_hash": model_hash(description or g1()),
+        "map": params.map_fields(),
+    }
     return hashlib.sha256(json.dumps(record, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
@@ -662,9 +743,15 @@ def build_gate_map(params: GateParams, description: RobotDescription | None = No
         for name in ARRAY_FIELDS:
             getattr(voxels, name).setflags(write=False)
     orientation.setflags(write=False)
-    return GateMap(params=params, model_hash=model_hash(description), key=cache_key(params, description),
-                   orientation_directions_torso=orientation, arms=MappingProxyType(arms),
-                   chains=MappingProxyType(chains), build_seconds=time.perf_counter() - started)
+    return GateMap(
+        params=params,
+        model_hash=model_hash(description),
+        key=cache_key(params, description),
+        orientation_directions_torso=orientation,
+        arms=MappingProxyType(arms),
+        chains=MappingProxyType(chains),
+        build_seconds=time.perf_counter() - started,
+    )
 
 
 def default_cache_dir() -> Path:
@@ -672,15 +759,17 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get(CACHE_ENV) or Path.home() / ".cache" / "wbdata")
 
 
-def cache_path(params: GateParams, cache_dir: str | Path | None = None,
-               description: RobotDescription | None = None) -> Path:
+def cache_path(
+    params: GateParams, cache_dir: str | Path | None = None, description: RobotDescription | None = None
+) -> Path:
     """Where the map of ``params`` and ``description`` is cached: ``<cache_dir>/gate_maps/<key>.npz``."""
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     return root / CACHE_SUBDIR / f"{cache_key(params, description)}.npz"
 
 
-def load_or_build_gate_map(params: GateParams, cache_dir: str | Path | None = None,
-                           description: RobotDescription | None = None) -> GateMap:
+def load_or_build_gate_map(
+    params: GateParams, cache_dir: str | Path | None = None, description: RobotDescription | None = None
+) -> GateMap:
     """The cached map of ``params`` and ``description`` (default: the packaged G1); built and cached on a miss.
 
     A cache file that exists but cannot be used (corrupt, other format) is replaced by a fresh build, with a
@@ -706,6 +795,7 @@ def load_or_build_gate_map(params: GateParams, cache_dir: str | Path | None = No
     try:
         built.save(path)
     except OSError as exc:
-        raise GateMapError(f"{path}: cannot write the gate map cache ({exc}); set ${CACHE_ENV} or pass cache_dir") \
-            from None
+        raise GateMapError(
+            f"{path}: cannot write the gate map cache ({exc}); set ${CACHE_ENV} or pass cache_dir"
+        ) from None
     return built

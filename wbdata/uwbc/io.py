@@ -97,8 +97,9 @@ def label_arrays(labels: Labels, slot_names: tuple[str, ...]) -> dict[str, np.nd
     return arrays
 
 
-def save_labels(path: str | Path, labels: Labels, slot_names: tuple[str, ...],
-                extra_meta: dict[str, Any] | None = None) -> None:
+def save_labels(
+    path: str | Path, labels: Labels, slot_names: tuple[str, ...], extra_meta: dict[str, Any] | None = None
+) -> None:
     """Write ``labels`` to ``path`` atomically (pickle-free npz); ``extra_meta`` is merged into the metadata."""
     meta = {**labels.meta, **(extra_meta or {})}
     save_npz_atomic(path, label_arrays(labels, slot_names), meta)
@@ -130,7 +131,7 @@ def load_labels(path: str | Path) -> LabelFile:
         raise LabelError(f"{path}: not a UWBC label file (format {meta.get('format')!r})")
     uwbc = _get(path, arrays, "uwbc", "f", (None, None))
     num_frames, dim = uwbc.shape
-    profiles = sorted(k[len("mask_"):] for k in arrays if k.startswith("mask_"))
+    profiles = sorted(k[len("mask_") :] for k in arrays if k.startswith("mask_"))
     manip = _get(path, arrays, "manipulation", "f", (num_frames, None))
     parts = {k: arrays[k] for k in arrays if k.startswith("gate_") and k != "gate_valid"}
     return LabelFile(
@@ -154,8 +155,14 @@ def load_labels(path: str | Path) -> LabelFile:
 NATIVE_FORMAT = "wbdata.native_commands/1"
 
 
-def save_native(path: str | Path, uwbc: np.ndarray, uwbc_valid: np.ndarray, profile: Any, fps: float,
-                extra_meta: dict[str, Any] | None = None) -> dict[str, Any]:
+def save_native(
+    path: str | Path,
+    uwbc: np.ndarray,
+    uwbc_valid: np.ndarray,
+    profile: Any,
+    fps: float,
+    extra_meta: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """Write a controller's native command arrays (``wbdata export-native``) atomically, pickle-free.
 
     Keys: ``native`` (T, N) float32 in the controller's order and units, ``native_valid`` (T, N) bool,
@@ -169,8 +176,14 @@ def save_native(path: str | Path, uwbc: np.ndarray, uwbc_valid: np.ndarray, prof
 
     valid = native_valid(uwbc_valid, profile)
     native = uwbc_to_native(uwbc, profile, uwbc_valid)
-    meta = {"format": NATIVE_FORMAT, "profile": profile.name, "profile_hash": profile.content_hash,
-            "control_rate_hz": profile.control_rate_hz, "fps": float(fps), **(extra_meta or {})}
+    meta = {
+        "format": NATIVE_FORMAT,
+        "profile": profile.name,
+        "profile_hash": profile.content_hash,
+        "control_rate_hz": profile.control_rate_hz,
+        "fps": float(fps),
+        **(extra_meta or {}),
+    }
     arrays = {
         "native": native.astype(np.float32),
         "native_valid": valid,

@@ -156,9 +156,17 @@ def joint_chain(description: RobotDescription, base_link: str, end_link: str) ->
             axes.append(np.asarray(joint.axis, dtype=np.float64))
             pending = np.eye(3)
     origin_rot = np.array(origins).reshape(-1, 3, 3)
-    return JointChain(base_link, end_link, tuple(names), np.array(columns, dtype=np.int64), origin_rot,
-                      np.array(axes).reshape(-1, 3), pending, matrix_to_quat_wxyz(origin_rot).reshape(-1, 4),
-                      matrix_to_quat_wxyz(pending))
+    return JointChain(
+        base_link,
+        end_link,
+        tuple(names),
+        np.array(columns, dtype=np.int64),
+        origin_rot,
+        np.array(axes).reshape(-1, 3),
+        pending,
+        matrix_to_quat_wxyz(origin_rot).reshape(-1, 4),
+        matrix_to_quat_wxyz(pending),
+    )
 
 
 def waist_chain(description: RobotDescription | None = None) -> JointChain:
@@ -171,8 +179,15 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of wxyz quaternions, (T, 4) or (4,) each, broadcasting."""
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
 
 
 def chain_quat_wxyz(chain: JointChain, joint_pos_rad: np.ndarray) -> np.ndarray:
@@ -187,8 +202,11 @@ def chain_quat_wxyz(chain: JointChain, joint_pos_rad: np.ndarray) -> np.ndarray:
     for origin, axis, column in zip(chain.origin_quat, chain.axis, chain.joint_columns):
         half = 0.5 * q[:, column]
         joint = np.concatenate([np.cos(half)[:, None], np.sin(half)[:, None] * axis], axis=1)
-        out = _quat_mul(out, joint) if np.array_equal(origin, [1.0, 0.0, 0.0, 0.0]) else \
-            _quat_mul(_quat_mul(out, origin), joint)
+        out = (
+            _quat_mul(out, joint)
+            if np.array_equal(origin, [1.0, 0.0, 0.0, 0.0])
+            else _quat_mul(_quat_mul(out, origin), joint)
+        )
     if not np.array_equal(chain.end_quat, [1.0, 0.0, 0.0, 0.0]):
         out = _quat_mul(out, chain.end_quat)
     return out

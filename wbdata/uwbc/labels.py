@@ -148,9 +148,9 @@ class Labels:
 class _Reference:
     """Per-frame kinematics of the reference motion that the fields are built from (float64)."""
 
-    rot_world: np.ndarray        # (T, 3, 3) pelvis orientation
-    heading_world: np.ndarray    # (T,) psi, rad
-    tilt: np.ndarray             # (T, 3, 3) R_H^T R
+    rot_world: np.ndarray  # (T, 3, 3) pelvis orientation
+    heading_world: np.ndarray  # (T,) psi, rad
+    tilt: np.ndarray  # (T, 3, 3) R_H^T R
     episode: EpisodeFrame
     lin_vel_heading: np.ndarray  # (T, 3) m/s
     ang_vel_heading: np.ndarray  # (T, 3) rad/s
@@ -164,8 +164,14 @@ def _reference(motion: RobotMotion) -> _Reference:
     ang_body = angular_velocity_body_rad_s(motion.root_quat_world_wxyz, motion.fps)
     # omega_H = R_H^T omega_world = R_H^T R omega_body = tilt omega_body
     ang_heading = np.einsum("tij,tj->ti", tilt, ang_body)
-    return _Reference(rot, psi, tilt, episode_frame(motion.root_pos_world_m, psi, motion.frame_valid),
-                      rotate_into_heading(lin_world, psi), ang_heading)
+    return _Reference(
+        rot,
+        psi,
+        tilt,
+        episode_frame(motion.root_pos_world_m, psi, motion.frame_valid),
+        rotate_into_heading(lin_world, psi),
+        ang_heading,
+    )
 
 
 FieldFn = Callable[[RobotMotion, _Reference, JointChain], np.ndarray]
@@ -189,15 +195,19 @@ def check_spec_supported(spec: UwbcSpec) -> None:
     names = [f.name for f in spec.fields]
     for f in spec.fields:
         if f.name not in FIELD_DERIVATIONS:
-            raise SchemaError(spec.slots_path, f"fields[{f.name}]",
-                              f"the labeller has no derivation for this field (known: {', '.join(FIELD_DERIVATIONS)})")
+            raise SchemaError(
+                spec.slots_path,
+                f"fields[{f.name}]",
+                f"the labeller has no derivation for this field (known: {', '.join(FIELD_DERIVATIONS)})",
+            )
     missing = sorted(set(FIELD_DERIVATIONS) - set(names))
     if missing:
         raise SchemaError(spec.slots_path, "fields", f"field '{missing[0]}' is missing")
 
 
-def _shared_fields(motion: RobotMotion, spec: UwbcSpec, ref: _Reference,
-                   chain: JointChain) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def _shared_fields(
+    motion: RobotMotion, spec: UwbcSpec, ref: _Reference, chain: JointChain
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The shared slots as (T, width) value blocks and (T, width) validity blocks, in slot order."""
     frame_valid = np.asarray(motion.frame_valid, bool)
     stencil_valid = derivative_valid(frame_valid)
@@ -205,8 +215,11 @@ def _shared_fields(motion: RobotMotion, spec: UwbcSpec, ref: _Reference,
     for f in spec.fields:
         block = FIELD_DERIVATIONS[f.name](motion, ref, chain)
         if block.shape != (motion.num_frames, f.width):
-            raise SchemaError(spec.slots_path, f"fields[{f.name}].slots",
-                              f"the derivation gives {block.shape[1]} components, the slot table {f.width}")
+            raise SchemaError(
+                spec.slots_path,
+                f"fields[{f.name}].slots",
+                f"the derivation gives {block.shape[1]} components, the slot table {f.width}",
+            )
         values.append(block)
         valid.append(np.broadcast_to((stencil_valid if f.time_derivative else frame_valid)[:, None], block.shape))
     return values, valid
@@ -233,13 +246,17 @@ def _gate(motion: RobotMotion, gate_map: Any, gate_params: Any) -> GateLabels:
     params = gate_params if gate_params is not None else GateParams.defaults()
     result = compute_gate(motion, gate_map, params)
     return GateLabels(
-        gate=np.asarray(result.gate, np.float64), g_arm=np.asarray(result.g_arm, np.float64),
-        c_arm=np.asarray(result.c_arm, np.float64), c_ref_arm=np.asarray(result.c_ref_arm, np.float64),
+        gate=np.asarray(result.gate, np.float64),
+        g_arm=np.asarray(result.g_arm, np.float64),
+        c_arm=np.asarray(result.c_arm, np.float64),
+        c_ref_arm=np.asarray(result.c_ref_arm, np.float64),
         direction_torso=np.asarray(result.direction_torso, np.float64),
         direction_valid=np.asarray(result.direction_valid, bool),
         # the parameters the gate ran with (the map's record otherwise; ``build`` does not change results)
-        parameters={**gate_map.parameters_record(),
-                    "params": {k: v for k, v in params.as_dict().items() if k != "build"}},
+        parameters={
+            **gate_map.parameters_record(),
+            "params": {k: v for k, v in params.as_dict().items() if k != "build"},
+        },
     )
 
 
@@ -254,8 +271,16 @@ def _default_chain() -> JointChain:
     return waist_chain(g1())
 
 
-def label_motion(motion: RobotMotion, profiles: Sequence[Profile], *, gate_map: Any = None, gate_params: Any = None,
-                 hand_model: Any = None, spec: UwbcSpec | None = None, chain: JointChain | None = None) -> Labels:
+def label_motion(
+    motion: RobotMotion,
+    profiles: Sequence[Profile],
+    *,
+    gate_map: Any = None,
+    gate_params: Any = None,
+    hand_model: Any = None,
+    spec: UwbcSpec | None = None,
+    chain: JointChain | None = None,
+) -> Labels:
     """Label one robot motion.
 
     Args:
@@ -321,23 +346,36 @@ def label_motion(motion: RobotMotion, profiles: Sequence[Profile], *, gate_map: 
         "spec_hash": spec.content_hash,
         "slot_names": list(spec.slot_names),
         "slot_units": list(spec.slot_units),
-        "profiles": {p.name: {"content_hash": p.content_hash, "control_rate_hz": p.control_rate_hz}
-                     for p in profiles},
+        "profiles": {p.name: {"content_hash": p.content_hash, "control_rate_hz": p.control_rate_hz} for p in profiles},
         "residual_source": residual_source,
         "model_hash": _g1_model_hash(),
         "smoothing": SMOOTHING,
         "fps": motion.fps,
-        "episode_frame": {"frame": ref.episode.frame, "origin_world_m": ref.episode.origin_world_m.tolist(),
-                          "heading_world_rad": ref.episode.heading_world_rad},
+        "episode_frame": {
+            "frame": ref.episode.frame,
+            "origin_world_m": ref.episode.origin_world_m.tolist(),
+            "heading_world_rad": ref.episode.heading_world_rad,
+        },
         "hand_model": manip.hand_model,
         "manipulation_units": list(manip.units),
         "gate": gate.parameters if gate is not None else None,
     }
     return Labels(
-        uwbc=uwbc, uwbc_valid=valid, masks=masks, residuals=residuals,
-        residuals_valid=residuals_valid, residual_source=residual_source,
-        manipulation=manip.values.astype(np.float32), manipulation_names=manip.names,
-        manipulation_units=manip.units, manipulation_valid=manip.valid, hand_model=manip.hand_model, gate=gate,
-        fps=motion.fps, frame_valid=np.asarray(motion.frame_valid, bool), profiles=names, episode=ref.episode,
+        uwbc=uwbc,
+        uwbc_valid=valid,
+        masks=masks,
+        residuals=residuals,
+        residuals_valid=residuals_valid,
+        residual_source=residual_source,
+        manipulation=manip.values.astype(np.float32),
+        manipulation_names=manip.names,
+        manipulation_units=manip.units,
+        manipulation_valid=manip.valid,
+        hand_model=manip.hand_model,
+        gate=gate,
+        fps=motion.fps,
+        frame_valid=np.asarray(motion.frame_valid, bool),
+        profiles=names,
+        episode=ref.episode,
         meta=meta,
     )

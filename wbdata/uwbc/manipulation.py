@@ -48,11 +48,14 @@ def _resolve_hand(motion: RobotMotion, hand_model):
         return packaged_hand(motion.hand_model)
     model = hand_model if isinstance(hand_model, HandModel) else packaged_hand(str(hand_model))
     if motion.hand_joint_pos is None:
-        raise LabelError(f"hand model '{model.name}' was asked for, but the motion has no hand_joint_pos "
-                         "(retarget the capture with that hand first)")
+        raise LabelError(
+            f"hand model '{model.name}' was asked for, but the motion has no hand_joint_pos "
+            "(retarget the capture with that hand first)"
+        )
     if motion.hand_model and motion.hand_model != model.name:
-        raise LabelError(f"hand model '{model.name}' was asked for, but the motion's hand_model is "
-                         f"'{motion.hand_model}'")
+        raise LabelError(
+            f"hand model '{model.name}' was asked for, but the motion's hand_model is '{motion.hand_model}'"
+        )
     return model
 
 
@@ -81,8 +84,10 @@ def manipulation_stream(motion: RobotMotion, spec: UwbcSpec, hand_model=None) ->
         for joint in model.joints:
             unit = motion.hand_joint_units[have.index(joint.name)]
             if unit != joint.unit:
-                raise LabelError(f"hand joint '{joint.name}' is in {unit!r} in the motion but in {joint.unit!r} in "
-                                 f"hand model '{model.name}'")
+                raise LabelError(
+                    f"hand joint '{joint.name}' is in {unit!r} in the motion but in {joint.unit!r} in "
+                    f"hand model '{model.name}'"
+                )
         values.append(motion.hand_joint_pos[:, [have.index(n) for n in model.joint_names]])
         names += list(model.joint_names)
         units += [j.unit for j in model.joints]

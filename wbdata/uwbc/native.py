@@ -72,8 +72,9 @@ def _forward(op: NativeOp, uwbc: np.ndarray, what: str) -> np.ndarray:
     raise ValueError(f"{what}: op '{op.op}' cannot map UWBC to native")
 
 
-def components_from_uwbc(components: Sequence[NativeComponent], uwbc: np.ndarray, what: str,
-                         valid: np.ndarray | None = None) -> np.ndarray:
+def components_from_uwbc(
+    components: Sequence[NativeComponent], uwbc: np.ndarray, what: str, valid: np.ndarray | None = None
+) -> np.ndarray:
     """(T, dim) UWBC -> (T, N) native values of ``components`` (see :func:`uwbc_to_native`)."""
     u = np.asarray(uwbc, dtype=np.float64)
     out = np.empty((u.shape[0], len(components)))
@@ -89,8 +90,9 @@ def components_from_uwbc(components: Sequence[NativeComponent], uwbc: np.ndarray
     return out
 
 
-def _body_to_heading(group: list[tuple[int, NativeOp]], native: np.ndarray, out: np.ndarray,
-                     context: np.ndarray) -> None:
+def _body_to_heading(
+    group: list[tuple[int, NativeOp]], native: np.ndarray, out: np.ndarray, context: np.ndarray
+) -> None:
     """Solve the heading-frame components C of v_H from the body-frame components v_body[C] (native) and the other
     heading components v_H[~C] (context): v_body[C] = T^T[C, C] v_H[C] + T^T[C, ~C] v_H[~C]."""
     op = group[0][1]
@@ -105,8 +107,9 @@ def _body_to_heading(group: list[tuple[int, NativeOp]], native: np.ndarray, out:
         out[:, op.slots[i]] = solved[:, j]
 
 
-def _rpy_remove_tilt(group: list[tuple[int, NativeOp]], native: np.ndarray, out: np.ndarray,
-                     context: np.ndarray) -> None:
+def _rpy_remove_tilt(
+    group: list[tuple[int, NativeOp]], native: np.ndarray, out: np.ndarray, context: np.ndarray
+) -> None:
     """R_pelvis_torso = T^T R_H_torso, from the (roll, pitch, yaw) native components of the group."""
     op = group[0][1]
     rpy = np.empty((native.shape[0], 3))
@@ -119,9 +122,14 @@ def _rpy_remove_tilt(group: list[tuple[int, NativeOp]], native: np.ndarray, out:
 _GROUP_INVERSES = {"body_to_heading": _body_to_heading, "rpy_remove_tilt": _rpy_remove_tilt}
 
 
-def components_to_uwbc(components: Sequence[NativeComponent], native: np.ndarray, dim: int,
-                       context_uwbc: np.ndarray | None, context_slots: Sequence[int],
-                       what: str) -> tuple[np.ndarray, np.ndarray]:
+def components_to_uwbc(
+    components: Sequence[NativeComponent],
+    native: np.ndarray,
+    dim: int,
+    context_uwbc: np.ndarray | None,
+    context_slots: Sequence[int],
+    what: str,
+) -> tuple[np.ndarray, np.ndarray]:
     """(T, N) native values of ``components`` -> ((T, dim) UWBC, NaN where not written; (dim,) written slots)."""
     n = np.asarray(native, dtype=np.float64)
     out = np.full((n.shape[0], dim), np.nan)
@@ -130,8 +138,10 @@ def components_to_uwbc(components: Sequence[NativeComponent], native: np.ndarray
     if context_slots:
         if context_uwbc is None:
             names = ", ".join(str(s) for s in context_slots)
-            raise LabelError(f"{what}: mapping native commands back to UWBC needs the robot's measured UWBC slots "
-                             f"{names} (pelvis tilt etc.): pass context_uwbc")
+            raise LabelError(
+                f"{what}: mapping native commands back to UWBC needs the robot's measured UWBC slots "
+                f"{names} (pelvis tilt etc.): pass context_uwbc"
+            )
         context = np.asarray(context_uwbc, dtype=np.float64)
         if context.shape != (n.shape[0], dim):
             raise LabelError(f"{what}: context_uwbc must have shape ({n.shape[0]}, {dim}), got {context.shape}")
@@ -182,8 +192,9 @@ def native_valid(uwbc_valid: np.ndarray, profile: Profile) -> np.ndarray:
     return np.stack([v[:, list(c.from_uwbc.reads)].all(axis=1) for c in profile.native], axis=1)
 
 
-def native_to_uwbc(native: np.ndarray, profile: Profile, dim: int = 56,
-                   context_uwbc: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def native_to_uwbc(
+    native: np.ndarray, profile: Profile, dim: int = 56, context_uwbc: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(T, N) native commands -> ((T, dim) UWBC values, NaN in slots not written; (dim,) bool written slots).
 
     Args:
@@ -199,7 +210,7 @@ def native_to_uwbc(native: np.ndarray, profile: Profile, dim: int = 56,
     """
     n = np.asarray(native, dtype=np.float64)
     if n.ndim != 2 or n.shape[1] != profile.native_dim:
-        raise LabelError(f"profile '{profile.name}': expected native commands of shape (T, {profile.native_dim}), "
-                         f"got {n.shape}")
-    return components_to_uwbc(profile.native, n, dim, context_uwbc, profile.context_slots,
-                              f"profile '{profile.name}'")
+        raise LabelError(
+            f"profile '{profile.name}': expected native commands of shape (T, {profile.native_dim}), got {n.shape}"
+        )
+    return components_to_uwbc(profile.native, n, dim, context_uwbc, profile.context_slots, f"profile '{profile.name}'")

@@ -40,11 +40,21 @@ NATIVE_OPS: dict[str, tuple[int, tuple[str, ...]]] = {
     "rpy_remove_tilt": (3, ("to_uwbc",)),
 }
 #: The op of to_uwbc that inverts each from_uwbc op.
-INVERSE_OP = {"copy": "copy", "affine": "affine", "angle_of_sin_cos": "sin_cos", "code_map": "code_map",
-              "heading_to_body": "body_to_heading", "rpy_compose_tilt": "rpy_remove_tilt"}
+INVERSE_OP = {
+    "copy": "copy",
+    "affine": "affine",
+    "angle_of_sin_cos": "sin_cos",
+    "code_map": "code_map",
+    "heading_to_body": "body_to_heading",
+    "rpy_compose_tilt": "rpy_remove_tilt",
+}
 #: Composing ops -> the names of their ``component`` values (index = position in ``slots``).
-COMPONENTS = {"heading_to_body": ("x", "y", "z"), "body_to_heading": ("x", "y", "z"),
-              "rpy_compose_tilt": ("roll", "pitch", "yaw"), "rpy_remove_tilt": ("roll", "pitch", "yaw")}
+COMPONENTS = {
+    "heading_to_body": ("x", "y", "z"),
+    "body_to_heading": ("x", "y", "z"),
+    "rpy_compose_tilt": ("roll", "pitch", "yaw"),
+    "rpy_remove_tilt": ("roll", "pitch", "yaw"),
+}
 #: Frames a native component can be expressed in (``frame:`` of each component): the UWBC frames, plus ``none``
 #: for flags and codes. ``pelvis`` = the pelvis body frame (vectors) or relative to the pelvis (orientations).
 NATIVE_FRAMES = ("heading", "pelvis", "episode", "world", "joint", "none")
@@ -193,8 +203,9 @@ def _native_op(ck: Checker, value: Any, key: str, direction: str, spec: UwbcSpec
         raw = value["map"]
         if not isinstance(raw, dict) or not raw:
             raise ck.fail(f"{key}.map", "expected a mapping code -> code")
-        fields["code_map"] = MappingProxyType({ck.integer(k, f"{key}.map"): ck.integer(v, f"{key}.map.{k}")
-                                               for k, v in raw.items()})
+        fields["code_map"] = MappingProxyType(
+            {ck.integer(k, f"{key}.map"): ck.integer(v, f"{key}.map.{k}") for k, v in raw.items()}
+        )
     if op in COMPONENTS:
         tilt = _slot_list(ck, value["tilt"], f"{key}.tilt", 2, spec)
         expected_tilt = spec.resolve("pelvis_tilt")
@@ -207,38 +218,51 @@ def _native_op(ck: Checker, value: Any, key: str, direction: str, spec: UwbcSpec
         fields_of = {spec.slot_names[s].partition(".")[0] for s in slots}
         if len(fields_of) != 1:
             raise ck.fail(f"{key}.slots", f"the three slots must be one UWBC field, found {sorted(fields_of)}")
-        expected_field = {"heading_to_body": ("heading", "vector"), "body_to_heading": ("heading", "vector"),
-                          "rpy_compose_tilt": ("pelvis", "angles"), "rpy_remove_tilt": ("pelvis", "angles")}[op]
+        expected_field = {
+            "heading_to_body": ("heading", "vector"),
+            "body_to_heading": ("heading", "vector"),
+            "rpy_compose_tilt": ("pelvis", "angles"),
+            "rpy_remove_tilt": ("pelvis", "angles"),
+        }[op]
         f = spec.field(fields_of.pop())
         if f.frame != expected_field[0] or tuple(f.slot_of(c) for c in f.components) != slots:
-            raise ck.fail(f"{key}.slots", f"op '{op}' needs the three slots, in order, of a field in the "
-                                          f"{expected_field[0]} frame, found {list(slots)} ({f.name}, {f.frame})")
+            raise ck.fail(
+                f"{key}.slots",
+                f"op '{op}' needs the three slots, in order, of a field in the "
+                f"{expected_field[0]} frame, found {list(slots)} ({f.name}, {f.frame})",
+            )
     return NativeOp(op, slots, **fields)
 
 
 def _check_inverse(ck: Checker, key: str, fwd: NativeOp, inv: NativeOp, spec: UwbcSpec) -> None:
     """to_uwbc must undo from_uwbc on the same slots."""
     if inv.op != INVERSE_OP[fwd.op]:
-        raise ck.fail(f"{key}.to_uwbc.op", f"from_uwbc op '{fwd.op}' is undone by '{INVERSE_OP[fwd.op]}', "
-                                           f"found '{inv.op}'")
+        raise ck.fail(
+            f"{key}.to_uwbc.op", f"from_uwbc op '{fwd.op}' is undone by '{INVERSE_OP[fwd.op]}', found '{inv.op}'"
+        )
     if inv.slots != fwd.slots:
         raise ck.fail(f"{key}.to_uwbc", f"writes slots {list(inv.slots)}, but from_uwbc reads {list(fwd.slots)}")
     if (inv.tilt, inv.component) != (fwd.tilt, fwd.component):
         raise ck.fail(f"{key}.to_uwbc", "tilt and component must be those of from_uwbc")
     if fwd.op == "affine":
         # u = a' (a u + b) + b' is the identity iff a' a = 1 and a' b + b' = 0.
-        if not (math.isclose(inv.scale * fwd.scale, 1.0, abs_tol=1e-12)
-                and math.isclose(inv.scale * fwd.offset + inv.offset, 0.0, abs_tol=1e-12)):
+        if not (
+            math.isclose(inv.scale * fwd.scale, 1.0, abs_tol=1e-12)
+            and math.isclose(inv.scale * fwd.offset + inv.offset, 0.0, abs_tol=1e-12)
+        ):
             raise ck.fail(f"{key}.to_uwbc", "scale/offset do not invert from_uwbc's affine map")
     if fwd.op == "code_map":
         entry = spec.residual_at(fwd.slots[0])
         if entry is None or entry.type != "categorical":
-            raise ck.fail(f"{key}.from_uwbc.slot", f"code_map needs a categorical residual slot, slot {fwd.slots[0]} "
-                                                   "is not one")
+            raise ck.fail(
+                f"{key}.from_uwbc.slot", f"code_map needs a categorical residual slot, slot {fwd.slots[0]} is not one"
+            )
         codes = set(entry.codes.values())
         if set(fwd.code_map) != codes:
-            raise ck.fail(f"{key}.from_uwbc.map", f"must map every code of '{entry.name}' ({sorted(codes)}), "
-                                                  f"found {sorted(fwd.code_map)}")
+            raise ck.fail(
+                f"{key}.from_uwbc.map",
+                f"must map every code of '{entry.name}' ({sorted(codes)}), found {sorted(fwd.code_map)}",
+            )
         for code, native in fwd.code_map.items():
             if inv.code_map.get(native) != code:
                 raise ck.fail(f"{key}.to_uwbc.map", f"native code {native} must map back to {code}")
@@ -274,8 +298,9 @@ def _derived_by_controller(ck: Checker, raw: Any, consumed: np.ndarray, spec: Uw
         key = f"derived_by_controller.{ref}"
         slots = _resolve(ck, spec, ref, key)
         if consumed[list(slots)].any():
-            raise ck.fail(key, f"{ref!r} is consumed (consumes/residuals); a field the controller derives itself is "
-                               "not consumed")
+            raise ck.fail(
+                key, f"{ref!r} is consumed (consumes/residuals); a field the controller derives itself is not consumed"
+            )
         out[str(ref)] = ck.text(reason, key)
     return out
 
@@ -295,28 +320,38 @@ def _native_components(ck: Checker, raw: Any, consumed: np.ndarray, spec: UwbcSp
         _check_inverse(ck, key, fwd, inv, spec)
         for s in fwd.reads:
             if not consumed[s]:
-                raise ck.fail(f"{key}.from_uwbc", f"reads slot {s} ({spec.slot_names[s]}), which the profile does "
-                                                  "not consume")
+                raise ck.fail(
+                    f"{key}.from_uwbc", f"reads slot {s} ({spec.slot_names[s]}), which the profile does not consume"
+                )
         frame = comp["frame"]
         if frame not in NATIVE_FRAMES:
             raise ck.fail(f"{key}.frame", f"expected one of {', '.join(NATIVE_FRAMES)}, found {frame!r}")
         expected = _expected_frame(fwd, spec)
         if frame != expected:
-            raise ck.fail(f"{key}.frame", f"from_uwbc op '{fwd.op}' on slots {list(fwd.slots)} gives a value in the "
-                                          f"'{expected}' frame, found '{frame}'")
+            raise ck.fail(
+                f"{key}.frame",
+                f"from_uwbc op '{fwd.op}' on slots {list(fwd.slots)} gives a value in the "
+                f"'{expected}' frame, found '{frame}'",
+            )
         for s in inv.writes:
             if written[s]:
-                raise ck.fail(f"{key}.to_uwbc", f"slot {s} ({spec.slot_names[s]}) is already written by another "
-                                                "component")
+                raise ck.fail(
+                    f"{key}.to_uwbc", f"slot {s} ({spec.slot_names[s]}) is already written by another component"
+                )
             written[s] = True
         components.append(NativeComponent(cname, ck.text(comp["unit"], f"{key}.unit"), frame, fwd, inv))
     for c in components:
         if c.from_uwbc.op == "rpy_compose_tilt":
-            group = {o.from_uwbc.component for o in components if o.from_uwbc.op == c.from_uwbc.op
-                     and o.from_uwbc.slots == c.from_uwbc.slots}
+            group = {
+                o.from_uwbc.component
+                for o in components
+                if o.from_uwbc.op == c.from_uwbc.op and o.from_uwbc.slots == c.from_uwbc.slots
+            }
             if group != {0, 1, 2}:
-                raise ck.fail(f"native.components[{c.name}].from_uwbc", "rpy_compose_tilt needs the roll, pitch and "
-                                                                        "yaw components of its slots, each once")
+                raise ck.fail(
+                    f"native.components[{c.name}].from_uwbc",
+                    "rpy_compose_tilt needs the roll, pitch and yaw components of its slots, each once",
+                )
     return components
 
 
@@ -337,8 +372,7 @@ def _round_trip_sample(spec: UwbcSpec, num_frames: int = 64) -> np.ndarray:
     return u
 
 
-def _check_round_trip(ck: Checker, components: list[NativeComponent], context: tuple[int, ...],
-                      spec: UwbcSpec) -> None:
+def _check_round_trip(ck: Checker, components: list[NativeComponent], context: tuple[int, ...], spec: UwbcSpec) -> None:
     """to_uwbc must undo from_uwbc numerically, on random frames with a random pelvis tilt."""
     from wbdata.uwbc.native import components_from_uwbc, components_to_uwbc
 
@@ -348,8 +382,10 @@ def _check_round_trip(ck: Checker, components: list[NativeComponent], context: t
     for c in components:
         err = float(np.max(np.abs(back[:, list(c.to_uwbc.writes)] - u[:, list(c.to_uwbc.writes)])))
         if not err < 1e-9:
-            raise ck.fail(f"native.components[{c.name}].to_uwbc",
-                          f"does not invert from_uwbc (round trip with a random pelvis tilt is off by {err:.3g})")
+            raise ck.fail(
+                f"native.components[{c.name}].to_uwbc",
+                f"does not invert from_uwbc (round trip with a random pelvis tilt is off by {err:.3g})",
+            )
 
 
 def _robot_ranges(which: str, slots: tuple[int, ...], spec: UwbcSpec) -> list[tuple[float, float]]:
@@ -377,8 +413,23 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
     spec = spec or default_spec()
     ck = Checker(source)
     ck.header(data, PROFILE_KIND, PROFILE_VERSION)
-    data = ck.mapping(data, "", {"schema", "version", "name", "title", "control_rate_hz", "consumes", "residuals",
-                                 "valid_ranges", "derivation", "native"}, {"sources", "derived_by_controller"})
+    data = ck.mapping(
+        data,
+        "",
+        {
+            "schema",
+            "version",
+            "name",
+            "title",
+            "control_rate_hz",
+            "consumes",
+            "residuals",
+            "valid_ranges",
+            "derivation",
+            "native",
+        },
+        {"sources", "derived_by_controller"},
+    )
     name = ck.text(data["name"], "name")
     stem = Path(str(source)).stem
     if stem != name and Path(str(source)).suffix in (".yaml", ".yml"):
@@ -404,13 +455,18 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
         except KeyError as exc:
             raise ck.fail(f"residuals[{i}]", str(exc.args[0])) from None
         if name not in entry.consumers:
-            raise ck.fail(f"residuals[{i}]", f"the residual registry ({spec.registry_path}) does not list '{name}' "
-                                             f"among the consumers of '{rname}'")
+            raise ck.fail(
+                f"residuals[{i}]",
+                f"the residual registry ({spec.registry_path}) does not list '{name}' among the consumers of '{rname}'",
+            )
         consumed[entry.slot] = True
     for entry in spec.residuals:
         if name in entry.consumers and entry.name not in residuals:
-            raise ck.fail("residuals", f"the residual registry lists '{name}' as a consumer of '{entry.name}', "
-                                       "but the profile does not consume it")
+            raise ck.fail(
+                "residuals",
+                f"the residual registry lists '{name}' as a consumer of '{entry.name}', "
+                "but the profile does not consume it",
+            )
 
     lower = np.full(spec.dim, np.nan)
     upper = np.full(spec.dim, np.nan)
@@ -469,17 +525,31 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
         writes[list(c.to_uwbc.writes)] = True
     missing = np.flatnonzero(consumed & ~reads)
     if missing.size:
-        raise ck.fail("native.components", f"consumed slot {missing[0]} ({spec.slot_names[missing[0]]}) is read by no "
-                                           "native component's from_uwbc (a field the controller decides itself "
-                                           "belongs under derived_by_controller, not consumes/residuals)")
+        raise ck.fail(
+            "native.components",
+            f"consumed slot {missing[0]} ({spec.slot_names[missing[0]]}) is read by no "
+            "native component's from_uwbc (a field the controller decides itself "
+            "belongs under derived_by_controller, not consumes/residuals)",
+        )
     context = tuple(int(s) for s in np.flatnonzero(reads & ~writes))
     _check_round_trip(ck, components, context, spec)
 
     return Profile(
-        name=name, title=ck.text(data["title"], "title"), sources=sources, control_rate_hz=rate, consumes=consumes,
-        residuals=residuals, consumed=_frozen(consumed), range_lower=_frozen(lower), range_upper=_frozen(upper),
-        derivation=MappingProxyType(derivation), native=tuple(components), context_slots=context,
-        derived_by_controller=MappingProxyType(derived), path=str(source), content_hash=content_hash(data),
+        name=name,
+        title=ck.text(data["title"], "title"),
+        sources=sources,
+        control_rate_hz=rate,
+        consumes=consumes,
+        residuals=residuals,
+        consumed=_frozen(consumed),
+        range_lower=_frozen(lower),
+        range_upper=_frozen(upper),
+        derivation=MappingProxyType(derivation),
+        native=tuple(components),
+        context_slots=context,
+        derived_by_controller=MappingProxyType(derived),
+        path=str(source),
+        content_hash=content_hash(data),
     )
 
 
@@ -505,8 +575,11 @@ def load_profile(name_or_path: str | Path, spec: UwbcSpec | None = None) -> Prof
             return _packaged(str(name_or_path))
         path = profiles_dir() / f"{name_or_path}.yaml"
         if not path.is_file():
-            raise SchemaError(profiles_dir(), str(name_or_path),
-                              f"no such controller profile (available: {', '.join(available_profiles())})")
+            raise SchemaError(
+                profiles_dir(),
+                str(name_or_path),
+                f"no such controller profile (available: {', '.join(available_profiles())})",
+            )
     return parse_profile(load_yaml(path), path, spec)
 
 
@@ -514,8 +587,9 @@ def load_profile(name_or_path: str | Path, spec: UwbcSpec | None = None) -> Prof
 def _packaged(name: str) -> Profile:
     path = profiles_dir() / f"{name}.yaml"
     if not path.is_file():
-        raise SchemaError(profiles_dir(), name, f"no such controller profile (available: "
-                                                f"{', '.join(available_profiles())})")
+        raise SchemaError(
+            profiles_dir(), name, f"no such controller profile (available: {', '.join(available_profiles())})"
+        )
     return parse_profile(load_yaml(path), path, default_spec())
 
 

@@ -56,15 +56,17 @@ Derived = tuple[np.ndarray, np.ndarray]
 
 def turning_in_place(x: ResidualInputs, p: Mapping[str, float], codes: Mapping[str, int]) -> Derived:
     """1 while turning in place: |heading rate| at or above the threshold, planar speed below its threshold."""
-    flag = ((np.abs(x.heading_rate_rad_s) >= p["min_abs_heading_rate_rad_s"])
-            & (x.planar_speed_m_s < p["max_planar_speed_m_s"]))
+    flag = (np.abs(x.heading_rate_rad_s) >= p["min_abs_heading_rate_rad_s"]) & (
+        x.planar_speed_m_s < p["max_planar_speed_m_s"]
+    )
     return flag.astype(np.float64), x.velocity_valid.copy()
 
 
 def standing(x: ResidualInputs, p: Mapping[str, float], codes: Mapping[str, int]) -> Derived:
     """1 while standing: planar speed and |heading rate| both below their thresholds."""
-    flag = ((x.planar_speed_m_s < p["max_planar_speed_m_s"])
-            & (np.abs(x.heading_rate_rad_s) < p["max_abs_heading_rate_rad_s"]))
+    flag = (x.planar_speed_m_s < p["max_planar_speed_m_s"]) & (
+        np.abs(x.heading_rate_rad_s) < p["max_abs_heading_rate_rad_s"]
+    )
     return flag.astype(np.float64), x.velocity_valid.copy()
 
 
@@ -104,20 +106,31 @@ class DerivationKind:
 DERIVATION_KINDS: dict[str, DerivationKind] = {
     k.name: k
     for k in (
-        DerivationKind("turning_in_place", ("min_abs_heading_rate_rad_s", "max_planar_speed_m_s"), "binary",
-                       turning_in_place),
+        DerivationKind(
+            "turning_in_place", ("min_abs_heading_rate_rad_s", "max_planar_speed_m_s"), "binary", turning_in_place
+        ),
         DerivationKind("standing", ("max_planar_speed_m_s", "max_abs_heading_rate_rad_s"), "binary", standing),
-        DerivationKind("locomotion_mode_rules",
-                       ("idle_max_planar_speed_m_s", "run_min_planar_speed_m_s", "squat_max_pelvis_height_m",
-                        "kneel_max_pelvis_height_m", "crawl_min_pelvis_pitch_rad"),
-                       "categorical", locomotion_mode_rules, ("idle", "walk", "run", "squat", "kneel", "crawl")),
+        DerivationKind(
+            "locomotion_mode_rules",
+            (
+                "idle_max_planar_speed_m_s",
+                "run_min_planar_speed_m_s",
+                "squat_max_pelvis_height_m",
+                "kneel_max_pelvis_height_m",
+                "crawl_min_pelvis_pitch_rad",
+            ),
+            "categorical",
+            locomotion_mode_rules,
+            ("idle", "walk", "run", "squat", "kneel", "crawl"),
+        ),
         DerivationKind("constant", ("value",), "any", constant),
     )
 }
 
 
-def derive_residual(kind: str, inputs: ResidualInputs, parameters: Mapping[str, float],
-                    codes: Mapping[str, int] | None = None) -> Derived:
+def derive_residual(
+    kind: str, inputs: ResidualInputs, parameters: Mapping[str, float], codes: Mapping[str, int] | None = None
+) -> Derived:
     """Run one derivation kind: ((T,) float64 values, (T,) bool valid)."""
     return DERIVATION_KINDS[kind].fn(inputs, parameters, codes or {})
 
@@ -136,6 +149,7 @@ def derive_profile_residuals(inputs: ResidualInputs, spec: Any, profile: Any) ->
     for name in profile.residuals:
         entry = spec.residual(name)
         col = entry.slot - spec.residual_start
-        values[:, col], valid[:, col] = derive_residual(entry.derivation_kind, inputs, profile.derivation[name],
-                                                        entry.codes)
+        values[:, col], valid[:, col] = derive_residual(
+            entry.derivation_kind, inputs, profile.derivation[name], entry.codes
+        )
     return values, valid

@@ -182,27 +182,42 @@ def _parse_fields(ck: Checker, data: dict[str, Any], shared_stop: int) -> tuple[
             raise ck.fail(f"{key}.name", f"duplicate field '{name}'")
         start, stop = ck.slot_range(entry["slots"], f"{key}.slots", 0, shared_stop)
         if start != expected_start:
-            raise ck.fail(f"{key}.slots", f"fields must be contiguous in slot order: expected start {expected_start}, "
-                                          f"found {start}")
+            raise ck.fail(
+                f"{key}.slots",
+                f"fields must be contiguous in slot order: expected start {expected_start}, found {start}",
+            )
         components = ck.names(entry["components"], f"{key}.components")
         if len(components) != stop - start:
-            raise ck.fail(f"{key}.components",
-                          f"{len(components)} names for the {stop - start} slots [{start}, {stop})")
+            raise ck.fail(
+                f"{key}.components", f"{len(components)} names for the {stop - start} slots [{start}, {stop})"
+            )
         frame = entry["frame"]
         if frame not in FRAMES:
             raise ck.fail(f"{key}.frame", f"expected one of {', '.join(FRAMES)}, found {frame!r}")
         if not isinstance(entry["time_derivative"], bool):
             raise ck.fail(f"{key}.time_derivative", "expected true or false")
-        fields.append(SlotField(name, start, stop, components, ck.text(entry["unit"], f"{key}.unit"), frame,
-                                entry["time_derivative"], ck.text(entry["meaning"], f"{key}.meaning")))
+        fields.append(
+            SlotField(
+                name,
+                start,
+                stop,
+                components,
+                ck.text(entry["unit"], f"{key}.unit"),
+                frame,
+                entry["time_derivative"],
+                ck.text(entry["meaning"], f"{key}.meaning"),
+            )
+        )
         expected_start = stop
     if expected_start != shared_stop:
         raise ck.fail("fields", f"the shared fields end at slot {expected_start}, expected {shared_stop}")
     joints = g1_joint_names()[:LOWER_JOINT_COUNT]
     for f in fields:
         if f.frame == "joint" and f.components != joints:
-            raise ck.fail(f"fields[{f.name}].components", "joint fields must list the 15 lower-body + waist joints in "
-                                                          f"Unitree SDK order ({', '.join(joints)})")
+            raise ck.fail(
+                f"fields[{f.name}].components",
+                f"joint fields must list the 15 lower-body + waist joints in Unitree SDK order ({', '.join(joints)})",
+            )
     return tuple(fields)
 
 
@@ -214,8 +229,9 @@ def _parse_registry(ck: Checker, data: Any, residual_range: tuple[int, int]) -> 
         raise ck.fail("slots", f"expected the slot table's residual_slots {list(residual_range)}, found {list(slots)}")
     entries: list[ResidualEntry] = []
     for key, entry in ck.items(data["entries"], "entries"):
-        entry = ck.mapping(entry, key, {"slot", "name", "type", "unit", "meaning", "derivation", "consumers"},
-                           {"codes"})
+        entry = ck.mapping(
+            entry, key, {"slot", "name", "type", "unit", "meaning", "derivation", "consumers"}, {"codes"}
+        )
         name = ck.text(entry["name"], f"{key}.name")
         if "." in name:
             raise ck.fail(f"{key}.name", "residual names cannot contain '.'")
@@ -243,28 +259,45 @@ def _parse_registry(ck: Checker, data: Any, residual_range: tuple[int, int]) -> 
         deriv = ck.mapping(entry["derivation"], f"{key}.derivation", {"kind", "parameters", "parameters_location"})
         kind_name = deriv["kind"]
         if kind_name not in DERIVATION_KINDS:
-            raise ck.fail(f"{key}.derivation.kind",
-                          f"unknown derivation kind {kind_name!r} (known: {', '.join(DERIVATION_KINDS)})")
+            raise ck.fail(
+                f"{key}.derivation.kind",
+                f"unknown derivation kind {kind_name!r} (known: {', '.join(DERIVATION_KINDS)})",
+            )
         kind = DERIVATION_KINDS[kind_name]
         params = ck.names(deriv["parameters"], f"{key}.derivation.parameters", allow_empty=True)
         if set(params) != set(kind.parameters):
-            raise ck.fail(f"{key}.derivation.parameters",
-                          f"kind '{kind_name}' takes exactly {list(kind.parameters)}, found {list(params)}")
+            raise ck.fail(
+                f"{key}.derivation.parameters",
+                f"kind '{kind_name}' takes exactly {list(kind.parameters)}, found {list(params)}",
+            )
         if kind.value_type != "any" and kind.value_type != rtype:
-            raise ck.fail(f"{key}.type", f"derivation kind '{kind_name}' produces {kind.value_type} values, "
-                                         f"the field is {rtype}")
+            raise ck.fail(
+                f"{key}.type", f"derivation kind '{kind_name}' produces {kind.value_type} values, the field is {rtype}"
+            )
         if kind.code_labels and set(codes) != set(kind.code_labels):
-            raise ck.fail(f"{key}.codes", f"kind '{kind_name}' assigns the labels {list(kind.code_labels)}, "
-                                          f"found {sorted(codes)}")
+            raise ck.fail(
+                f"{key}.codes", f"kind '{kind_name}' assigns the labels {list(kind.code_labels)}, found {sorted(codes)}"
+            )
         location = ck.text(deriv["parameters_location"], f"{key}.derivation.parameters_location")
         if location != f"derivation.{name}":
-            raise ck.fail(f"{key}.derivation.parameters_location",
-                          f"expected 'derivation.{name}' (the consuming profiles' key), found {location!r}")
-        entries.append(ResidualEntry(
-            slot=slot, name=name, type=rtype, codes=MappingProxyType(codes), unit=ck.text(entry["unit"], f"{key}.unit"),
-            meaning=ck.text(entry["meaning"], f"{key}.meaning"), derivation_kind=kind_name, parameters=params,
-            parameters_location=location, consumers=ck.names(entry["consumers"], f"{key}.consumers", allow_empty=True),
-        ))
+            raise ck.fail(
+                f"{key}.derivation.parameters_location",
+                f"expected 'derivation.{name}' (the consuming profiles' key), found {location!r}",
+            )
+        entries.append(
+            ResidualEntry(
+                slot=slot,
+                name=name,
+                type=rtype,
+                codes=MappingProxyType(codes),
+                unit=ck.text(entry["unit"], f"{key}.unit"),
+                meaning=ck.text(entry["meaning"], f"{key}.meaning"),
+                derivation_kind=kind_name,
+                parameters=params,
+                parameters_location=location,
+                consumers=ck.names(entry["consumers"], f"{key}.consumers", allow_empty=True),
+            )
+        )
     return tuple(sorted(entries, key=lambda e: e.slot))
 
 
@@ -276,8 +309,22 @@ def parse_spec(slots_data: Any, slots_source: str | Path, registry_data: Any, re
     """
     ck = Checker(slots_source)
     ck.header(slots_data, SLOTS_KIND, SCHEMA_VERSION)
-    data = ck.mapping(slots_data, "", {"schema", "version", "name", "dim", "shared_slots", "residual_slots", "fields",
-                                       "residual_registry", "manipulation"}, {"conventions", "revision"})
+    data = ck.mapping(
+        slots_data,
+        "",
+        {
+            "schema",
+            "version",
+            "name",
+            "dim",
+            "shared_slots",
+            "residual_slots",
+            "fields",
+            "residual_registry",
+            "manipulation",
+        },
+        {"conventions", "revision"},
+    )
     revision = ck.integer(data.get("revision", 1), "revision")
     if revision < 1:
         raise ck.fail("revision", f"expected a positive revision, found {revision}")
@@ -289,8 +336,10 @@ def parse_spec(slots_data: Any, slots_source: str | Path, registry_data: Any, re
         raise ck.fail("shared_slots", f"the shared slots start at 0, found {shared[0]}")
     residual_range = ck.slot_range(data["residual_slots"], "residual_slots", 0, dim)
     if residual_range != (shared[1], dim):
-        raise ck.fail("residual_slots", f"expected [{shared[1]}, {dim}] (after the shared slots, up to dim), "
-                                        f"found {list(residual_range)}")
+        raise ck.fail(
+            "residual_slots",
+            f"expected [{shared[1]}, {dim}] (after the shared slots, up to dim), found {list(residual_range)}",
+        )
     fields = _parse_fields(ck, data, shared[1])
     manip = ck.mapping(data["manipulation"], "manipulation", {"arm_joints"})
     arm_joints = ck.names(manip["arm_joints"], "manipulation.arm_joints")
@@ -300,9 +349,16 @@ def parse_spec(slots_data: Any, slots_source: str | Path, registry_data: Any, re
     ck.text(data["residual_registry"], "residual_registry")
     residuals = _parse_registry(Checker(registry_source), registry_data, residual_range)
     return UwbcSpec(
-        name=ck.text(data["name"], "name"), dim=dim, residual_start=residual_range[0], fields=fields,
-        residuals=residuals, arm_joints=arm_joints, slots_path=str(slots_source), registry_path=str(registry_source),
-        content_hash=content_hash({"slots": slots_data, "registry": registry_data}), revision=revision,
+        name=ck.text(data["name"], "name"),
+        dim=dim,
+        residual_start=residual_range[0],
+        fields=fields,
+        residuals=residuals,
+        arm_joints=arm_joints,
+        slots_path=str(slots_source),
+        registry_path=str(registry_source),
+        content_hash=content_hash({"slots": slots_data, "registry": registry_data}),
+        revision=revision,
     )
 
 
@@ -316,8 +372,10 @@ def load_spec(slots_path: str | Path | None = None, registry_path: str | Path | 
     """
     if slots_path is None and registry_path is None:
         return default_spec()
-    return _load(Path(slots_path) if slots_path else schemas_root() / DEFAULT_SLOTS,
-                 Path(registry_path) if registry_path else None)
+    return _load(
+        Path(slots_path) if slots_path else schemas_root() / DEFAULT_SLOTS,
+        Path(registry_path) if registry_path else None,
+    )
 
 
 @lru_cache(maxsize=1)

@@ -135,8 +135,9 @@ class Catalog:
         try:
             self._open()
         except sqlite3.DatabaseError as exc:  # not a database, corrupt, or an incompatible schema
-            raise WorkspaceError(f"{self.path}: not a readable wbdata catalog ({exc}); restore it from a backup or "
-                                 "start a new workspace") from None
+            raise WorkspaceError(
+                f"{self.path}: not a readable wbdata catalog ({exc}); restore it from a backup or start a new workspace"
+            ) from None
 
     def _open(self) -> None:
         self._conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
@@ -214,8 +215,16 @@ class Catalog:
         cur.execute(
             "INSERT OR IGNORE INTO artifacts(key, stage, stage_version, relpath, inputs_json, config_json, summary_json,"
             " created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-            (key, stage, stage_version, relpath, json.dumps(inputs), json.dumps(config, sort_keys=True),
-             json.dumps(summary, sort_keys=True), time.time()),
+            (
+                key,
+                stage,
+                stage_version,
+                relpath,
+                json.dumps(inputs),
+                json.dumps(config, sort_keys=True),
+                json.dumps(summary, sort_keys=True),
+                time.time(),
+            ),
         )
 
     def upsert_capture(self, cur: sqlite3.Cursor, row: CaptureRow, segments: list[dict[str, Any]]) -> None:
@@ -235,18 +244,30 @@ class Catalog:
             cur.execute(
                 "INSERT INTO segments(capture_id, segment_index, relpath, frames, fps, duration_s, valid_fraction)"
                 " VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (row.capture_id, seg["segment_index"], seg["relpath"], seg["frames"], seg["fps"], seg["duration_s"],
-                 seg["valid_fraction"]),
+                (
+                    row.capture_id,
+                    seg["segment_index"],
+                    seg["relpath"],
+                    seg["frames"],
+                    seg["fps"],
+                    seg["duration_s"],
+                    seg["valid_fraction"],
+                ),
             )
 
-    def set_annotation(self, cur: sqlite3.Cursor, capture_id: str, instruction: str, tags: list[str] | tuple[str, ...],
-                       source: str) -> None:
+    def set_annotation(
+        self, cur: sqlite3.Cursor, capture_id: str, instruction: str, tags: list[str] | tuple[str, ...], source: str
+    ) -> None:
         """Record a capture's instruction, task tags and where they came from (its artifacts are unchanged)."""
-        cur.execute("UPDATE captures SET instruction = ?, tags_json = ?, instruction_source = ?, updated = ?"
-                    " WHERE capture_id = ?", (instruction, json.dumps(list(tags)), source, time.time(), capture_id))
+        cur.execute(
+            "UPDATE captures SET instruction = ?, tags_json = ?, instruction_source = ?, updated = ?"
+            " WHERE capture_id = ?",
+            (instruction, json.dumps(list(tags)), source, time.time(), capture_id),
+        )
 
-    def set_segment_artifact(self, cur: sqlite3.Cursor, capture_id: str, segment_index: int, stage: str, key: str,
-                             relpath: str) -> None:
+    def set_segment_artifact(
+        self, cur: sqlite3.Cursor, capture_id: str, segment_index: int, stage: str, key: str, relpath: str
+    ) -> None:
         """Make ``key`` the current output of ``stage`` for one segment (e.g. its retarget, its labels).
 
         ``relpath`` is the workspace-relative path of the artifact's main file."""
@@ -266,7 +287,14 @@ class Catalog:
         return dict(row) if row else None
 
     def record_rejection(
-        self, path: str, reason: str, *, sha256: str | None, format_name: str | None, frame: int | None, field: str | None
+        self,
+        path: str,
+        reason: str,
+        *,
+        sha256: str | None,
+        format_name: str | None,
+        frame: int | None,
+        field: str | None,
     ) -> None:
         with self.transaction() as cur:
             cur.execute(
@@ -286,8 +314,10 @@ class Catalog:
             (id_prefix.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") + "%",),
         ).fetchall()
         if len(rows) > 1:
-            raise AmbiguousCaptureIdError(f"capture id prefix '{id_prefix}' is ambiguous: {len(rows)} captures start "
-                                          f"with it (give more characters)")
+            raise AmbiguousCaptureIdError(
+                f"capture id prefix '{id_prefix}' is ambiguous: {len(rows)} captures start "
+                f"with it (give more characters)"
+            )
         return CaptureRow(**dict(rows[0])) if rows else None
 
     def segments(self, capture_id: str) -> list[dict[str, Any]]:

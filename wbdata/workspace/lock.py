@@ -71,7 +71,7 @@ def process_start_ticks(pid: int) -> int | None:
     """Start time of ``pid`` in clock ticks since boot (/proc/PID/stat field 22); None where unknown."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
-        return int(stat[stat.rindex(")") + 2:].split()[19])
+        return int(stat[stat.rindex(")") + 2 :].split()[19])
     except (OSError, ValueError, IndexError):
         return None
 
@@ -79,7 +79,7 @@ def process_start_ticks(pid: int) -> int | None:
 def _is_zombie(pid: int) -> bool:
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
-        return stat[stat.rindex(")") + 2:].split()[0] == "Z"
+        return stat[stat.rindex(")") + 2 :].split()[0] == "Z"
     except (OSError, ValueError, IndexError):
         return False
 
@@ -87,8 +87,13 @@ def _is_zombie(pid: int) -> bool:
 def holder_record() -> dict[str, Any]:
     """The record this process writes into a lock it holds."""
     pid = os.getpid()
-    return {"pid": pid, "start_ticks": process_start_ticks(pid), "host": socket.gethostname(),
-            "argv": " ".join(sys.argv)[:200], "acquired_unix_s": time.time()}
+    return {
+        "pid": pid,
+        "start_ticks": process_start_ticks(pid),
+        "host": socket.gethostname(),
+        "argv": " ".join(sys.argv)[:200],
+        "acquired_unix_s": time.time(),
+    }
 
 
 def holder_gone(record: dict[str, Any]) -> bool:

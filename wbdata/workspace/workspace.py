@@ -29,8 +29,9 @@ from wbdata.workspace.lock import exclusive_lock
 WORKSPACE_FORMAT = "wbdata.workspace/1"
 LOCK_FILE = ".lock"
 #: What ``init`` itself creates before the marker: a directory holding only these is an unfinished init (resumed).
-INIT_ENTRIES = frozenset({LOCK_FILE, "artifacts", "catalog.sqlite", "catalog.sqlite-journal", "catalog.sqlite-wal",
-                          "catalog.sqlite-shm"})
+INIT_ENTRIES = frozenset(
+    {LOCK_FILE, "artifacts", "catalog.sqlite", "catalog.sqlite-journal", "catalog.sqlite-wal", "catalog.sqlite-shm"}
+)
 
 
 class Workspace:
@@ -73,13 +74,16 @@ class Workspace:
         rel = str(relpath)
         pure = PurePosixPath(rel)
         if not rel or pure.is_absolute() or Path(rel).is_absolute() or ".." in pure.parts or "\x00" in rel:
-            raise WorkspaceError(f"path '{relpath}' escapes the workspace {self.root} (catalog paths are relative, "
-                                 "without '..')")
+            raise WorkspaceError(
+                f"path '{relpath}' escapes the workspace {self.root} (catalog paths are relative, without '..')"
+            )
         try:
             return check_inside(self.root / rel, self.root)
         except UnsafePathError:
             path = Path(os.path.realpath(self.root / rel))
-            raise WorkspaceError(f"path '{relpath}' escapes the workspace {self.root} (it resolves to {path})") from None
+            raise WorkspaceError(
+                f"path '{relpath}' escapes the workspace {self.root} (it resolves to {path})"
+            ) from None
 
     # ---- lifecycle ----------------------------------------------------------------------------------------
     @classmethod
