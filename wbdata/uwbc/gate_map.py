@@ -799,3 +799,11 @@ def load_or_build_gate_map(
             f"{path}: cannot write the gate map cache ({exc}); set ${CACHE_ENV} or pass cache_dir"
         ) from None
     return built
+
+
+def default_gate_map(cache_dir: str | Path | None = None) -> tuple[GateMap, GateParams]:
+    """The gate map of the packaged parameters (``schemas/uwbc/gate.yaml``) and the packaged G1, loaded from the
+    cache under ``cache_dir`` (default :func:`default_cache_dir`) or built and cached; with the parameters. The one
+    way commands and pipelines load the map."""
+    params = GateParams.defaults()
+    return load_or_build_gate_map(params, cache_dir), params

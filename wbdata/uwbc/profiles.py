@@ -26,6 +26,8 @@ from wbdata.uwbc.spec import UwbcSpec, default_spec
 PROFILE_KIND = "wbdata.controller_profile"
 PROFILE_VERSION = 1
 PROFILES_DIR = "controllers"
+#: The controller profiles labelled by default (name order, which is the order labels are computed in).
+DEFAULT_PROFILES: tuple[str, ...] = ("amo", "gear_wbc", "sonic")
 #: Native-mapping ops: name -> (number of UWBC slots it names under ``slot``/``slots``, directions it may be used
 #: in). The composing ops also name the pelvis tilt slots (``tilt: [roll, pitch]``) and the ``component`` they give.
 NATIVE_OPS: dict[str, tuple[int, tuple[str, ...]]] = {
