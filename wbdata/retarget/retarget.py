@@ -38,6 +38,7 @@ from wbdata.retarget.foot_lock import lock_feet, lock_weights
 from wbdata.retarget.ground import estimate_ground_height_m
 from wbdata.retarget.ik import IkResult, PlacoRetargetSolver, joint_limits
 from wbdata.retarget.quality import QualityReport, quality_report
+from wbdata.retarget.result import RetargetResult
 from wbdata.retarget.scaling import group_scales, human_targets
 from wbdata.retarget.smoothing import lowpass_zero_phase, smooth_joint_trajectory, smoothing_params
 from wbdata.retarget.targets import RetargetTargets
@@ -204,14 +205,14 @@ def retarget_targets(
     return targets, contacts, config, info
 
 
-def retarget_motion(
+def retarget_human(
     human: HumanMotion,
-    config: RetargetConfig | str | None = None,
+    config: RetargetConfig | str | Path | None = None,
     *,
     hand_model: Any = None,
     official_dir: str | Path | None = None,
-) -> tuple[RobotMotion, QualityReport]:
-    """Retarget ``human`` to the G1 (see the module docstring for the steps).
+) -> RetargetResult:
+    """Retarget ``human`` to the G1 (see the module docstring for the steps); the whole result.
 
     Args:
         human: the motion (SMPL-24 canonical frames, Z-up world).
@@ -224,7 +225,9 @@ def retarget_motion(
             ``$WBDATA_ROBOTS``.
 
     Returns:
-        The RobotMotion (29 joints in SDK order, root = pelvis, ``frame_valid`` = the human's) and its quality report.
+        A :class:`RetargetResult`: the RobotMotion (29 joints in SDK order, root = pelvis,
+        ``frame_valid`` = the human's), its quality report, the targets the IK tracked, the (T, 2) foot contacts
+        and the resolved config.
 
     Raises:
         SchemaError: bad or unmatched config. RetargetError: the IK failed. MotionValidationError: bad input arrays.
@@ -263,4 +266,16 @@ def retarget_motion(
     report = quality_report(
         targets, robot, contacts, solve_seconds=ik.solve_seconds, ik_converged=ik.converged, official_dir=official_dir
     )
-    return robot, report
+    return RetargetResult(motion=robot, report=report, targets=targets, contacts=contacts, config=config)
+
+
+def retarget_motion(
+    human: HumanMotion,
+    config: RetargetConfig | str | Path | None = None,
+    *,
+    hand_model: Any = None,
+    official_dir: str | Path | None = None,
+) -> tuple[RobotMotion, QualityReport]:
+    """The (RobotMotion, QualityReport) of :func:`retarget_human` (arguments as there)."""
+    result = retarget_human(human, config, hand_model=hand_model, official_dir=official_dir)
+    return result.motion, result.report
