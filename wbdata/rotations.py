@@ -86,6 +86,12 @@ def euler_to_matrix(axes: str, angles_rad: np.ndarray) -> np.ndarray:
     return Rotation.from_euler(axes, flat).as_matrix().reshape(*lead, 3, 3)
 
 
+def rpy_to_matrix(rpy_rad: np.ndarray) -> np.ndarray:
+    """(..., 3) URDF fixed-axis roll, pitch, yaw (rad) -> (..., 3, 3) R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    rpy = np.asarray(rpy_rad, dtype=np.float64)
+    return euler_to_matrix("ZYX", rpy[..., ::-1])
+
+
 def slerp_wxyz(times_s: np.ndarray, quat_wxyz: np.ndarray, new_times_s: np.ndarray) -> np.ndarray:
     """Spherical interpolation of one quaternion track (T, 4) wxyz sampled at ``times_s`` onto ``new_times_s``.
 
