@@ -24,7 +24,8 @@ NonNegInt = pydantic.NonNegativeInt
 class AblationConfig(Contract):
     """The paper's ablation switches (section Ablation Studies). ``casa_beta = 0`` is the third one (no CASA)."""
 
-    uwbc_stream: bool
+    wbc_interface: Literal["uwbc", "native"]
+    native_dim: NonNegInt
     structured_streams: bool
 
 

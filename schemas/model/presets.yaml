@@ -32,14 +32,17 @@ defaults:
   action_steps_per_block: 4   # A action steps per block; horizon H = K * A
   manipulation_dim: 32        # M padded width (DZ action width; 14 arm joints + hand joints, zero padded)
   uwbc_dim: 56                # U slots (UWBC 1: 46 shared + 10 residual)
-  state_dim_max: 64           # S input padded width (DZ state_encoder input)
+  state_dim_max: 128          # S input padded width (DZ: 64, too narrow for our 82-d state: 29 q + 14 hand + 29 dq + 3 + 3 + 2 + 2)
   head_hidden: 64             # hidden width of the M/U/S encoders and decoders (DZ: 1024)
   # --- CASA (paper Eq. 5): bias beta * g_t on U-query -> M-key logits of the same block ---
   casa_beta: 2.0              # 0 = ablation "without CASA" (native mask only)
   mask_fill: -10000.0         # finite additive value for disallowed logits (bf16-safe); true -inf is used in float32
   ablation:
-    uwbc_stream: true         # false = ablation "without UWBC": no U tokens; the action stream carries native commands
-    structured_streams: true  # false = ablation "without SAF": one monolithic action stream (M and U concatenated)
+    wbc_interface: uwbc       # native = ablation "without UWBC": the WBC stream carries one controller's native
+                              # commands (batch keys native_command / native_command_mask, from export-native)
+    native_dim: 0             # width of those native commands (set it with wbc_interface: native)
+    structured_streams: true  # false = ablation "without SAF": one monolithic action stream (M and U concatenated
+                              # per step, no U tokens, hence no CASA pairs)
   # --- flow matching (model/flow.py) ---
   flow:
     shift: 5.0
