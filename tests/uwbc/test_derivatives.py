@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wbdata.rotations import axis_angle_to_matrix, matrix_to_quat_wxyz
-from wbdata.uwbc.derivatives import angular_velocity_body_rad_s, derivative_valid, quat_log_wxyz, time_derivative
+from wbdata.uwbc.derivatives import angular_velocity_body_rad_s, derivative_valid, time_derivative
 
 
 def test_linear_derivative_central_inside_one_sided_at_ends():
@@ -27,13 +27,6 @@ def test_angular_velocity_exact_for_constant_rates(world):
     body = angular_velocity_body_rad_s(matrix_to_quat_wxyz(rot), fps)
     expected = np.einsum("tji,j->ti", rot, omega) if world else np.tile(omega, (n, 1))
     np.testing.assert_allclose(body, expected, atol=1e-10)
-
-
-def test_quat_log_small_large_and_sign():
-    v = np.array([[1e-12, 0, 0], [0, 0, 3.0], [0.5, -0.2, 0.1]])
-    q = matrix_to_quat_wxyz(axis_angle_to_matrix(v))
-    np.testing.assert_allclose(quat_log_wxyz(q), v, atol=1e-12)
-    np.testing.assert_allclose(quat_log_wxyz(-q), v, atol=1e-12)  # q and -q are the same rotation
 
 
 def test_angular_velocity_ignores_quaternion_sign_flips():

@@ -6,13 +6,10 @@ import numpy as np
 
 from wbdata.robot import g1
 from wbdata.robot.model import forward_kinematics
-from wbdata.rotations import euler_to_matrix, quat_wxyz_to_matrix
+from wbdata.rotations import euler_to_matrix, heading_rad
 from wbdata.uwbc.kinematics import (
     chain_rotation,
     episode_frame,
-    heading_rad,
-    matrix_to_rpy,
-    quat_wxyz_to_matrix_batch,
     tilt_matrix,
     torso_rpy_in_pelvis,
     waist_chain,
@@ -38,16 +35,10 @@ def test_chain_rotation_equals_the_models_forward_kinematics():
     np.testing.assert_allclose(euler_to_matrix("ZYX", rpy[:, ::-1]), expected, atol=1e-12)
 
 
-def test_rotations_and_headings():
+def test_tilt_matrix_is_the_rotation_without_its_heading():
     rng = np.random.default_rng(1)
-    q = rng.normal(size=(100, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    rot = quat_wxyz_to_matrix_batch(q)
-    np.testing.assert_allclose(rot, quat_wxyz_to_matrix(q), atol=1e-12)
     ypr = np.stack([rng.uniform(-3, 3, 100), rng.uniform(-1.5, 1.5, 100), rng.uniform(-3, 3, 100)], 1)
     rot = euler_to_matrix("ZYX", ypr)
-    np.testing.assert_allclose(matrix_to_rpy(rot), ypr[:, ::-1], atol=1e-9)
-    np.testing.assert_allclose(heading_rad(rot), ypr[:, 0], atol=1e-12)
     tilt = tilt_matrix(rot, heading_rad(rot))
     np.testing.assert_allclose(tilt, euler_to_matrix("ZYX", np.c_[0 * ypr[:, 0], ypr[:, 1:]]), atol=1e-12)
 

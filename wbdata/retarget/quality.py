@@ -33,7 +33,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from wbdata.errors import MotionValidationError, SchemaError
 from wbdata.motion import RobotMotion
@@ -47,7 +46,7 @@ from wbdata.retarget.contacts import check_contacts
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.model import FramePoses, forward_kinematics
-from wbdata.rotations import quat_wxyz_to_matrix
+from wbdata.rotations import quat_wxyz_to_matrix, rotation_angle_rad
 from wbdata.schema import schemas_root
 
 QUALITY_FILE = "retarget/quality.yaml"
@@ -278,15 +277,6 @@ def judge(metrics: Mapping[str, float | None], thresholds: Mapping[str, Threshol
 
 
 # --------------------------------------------------------------------------------------------------- measurements
-
-
-def rotation_angle_rad(rot_a: np.ndarray, rot_b: np.ndarray) -> np.ndarray:
-    """(...) angle of the relative rotation R_a^T R_b of (..., 3, 3) rotation matrices, rad in [0, pi]."""
-    rel = np.swapaxes(rot_a, -1, -2) @ rot_b
-    lead = rel.shape[:-2]
-    if rel.size == 0:
-        return np.zeros(lead)
-    return Rotation.from_matrix(rel.reshape(-1, 3, 3)).magnitude().reshape(lead)
 
 
 def keypoint_errors(targets: RetargetTargets, poses: FramePoses, valid: np.ndarray):

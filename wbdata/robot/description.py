@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from wbdata.rotations import euler_to_matrix, matrix_to_quat_wxyz
+from wbdata.rotations import matrix_to_quat_wxyz, rpy_to_matrix
 from wbdata.schema import SchemaChecker, load_yaml, schemas_root
 
 SCHEMA_KIND = "wbdata.robot_description"
@@ -43,8 +43,7 @@ class Origin:
 
     def rotation_matrix(self) -> np.ndarray:
         """(3, 3) rotation R = Rz(yaw) Ry(pitch) Rx(roll)."""
-        roll, pitch, yaw = self.rpy_rad
-        return euler_to_matrix("ZYX", np.array([yaw, pitch, roll]))
+        return rpy_to_matrix(np.array(self.rpy_rad))
 
     def quat_wxyz(self) -> np.ndarray:
         """(4,) the rotation as a unit quaternion wxyz."""

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wbdata.rotations import quat_log_wxyz, quat_relative_wxyz
+
 
 def _check_frames(num_frames: int) -> None:
     if num_frames < 2:
@@ -25,39 +27,6 @@ def time_derivative(values: np.ndarray, fps: float) -> np.ndarray:
     values = np.asarray(values, dtype=np.float64)
     _check_frames(values.shape[0])
     return np.gradient(values, 1.0 / fps, axis=0, edge_order=1)
-
-
-def _quat_conj_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """conj(a) * b for (N, 4) unit wxyz quaternions: the rotation R_a^T R_b."""
-    aw, ax, ay, az = a[:, 0], -a[:, 1], -a[:, 2], -a[:, 3]
-    bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=1,
-    )
-
-
-def quat_log_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(N, 4) unit wxyz quaternions -> (N, 3) rotation vectors (axis * angle, rad) of the shortest rotation.
-
-    Hand-written instead of scipy's ``Rotation.as_rotvec`` because the relative rotations come out of a numpy
-    quaternion product; building a Rotation object from them would copy and re-normalise the whole batch again.
-    """
-    q = np.asarray(quat_wxyz, dtype=np.float64)
-    sign = np.where(q[:, 0] < 0.0, -1.0, 1.0)
-    w = q[:, 0] * sign
-    v = q[:, 1:] * sign[:, None]
-    n = np.linalg.norm(v, axis=1)
-    angle = 2.0 * np.arctan2(n, w)
-    # angle / n -> 2 / w as n -> 0 (series of 2 atan2(n, w) / n); w > 0.7 there.
-    small = n < 1e-9
-    scale = np.where(small, 2.0 / np.where(small, w, 1.0), angle / np.where(small, 1.0, n))
-    return v * scale[:, None]
 
 
 def angular_velocity_body_rad_s(quat_world_wxyz: np.ndarray, fps: float) -> np.ndarray:
@@ -75,8 +44,8 @@ def angular_velocity_body_rad_s(quat_world_wxyz: np.ndarray, fps: float) -> np.n
     _check_frames(q.shape[0])
     dt = 1.0 / fps
     out = np.empty((q.shape[0], 3))
-    out[1:-1] = quat_log_wxyz(_quat_conj_mul(q[:-2], q[2:])) / (2.0 * dt)
-    ends = quat_log_wxyz(_quat_conj_mul(q[[0, -2]], q[[1, -1]])) / dt
+    out[1:-1] = quat_log_wxyz(quat_relative_wxyz(q[:-2], q[2:])) / (2.0 * dt)
+    ends = quat_log_wxyz(quat_relative_wxyz(q[[0, -2]], q[[1, -1]])) / dt
     out[0], out[-1] = ends[0], ends[1]
     return out
 

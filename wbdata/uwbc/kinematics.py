@@ -16,48 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbdata.robot.description import RobotDescription, g1
-from wbdata.rotations import matrix_to_quat_wxyz
+from wbdata.rotations import matrix_to_quat_wxyz, matrix_to_rpy, quat_multiply_wxyz, unit_quat_wxyz_to_matrix
 from wbdata.skeleton import g1_joint_names
-
-
-def quat_wxyz_to_matrix_batch(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(T, 4) unit wxyz quaternions -> (T, 3, 3) rotation matrices (body -> world).
-
-    Written out instead of scipy's ``Rotation.as_matrix``: the inputs are already unit (RobotMotion validates them)
-    and this closed form is ~3x faster on 10^5 frames (benchmarks/labels.py).
-    """
-    q = np.asarray(quat_wxyz, dtype=np.float64)
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
-    out = np.empty((q.shape[0], 3, 3))
-    out[:, 0, 0] = 1.0 - 2.0 * (yy + zz)
-    out[:, 0, 1] = 2.0 * (xy - wz)
-    out[:, 0, 2] = 2.0 * (xz + wy)
-    out[:, 1, 0] = 2.0 * (xy + wz)
-    out[:, 1, 1] = 1.0 - 2.0 * (xx + zz)
-    out[:, 1, 2] = 2.0 * (yz - wx)
-    out[:, 2, 0] = 2.0 * (xz - wy)
-    out[:, 2, 1] = 2.0 * (yz + wx)
-    out[:, 2, 2] = 1.0 - 2.0 * (xx + yy)
-    return out
-
-
-def heading_rad(rot_world: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) world rotations -> (T,) heading psi = atan2(R[1,0], R[0,0]), rad in (-pi, pi]."""
-    return np.arctan2(rot_world[:, 1, 0], rot_world[:, 0, 0])
-
-
-def matrix_to_rpy(rot: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) rotations -> (T, 3) (roll, pitch, yaw), rad, with R = Rz(yaw) Ry(pitch) Rx(roll).
-
-    pitch in [-pi/2, pi/2]. Closed form (scipy's ``as_euler`` re-orthonormalises every matrix first, which these
-    exact rotations do not need).
-    """
-    roll = np.arctan2(rot[:, 2, 1], rot[:, 2, 2])
-    pitch = np.arcsin(np.clip(-rot[:, 2, 0], -1.0, 1.0))
-    yaw = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
-    return np.stack([roll, pitch, yaw], axis=1)
 
 
 def rotate_into_heading(vec_world: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -175,21 +135,6 @@ def waist_chain(description: RobotDescription | None = None) -> JointChain:
     return joint_chain(description, description.frame("pelvis"), description.frame("torso"))
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions, (T, 4) or (4,) each, broadcasting."""
-    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
-
-
 def chain_quat_wxyz(chain: JointChain, joint_pos_rad: np.ndarray) -> np.ndarray:
     """(T, 29) SDK-order joint positions -> (T, 4) unit wxyz rotation of the end link in the base link.
 
@@ -203,18 +148,18 @@ def chain_quat_wxyz(chain: JointChain, joint_pos_rad: np.ndarray) -> np.ndarray:
         half = 0.5 * q[:, column]
         joint = np.concatenate([np.cos(half)[:, None], np.sin(half)[:, None] * axis], axis=1)
         out = (
-            _quat_mul(out, joint)
+            quat_multiply_wxyz(out, joint)
             if np.array_equal(origin, [1.0, 0.0, 0.0, 0.0])
-            else _quat_mul(_quat_mul(out, origin), joint)
+            else quat_multiply_wxyz(quat_multiply_wxyz(out, origin), joint)
         )
     if not np.array_equal(chain.end_quat, [1.0, 0.0, 0.0, 0.0]):
-        out = _quat_mul(out, chain.end_quat)
+        out = quat_multiply_wxyz(out, chain.end_quat)
     return out
 
 
 def chain_rotation(chain: JointChain, joint_pos_rad: np.ndarray) -> np.ndarray:
     """(T, 29) SDK-order joint positions -> (T, 3, 3) rotation of the end link in the base link, R_base_end."""
-    return quat_wxyz_to_matrix_batch(chain_quat_wxyz(chain, joint_pos_rad))
+    return unit_quat_wxyz_to_matrix(chain_quat_wxyz(chain, joint_pos_rad))
 
 
 def torso_rpy_in_pelvis(joint_pos_rad: np.ndarray, chain: JointChain | None = None) -> np.ndarray:

@@ -17,36 +17,38 @@ lower_q/dq       SDK joints 0..14 and their central-difference velocities
 
 Validity (``uwbc_valid``): a field is valid where the frame is valid, and derivative fields only where their
 difference stencil is valid too; unassigned residual slots and residuals no requested profile consumes are never
-valid. Residual slots are derived per profile with that profile's thresholds (``Labels.residuals``). Profiles are
+valid. Residual slots are derived per profile with that profile's thresholds (``Labels.residuals``, the one labels
+type: :class:`wbdata.labels.Labels`). Profiles are
 taken in name order whatever order they are given in, so nothing labelled depends on a command line's order; the
 stored ``uwbc`` carries, per residual slot, the derivation of the first profile by name that consumes it
 (``Labels.residual_source``). A dataset chooses its target profile explicitly at publish time
-(wbdata/dataset/episode.py ``EpisodeLabels.for_dataset``). A profile's mask activates a slot when the profile consumes it AND the motion provides
+(``Labels.for_dataset``). A profile's mask activates a slot when the profile consumes it AND the motion provides
 it (valid on at least one frame). Values are never clipped; :mod:`wbdata.uwbc.ranges` reports out-of-range ones.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from wbdata.errors import SchemaError
+from wbdata.labels import Labels, label_file_contract
 from wbdata.motion import RobotMotion
 from wbdata.robot.description import g1, model_hash
+from wbdata.rotations import heading_rad, matrix_to_rpy, unit_quat_wxyz_to_matrix
 from wbdata.uwbc.derivatives import angular_velocity_body_rad_s, derivative_valid, time_derivative
-from wbdata.uwbc.errors import GateUnavailableError, LabelError
+from wbdata.uwbc.errors import LabelError
+from wbdata.uwbc.gate import compute_gate
+from wbdata.uwbc.gate_map import GateMap, GateParams
 from wbdata.uwbc.kinematics import (
     EpisodeFrame,
     JointChain,
     chain_rotation,
     episode_frame,
-    heading_rad,
     heading_rate_rad_s,
-    matrix_to_rpy,
-    quat_wxyz_to_matrix_batch,
     rotate_into_heading,
     tilt_matrix,
     waist_chain,
@@ -56,92 +58,9 @@ from wbdata.uwbc.profiles import Profile
 from wbdata.uwbc.residuals import ResidualInputs, derive_profile_residuals
 from wbdata.uwbc.spec import LOWER_JOINT_COUNT, UwbcSpec, default_spec
 
-LABELS_FORMAT = "wbdata.uwbc_labels/2"
-#: Label file formats that still read: /1 stored in ``uwbc``'s residual slots the first *given* profile's derivation
-#: (its ``residual_source`` says which), /2 the first by name.
-READABLE_LABELS_FORMATS = ("wbdata.uwbc_labels/1", LABELS_FORMAT)
 #: Recorded in every label file: the derivatives are raw central differences (UWBC spec: any smoothing is a
 #: named, versioned option).
 SMOOTHING = "none"
-
-
-@dataclass(frozen=True, eq=False)
-class GateLabels:
-    """The coordination gate of a motion (from ``wbdata.uwbc.gate.compute_gate``); arm axis 0 = left, 1 = right.
-
-    Attributes:
-        gate: (T,) g(t) = max(g_L, g_R) in [0, 1].
-        g_arm: (T, 2) per-arm gate.
-        c_arm: (T, 2) directional capability along the task direction, m/s.
-        c_ref_arm: (T, 2) the map's reference capability, m/s.
-        direction_torso: (T, 2, 3) unit task direction of each wrist, torso frame.
-        direction_valid: (T, 2) bool, where the task direction is defined.
-        parameters: the gate/map parameters record (JSON-able), stored with the labels.
-    """
-
-    gate: np.ndarray
-    g_arm: np.ndarray
-    c_arm: np.ndarray
-    c_ref_arm: np.ndarray
-    direction_torso: np.ndarray
-    direction_valid: np.ndarray
-    parameters: dict[str, Any]
-
-
-@dataclass(frozen=True, eq=False)
-class Labels:
-    """The UWBC labels of one motion.
-
-    Attributes:
-        uwbc: (T, 56) float32, UWBC units per slot (``spec.slot_names`` / ``spec.slot_units``).
-        uwbc_valid: (T, 56) bool, per-slot validity.
-        masks: profile -> (56,) bool: consumed by the profile AND provided by the motion.
-        residuals: profile -> (T, 10) float32: the residual slots as that profile derives them (0 where it
-            consumes nothing).
-        residuals_valid: profile -> (T, 10) bool.
-        residual_source: residual field -> the profile whose derivation ``uwbc`` stores.
-        manipulation: (T, M) float32: 14 arm joint targets (rad, SDK 15..28), then the hand model's joints.
-        manipulation_names: (M,) column names; manipulation_units: (M,) their units.
-        manipulation_valid: (T, M) bool.
-        hand_model: hand model id of the manipulation stream, "" for arms only.
-        gate: the coordination gate, or None when no gate map was given.
-        fps: frame rate, Hz.
-        frame_valid: (T,) bool, the motion's frame validity.
-        profiles: the labelled profile names, in name order.
-        episode: the episode frame E.
-        meta: JSON-able provenance (spec, profile and model hashes, smoothing, E).
-    """
-
-    uwbc: np.ndarray
-    uwbc_valid: np.ndarray
-    masks: dict[str, np.ndarray]
-    residuals: dict[str, np.ndarray]
-    residuals_valid: dict[str, np.ndarray]
-    residual_source: dict[str, str]
-    manipulation: np.ndarray
-    manipulation_names: tuple[str, ...]
-    manipulation_units: tuple[str, ...]
-    manipulation_valid: np.ndarray
-    hand_model: str
-    gate: GateLabels | None
-    fps: float
-    frame_valid: np.ndarray
-    profiles: tuple[str, ...]
-    episode: EpisodeFrame
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def num_frames(self) -> int:
-        return int(self.uwbc.shape[0])
-
-    def uwbc_for(self, profile: str) -> tuple[np.ndarray, np.ndarray]:
-        """(T, 56) float32 labels and (T, 56) validity with ``profile``'s own residual derivations in [46, 56)."""
-        if profile not in self.residuals:
-            raise KeyError(f"profile '{profile}' was not labelled (profiles: {', '.join(self.profiles)})")
-        start = self.uwbc.shape[1] - self.residuals[profile].shape[1]
-        values, valid = self.uwbc.copy(), self.uwbc_valid.copy()
-        values[:, start:], valid[:, start:] = self.residuals[profile], self.residuals_valid[profile]
-        return values, valid
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,7 +76,7 @@ class _Reference:
 
 
 def _reference(motion: RobotMotion) -> _Reference:
-    rot = quat_wxyz_to_matrix_batch(motion.root_quat_world_wxyz)
+    rot = unit_quat_wxyz_to_matrix(motion.root_quat_world_wxyz)
     psi = heading_rad(rot)
     tilt = tilt_matrix(rot, psi)
     lin_world = time_derivative(motion.root_pos_world_m, motion.fps)
@@ -236,28 +155,24 @@ def _residual_inputs(motion: RobotMotion, ref: _Reference) -> ResidualInputs:
     )
 
 
-def _gate(motion: RobotMotion, gate_map: Any, gate_params: Any) -> GateLabels:
-    """The coordination gate from the gate engineer's ``compute_gate`` (wbdata/uwbc/gate.py)."""
-    try:
-        from wbdata.uwbc.gate import compute_gate
-        from wbdata.uwbc.gate_map import GateParams
-    except ImportError as exc:
-        raise GateUnavailableError(f"gate unavailable: wbdata.uwbc.gate cannot be imported ({exc})") from None
+def _gate(motion: RobotMotion, gate_map: GateMap, gate_params: GateParams | None) -> tuple[np.ndarray, dict]:
+    """The coordination gate (:func:`wbdata.uwbc.gate.compute_gate`) as the (T,) gate and its parts (arm 0 = left),
+    float32 as stored, and the parameters it ran with (the map's record; ``build`` does not change results)."""
     params = gate_params if gate_params is not None else GateParams.defaults()
     result = compute_gate(motion, gate_map, params)
-    return GateLabels(
-        gate=np.asarray(result.gate, np.float64),
-        g_arm=np.asarray(result.g_arm, np.float64),
-        c_arm=np.asarray(result.c_arm, np.float64),
-        c_ref_arm=np.asarray(result.c_ref_arm, np.float64),
-        direction_torso=np.asarray(result.direction_torso, np.float64),
-        direction_valid=np.asarray(result.direction_valid, bool),
-        # the parameters the gate ran with (the map's record otherwise; ``build`` does not change results)
-        parameters={
-            **gate_map.parameters_record(),
-            "params": {k: v for k, v in params.as_dict().items() if k != "build"},
-        },
-    )
+    parts = {
+        "g_arm": result.g_arm,
+        "c_arm": result.c_arm,
+        "c_ref_arm": result.c_ref_arm,
+        "direction_torso": result.direction_torso,
+        "direction_valid": np.asarray(result.direction_valid, bool),
+    }
+    parameters = {
+        **gate_map.parameters_record(),
+        "params": {k: v for k, v in params.as_dict().items() if k != "build"},
+    }
+    gate = np.asarray(result.gate, np.float32)
+    return gate, {k: v.astype(np.float32) if v.dtype != bool else v for k, v in parts.items()}, parameters
 
 
 @lru_cache(maxsize=1)
@@ -275,8 +190,8 @@ def label_motion(
     motion: RobotMotion,
     profiles: Sequence[Profile],
     *,
-    gate_map: Any = None,
-    gate_params: Any = None,
+    gate_map: GateMap | None = None,
+    gate_params: GateParams | None = None,
     hand_model: Any = None,
     spec: UwbcSpec | None = None,
     chain: JointChain | None = None,
@@ -295,7 +210,6 @@ def label_motion(
 
     Raises:
         LabelError: no profile, duplicate profiles, hand data that do not match ``hand_model``.
-        GateUnavailableError: a gate map was given but the gate code cannot be imported.
     """
     spec = spec or default_spec()
     check_spec_supported(spec)
@@ -338,9 +252,14 @@ def label_motion(
         masks[profile.name] = profile.consumed & available
 
     manip = manipulation_stream(motion, spec, hand_model)
-    gate = _gate(motion, gate_map, gate_params) if gate_map is not None else None
+    frame_valid = np.asarray(motion.frame_valid, bool)
+    gate = np.full(num_frames, np.nan, np.float32)
+    gate_parts: dict[str, np.ndarray] = {}
+    gate_parameters = None
+    if gate_map is not None:
+        gate, gate_parts, gate_parameters = _gate(motion, gate_map, gate_params)
     meta = {
-        "format": LABELS_FORMAT,
+        "format": label_file_contract().format,
         "spec": spec.name,
         "spec_revision": spec.revision,
         "spec_hash": spec.content_hash,
@@ -358,24 +277,22 @@ def label_motion(
         },
         "hand_model": manip.hand_model,
         "manipulation_units": list(manip.units),
-        "gate": gate.parameters if gate is not None else None,
+        "gate": gate_parameters,
     }
     return Labels(
         uwbc=uwbc,
         uwbc_valid=valid,
         masks=masks,
-        residuals=residuals,
-        residuals_valid=residuals_valid,
-        residual_source=residual_source,
         manipulation=manip.values.astype(np.float32),
         manipulation_names=manip.names,
-        manipulation_units=manip.units,
-        manipulation_valid=manip.valid,
-        hand_model=manip.hand_model,
         gate=gate,
         fps=motion.fps,
-        frame_valid=np.asarray(motion.frame_valid, bool),
-        profiles=names,
-        episode=ref.episode,
+        manipulation_valid=manip.valid,
+        gate_valid=frame_valid & np.isfinite(gate),
+        gate_parts=gate_parts,
+        residuals=residuals,
+        residuals_valid=residuals_valid,
+        slot_names=spec.slot_names,
         meta=meta,
+        source="<labels of a motion>",
     )

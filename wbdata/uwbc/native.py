@@ -21,9 +21,8 @@ from typing import Sequence
 
 import numpy as np
 
-from wbdata.rotations import euler_to_matrix
+from wbdata.rotations import matrix_to_rpy, rpy_to_matrix
 from wbdata.uwbc.errors import LabelError
-from wbdata.uwbc.kinematics import matrix_to_rpy
 from wbdata.uwbc.profiles import NativeComponent, NativeOp, Profile
 
 
@@ -46,12 +45,7 @@ def _codes(values: np.ndarray, code_map, what: str) -> np.ndarray:
 def tilt_rotation(uwbc: np.ndarray, tilt_slots: Sequence[int]) -> np.ndarray:
     """(T, dim) UWBC values -> (T, 3, 3) pelvis tilt T = R_H^T R_pelvis = Ry(pitch) Rx(roll) from slots (roll, pitch)."""
     roll, pitch = uwbc[:, tilt_slots[0]], uwbc[:, tilt_slots[1]]
-    return euler_to_matrix("ZYX", np.stack([np.zeros_like(roll), pitch, roll], axis=1))
-
-
-def rpy_rotation(rpy: np.ndarray) -> np.ndarray:
-    """(T, 3) (roll, pitch, yaw) -> (T, 3, 3) Rz(yaw) Ry(pitch) Rx(roll)."""
-    return euler_to_matrix("ZYX", np.asarray(rpy)[:, ::-1])
+    return rpy_to_matrix(np.stack([roll, pitch, np.zeros_like(roll)], axis=1))
 
 
 def _forward(op: NativeOp, uwbc: np.ndarray, what: str) -> np.ndarray:
@@ -67,7 +61,7 @@ def _forward(op: NativeOp, uwbc: np.ndarray, what: str) -> np.ndarray:
         body = np.einsum("tji,tj->ti", tilt_rotation(uwbc, op.tilt), uwbc[:, list(op.slots)])
         return body[:, op.component]
     if op.op == "rpy_compose_tilt":
-        in_heading = tilt_rotation(uwbc, op.tilt) @ rpy_rotation(uwbc[:, list(op.slots)])
+        in_heading = tilt_rotation(uwbc, op.tilt) @ rpy_to_matrix(uwbc[:, list(op.slots)])
         return matrix_to_rpy(in_heading)[:, op.component]
     raise ValueError(f"{what}: op '{op.op}' cannot map UWBC to native")
 
@@ -115,7 +109,7 @@ def _rpy_remove_tilt(
     rpy = np.empty((native.shape[0], 3))
     for k, o in group:
         rpy[:, o.component] = native[:, k]
-    relative = np.swapaxes(tilt_rotation(context, op.tilt), 1, 2) @ rpy_rotation(rpy)
+    relative = np.swapaxes(tilt_rotation(context, op.tilt), 1, 2) @ rpy_to_matrix(rpy)
     out[:, list(op.slots)] = matrix_to_rpy(relative)
 
 

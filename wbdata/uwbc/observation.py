@@ -16,7 +16,8 @@ import numpy as np
 
 from wbdata.motion import RobotMotion, frozen_array
 from wbdata.uwbc.derivatives import angular_velocity_body_rad_s, derivative_valid, time_derivative
-from wbdata.uwbc.kinematics import episode_frame, heading_rad, quat_wxyz_to_matrix_batch
+from wbdata.rotations import heading_rad, unit_quat_wxyz_to_matrix
+from wbdata.uwbc.kinematics import episode_frame
 
 #: Gravity direction in the Z-up world (unit vector; the IMU's "projected gravity").
 GRAVITY_DIRECTION_WORLD = np.array([0.0, 0.0, -1.0])
@@ -49,7 +50,7 @@ class ObservableState:
 
 def observable_state(motion: RobotMotion) -> ObservableState:
     """The observable state of ``motion`` (E is the labeller's: the heading frame at the first valid frame)."""
-    rot_world = quat_wxyz_to_matrix_batch(motion.root_quat_world_wxyz)
+    rot_world = unit_quat_wxyz_to_matrix(motion.root_quat_world_wxyz)
     psi = heading_rad(rot_world)
     frame_e = episode_frame(motion.root_pos_world_m, psi, motion.frame_valid)
     return ObservableState(
