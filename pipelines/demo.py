@@ -51,13 +51,13 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
     with ws.catalog() as catalog:
         segments = catalog.segments(report.capture_id)
     for seg in segments:
-        motion = HumanMotion.load(ws.resolve(seg["relpath"]))
-        out = ws.root / "exports" / f"{report.capture_id}-seg{seg['segment_index']:03d}.smpl.npz"
+        motion = HumanMotion.load(ws.resolve(seg.relpath))
+        out = ws.root / "exports" / f"{report.capture_id}-seg{seg.segment_index:03d}.smpl.npz"
         export_smpl_sequence(motion, out)
         exports.append(out)
         hands = "with hands" if motion.has_hands else "no hands"
         echo(
-            f"human motion   : {ws.resolve(seg['relpath'])} ({motion.num_frames} frames, subject "
+            f"human motion   : {ws.resolve(seg.relpath)} ({motion.num_frames} frames, subject "
             f"{motion.subject_height_m:.2f} m, {hands}, devices: {', '.join(sorted(motion.devices)) or 'none'})"
         )
         echo(f"SMPL export    : {out}")
@@ -82,7 +82,7 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
         for seg in rep.segments:
             echo(f"labels         : {seg['labels']} (UWBC 56-D, masks for {', '.join(SAMPLE_PROFILES)}, gate)")
     if ok:
-        from wbdata.dataset.versions import publish
+        from wbdata.dataset.publishing import publish
         from wbdata.dataset.workspace import plan_workspace_episodes
 
         sources, skipped = plan_workspace_episodes(ws, profiles=list(SAMPLE_PROFILES))
@@ -107,8 +107,8 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
         from pipelines.qa import qa_for_segment
 
         for seg in segments:
-            out = ws.root / "qa" / f"{report.capture_id}-seg{seg['segment_index']:03d}.rrd"
-            qa_for_segment(ws, report.capture_id, seg["segment_index"], out)
+            out = ws.root / "qa" / f"{report.capture_id}-seg{seg.segment_index:03d}.rrd"
+            qa_for_segment(ws, report.capture_id, seg.segment_index, out)
             echo(f"QA recording   : {out} (view: rerun {out})")
     echo(f"next           : wbdata captures show {report.capture_id} --ws {ws.root}")
     return {"ok": ok, "workspace": str(ws.root), "capture_id": report.capture_id, "exports": [str(p) for p in exports]}

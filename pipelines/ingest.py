@@ -12,7 +12,6 @@ updates its catalog row (status ``updated``) and keeps its ingest, retarget and 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from dataclasses import dataclass
@@ -23,7 +22,8 @@ from pipelines.executor import LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, is_environment_failure, load_hashed
 from wbdata.capture.config import IngestConfig
 from wbdata.capture.instructions import Annotation, resolve_annotation
-from wbdata.capture.registry import detect_format, read_capture, reader_for
+from wbdata import api
+from wbdata.capture.registry import detect_format, reader_for
 from wbdata.errors import CaptureError
 from wbdata.io import sha256_file
 from wbdata.workspace import Workspace
@@ -37,7 +37,9 @@ def ingest_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) ->
     """Stage function: read ``inputs["raw"]`` and write ``segment-NNN.npz`` files into ``out_dir``."""
     ingest_config = IngestConfig.from_mapping(config["ingest"])
     # the sha256 of the bytes parsed (run_task refuses them unless they are the bytes the key was derived from)
-    result, raw_sha = load_hashed(inputs["raw"], lambda p: read_capture(p, ingest_config, config["format"]))
+    result, raw_sha = load_hashed(
+        inputs["raw"], lambda p: api.read_capture(p, ingest_config, format_name=config["format"])
+    )
     segments = []
     for index, motion in enumerate(result.segments):
         name = f"segment-{index:03d}.npz"
@@ -293,7 +295,7 @@ def _record(ws: Workspace, catalog: Any, result: StageResult) -> IngestReport:
         num_segments=len(segs),
         instruction=annotation.instruction,
         updated=time.time(),
-        tags_json=json.dumps(list(annotation.tags)),
+        tags=tuple(annotation.tags),
         instruction_source=annotation.source,
     )
     with catalog.transaction() as cur:

@@ -2,7 +2,8 @@
 
 Artifact (``WS/artifacts/retarget/<key[:2]>/<key>/``): ``robot.npz`` (``RobotMotion.save``: root_pos (T, 3) m,
 root_quat_wxyz (T, 4), q (T, 29) rad in SDK order, joint_names, fps, frame_valid, hand joints when present) and
-``quality.json`` (``QualityReport.as_dict()``). The key hashes the input segment's identity (its ingest artifact
+``quality.json`` (``QualityReport.as_dict()``) and ``targets.npz`` (the ``RetargetTargets`` the IK tracked: what QA
+measures the per-keypoint errors against, so that they never depend on re-resolving the config). The key hashes the input segment's identity (its ingest artifact
 key and segment index: the ingest key is itself a content hash of the raw file and the ingest config), the retarget
 config's content hash, the robot model hash, the hand model and the stage version, so a re-run is a no-op, an
 interrupted run resumes, and a changed config or robot model makes a new artifact beside the old one.
@@ -27,6 +28,47 @@ from wbdata.workspace import Workspace
 RETARGET_STAGE_VERSION = 1
 ROBOT_FILE = "robot.npz"
 QUALITY_FILE = "quality.json"
+TARGETS_FILE = "targets.npz"
+TARGETS_FORMAT = "wbdata.retarget_targets/1"
+
+
+def save_targets(path: Path, targets: Any) -> None:
+    """Write ``targets`` (a RetargetTargets: (T, K, 3) m, (T, K, 4) wxyz, (K,) weights) as a pickle-free npz."""
+    from wbdata.io import save_npz_atomic
+
+    arrays = {
+        "pos_world_m": targets.pos_world_m,
+        "quat_world_wxyz": targets.quat_world_wxyz,
+        "pos_weight": targets.pos_weight,
+        "ori_weight": targets.ori_weight,
+    }
+    meta = {
+        "format": TARGETS_FORMAT,
+        "frame_names": list(targets.frame_names),
+        "human_frame_names": list(targets.human_frame_names),
+        "fps": float(targets.fps),
+    }
+    save_npz_atomic(path, arrays, meta)
+
+
+def load_targets(path: Path) -> Any:
+    """The RetargetTargets written by :func:`save_targets` (never unpickles)."""
+    from wbdata.errors import WorkspaceError
+    from wbdata.io import load_npz_safe
+    from wbdata.retarget.targets import RetargetTargets
+
+    arrays, meta = load_npz_safe(path)
+    if meta.get("format") != TARGETS_FORMAT:
+        raise WorkspaceError(f"{path}: not a retarget targets file (format {meta.get('format')!r})")
+    return RetargetTargets(
+        frame_names=tuple(meta["frame_names"]),
+        pos_world_m=arrays["pos_world_m"],
+        quat_world_wxyz=arrays["quat_world_wxyz"],
+        pos_weight=arrays["pos_weight"],
+        ori_weight=arrays["ori_weight"],
+        fps=meta["fps"],
+        human_frame_names=tuple(meta["human_frame_names"]),
+    )
 
 
 def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> dict[str, Any]:
@@ -36,11 +78,11 @@ def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) 
     content the key was planned with; a file that changed since is refused), ``robot_model_hash``, ``hand_model``
     (name or None).
     """
+    from wbdata import api
     from wbdata.errors import SchemaError
     from wbdata.io import atomic_write_bytes
     from wbdata.motion import HumanMotion
     from wbdata.retarget.config import load_config
-    from wbdata.retarget.retarget import retarget_motion
     from wbdata.robot.description import g1, model_hash
 
     retarget_config = load_config(config["retarget_config"])
@@ -53,13 +95,16 @@ def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) 
     if model_hash(g1()) != config["robot_model_hash"]:
         raise SchemaError(g1().path, "<content>", "the robot model changed after the retarget was planned")
     human, human_sha = load_hashed(inputs["human"], HumanMotion.load)  # the sha256 of the bytes retargeted
-    robot, report = retarget_motion(human, retarget_config, hand_model=config.get("hand_model"))
+    result = api.retarget(human, retarget_config, hand_model=config.get("hand_model"))
+    robot, report = result.motion, result.report
     robot.save(out_dir / ROBOT_FILE)
     quality = report.as_dict()
     atomic_write_bytes(out_dir / QUALITY_FILE, json.dumps(quality, indent=1, sort_keys=True).encode())
+    save_targets(out_dir / TARGETS_FILE, result.targets)
     return {
         "file": ROBOT_FILE,
         "quality_file": QUALITY_FILE,
+        "targets_file": TARGETS_FILE,
         "frames": robot.num_frames,
         "fps": robot.fps,
         "verdict": report.verdict,
@@ -117,7 +162,7 @@ def segment_input_id(ingest_key: str, segment_index: int) -> str:
 
 
 def _plan(
-    ws: Workspace, capture: Any, segment: dict[str, Any], config: Any, hand_model: str | None
+    ws: Workspace, capture: Any, segment: Any, config: Any, hand_model: str | None
 ) -> tuple[RetargetReport | None, StageTask | None]:
     """(report, None) for a segment settled here (cached or unusable), else (None, task)."""
     from wbdata.errors import WbdataError
@@ -125,10 +170,10 @@ def _plan(
     from wbdata.motion import HumanMotion
     from wbdata.retarget.config import resolve_config
 
-    index = int(segment["segment_index"])
+    index = segment.segment_index
     report = RetargetReport(capture.capture_id, index, "failed", path=capture.path)
     try:
-        path = ws.resolve(segment["relpath"])
+        path = ws.resolve(segment.relpath)
         chosen = config if config is not None else resolve_config(None, HumanMotion.load(path).source)
         human_sha = sha256_file(path)
     except (WbdataError, OSError) as exc:

@@ -12,7 +12,8 @@ from click.testing import CliRunner
 
 from tests.shared_data import cmu_bvh
 from wbdata.capture.registry import format_names
-from wbdata.cli import _format_choice, cli
+from wbdata.cli import cli
+from wbdata.commands.ingest import _format_choice
 from wbdata.sample_data import sample_capture_path
 
 REPO = Path(__file__).resolve().parents[1]

@@ -23,9 +23,12 @@ from wbdata.retarget.result import RetargetResult
 if TYPE_CHECKING:
     from wbdata.capture.base import CaptureResult
     from wbdata.capture.config import IngestConfig
-    from wbdata.dataset.versions import PublishedVersion
+    from wbdata.dataset.published import PublishedVersion
+    from wbdata.labels import LabelResult
     from wbdata.motion import HumanMotion, RobotMotion
     from wbdata.retarget.config import RetargetConfig
+    from wbdata.uwbc.gate_map import GateMap, GateParams
+    from wbdata.uwbc.profiles import Profile
 
 __all__ = [
     "RetargetResult",
@@ -98,38 +101,56 @@ def retarget(
 
 def label(
     motion: RobotMotion,
-    profiles: Sequence[str] | str | None = None,
+    profiles: Sequence[str] | Sequence[Profile] | str | None = None,
     *,
     gate: bool = True,
+    fps: float | str | None = None,
     gate_cache: str | Path | None = None,
+    gate_map: tuple[GateMap, GateParams] | None = None,
     hand_model: Any = None,
-) -> Any:
-    """UWBC labels of one robot motion for the controller profiles (default: ``DEFAULT_PROFILES``).
+) -> LabelResult:
+    """UWBC labels of one robot motion for the controller profiles, at the label rate.
 
     Args:
-        motion: the reference motion (uniformly sampled; labelled at its own rate).
-        profiles: profile names (``schemas/controllers/``), a comma-separated string, or None for the defaults.
-        gate: compute the coordination gate from the cached manipulability map.
+        motion: the reference motion (root = pelvis, Z-up world, SDK joint order, uniformly sampled).
+        profiles: profile names (``schemas/controllers/``), a comma-separated string, loaded Profiles, or None for
+            ``DEFAULT_PROFILES``; labelled in name order whatever the order given.
+        gate: compute the coordination gate (from ``gate_map``, else the packaged map cached under ``gate_cache``).
+        fps: label rate, Hz; "source" keeps the motion's rate; None: the profiles' common control rate (50 Hz for
+            the packaged ones). The motion is resampled to it first.
         gate_cache: gate map cache directory (default ``$WBDATA_CACHE`` or ``~/.cache/wbdata``).
+        gate_map: the map and its parameters to compute the gate with (loaded once by callers labelling many
+            motions); default :func:`wbdata.uwbc.gate_map.default_gate_map`.
         hand_model: hand model of the manipulation stream; None: the motion's own, if any.
 
+    Returns:
+        LabelResult ``(motion, labels)``: the motion at the label rate (``motion`` itself when it was at that
+        rate) and its Labels, whose ``meta["ranges"]`` holds each profile's range report.
+
     Raises:
-        LabelError: bad profile list or hand data. GateUnavailableError: the gate cannot be computed.
+        SchemaError: an unknown or malformed profile. LabelError: hand data that do not match ``hand_model``.
     """
-    # Body owned by the labels engineer (issue 10, owner E); delegating to today's functions until then.
+    from wbdata.labels import LabelResult
+    from wbdata.uwbc.gate_map import default_gate_map
     from wbdata.uwbc.labels import label_motion
-    from wbdata.uwbc.profiles import load_profiles
+    from wbdata.uwbc.profiles import DEFAULT_PROFILES, Profile, load_profiles
+    from wbdata.uwbc.ranges import range_report
+    from wbdata.uwbc.rate import at_label_rate, label_rate
+    from wbdata.uwbc.spec import default_spec
 
-    if profiles is None:
-        profiles = "amo,gear_wbc,sonic"
-    text = profiles if isinstance(profiles, str) else ",".join(profiles)
-    gate_map = gate_params = None
-    if gate:
-        from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
-
-        gate_params = GateParams.defaults()
-        gate_map = load_or_build_gate_map(gate_params, gate_cache)
-    return label_motion(motion, load_profiles(text), gate_map=gate_map, gate_params=gate_params, hand_model=hand_model)
+    given = DEFAULT_PROFILES if profiles is None else profiles
+    if not isinstance(given, str) and given and all(isinstance(p, Profile) for p in given):
+        loaded = sorted(given, key=lambda p: p.name)
+    else:
+        loaded = sorted(load_profiles(given if isinstance(given, str) else [str(p) for p in given]), key=lambda p: p.name)
+    if gate and gate_map is None:
+        gate_map = default_gate_map(gate_cache)
+    at_rate = at_label_rate(motion, label_rate(loaded, fps))
+    the_map, params = gate_map if gate and gate_map is not None else (None, None)
+    labels = label_motion(at_rate, loaded, gate_map=the_map, gate_params=params, hand_model=hand_model)
+    spec = default_spec()
+    ranges = {p.name: range_report(*labels.uwbc_for(p.name), p, spec) for p in loaded}
+    return LabelResult(at_rate, labels.with_meta(ranges=ranges))
 
 
 def publish(
@@ -138,23 +159,31 @@ def publish(
     name: str,
     version: str,
     root: str | Path,
+    fps: float | None = None,
     **options: Any,
 ) -> PublishedVersion:
     """Publish episodes as the immutable LeRobot version ``name@version`` under the registry ``root``.
 
     Args:
-        episodes: ``(RobotMotion, Labels)`` pairs or EpisodeInputs, consumed lazily.
+        episodes: consumed lazily, one in memory at a time: ``(RobotMotion, Labels)`` or ``(RobotMotion, Labels,
+            task)`` tuples of objects in memory (a :class:`~wbdata.labels.LabelResult` is one; they become episodes
+            ``episode-000000``, ...), or EpisodeInputs (with an id, task, lineage, quality, videos), e.g. from
+            :func:`wbdata.dataset.episode.episodes_from_dir` (files) or a workspace's
+            :func:`wbdata.dataset.workspace.plan_workspace_episodes` sources (``source.load()``).
         name, version: the version to create (``X.Y.Z``).
         root: registry directory (created on first publish).
-        options: as :func:`wbdata.dataset.versions.publish` (parent, profiles, target_profile, description, ...).
+        fps: refuse an episode whose labels are not at this rate, Hz (None: any; a dataset still has one rate).
+        options: as :func:`wbdata.dataset.publishing.publish` (parent, profiles, target_profile, description, ...).
 
     Raises:
-        VersionExistsError, RegistryError, DatasetError: see :func:`wbdata.dataset.versions.publish`.
+        EpisodeInputError: an item that is not an episode, labels of another motion or rate.
+        VersionExistsError, RegistryError, DatasetError: see :func:`wbdata.dataset.publishing.publish`.
     """
-    # Body owned by the labels engineer (issue 10, owner E); delegating to today's functions until then.
-    from wbdata.dataset.versions import publish as publish_version
+    from wbdata.dataset.episode import at_rate, episode_inputs
+    from wbdata.dataset.publishing import publish as publish_version
 
-    return publish_version(name, version, episodes, root, **options)
+    inputs = episode_inputs(episodes)
+    return publish_version(name, version, inputs if fps is None else at_rate(inputs, fps), root, **options)
 
 
 def open_version(ref: str, root: str | Path, *, verify: bool = False) -> PublishedVersion:
@@ -168,7 +197,7 @@ def open_version(ref: str, root: str | Path, *, verify: bool = False) -> Publish
     Raises:
         VersionNotFoundError: no such version. IntegrityError: the version was modified after publishing.
     """
-    from wbdata.dataset.versions import open_version as _open_version
+    from wbdata.dataset.registry import open_version as _open_version
 
     return _open_version(ref, root, verify=verify)
 
@@ -195,7 +224,7 @@ def qa(
         human: the human it was retargeted from (None for a robot capture).
         retarget_result: the result of :func:`retarget` (its report and targets are shown); or give ``quality``
             (a report or its dict) and ``targets`` directly.
-        labels: the labels shown (a Labels or its array dict), or None.
+        labels: the labels shown (the labels of :func:`label`, or the arrays of a label file), or None.
         robots_dir: official G1 directory for meshes (None reads ``$WBDATA_ROBOTS``; else primitives).
         recording_name: the recording's name in the viewer.
         spawn: open the recording in a Rerun viewer.
@@ -203,8 +232,12 @@ def qa(
     Returns:
         The path written.
     """
+    from collections.abc import Mapping
+
     from wbdata.qa.recording import write_qa_recording
 
+    if labels is not None and not isinstance(labels, Mapping):
+        labels = labels.to_arrays()[0]  # a wbdata.labels.Labels: the label file's arrays
     if retarget_result is not None:
         quality = retarget_result.report if quality is None else quality
         targets = retarget_result.targets if targets is None else targets

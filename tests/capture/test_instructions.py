@@ -179,7 +179,7 @@ def test_bad_sidecar_rejects_only_its_capture(tmp_path):
     ws, cap, (report,) = _ws_with_sample(tmp_path)
     assert report.status == "rejected" and "sample.txt.json" in report.reason and report.field == "tag"
     with ws.catalog() as catalog:
-        assert not catalog.captures() and catalog.rejections()[0]["field"] == "tag"
+        assert not catalog.captures() and catalog.rejections()[0].field == "tag"
 
 
 def test_old_catalog_gains_the_annotation_columns(tmp_path):

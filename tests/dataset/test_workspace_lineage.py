@@ -80,9 +80,9 @@ def test_an_absolute_label_path_in_the_catalog_is_refused(labelled_ws, tmp_path)
 
     art = _label_artifact(labelled_ws)
     outside = tmp_path / "outside_labels"
-    shutil.copytree(labelled_ws.resolve(art["relpath"]), outside)
+    shutil.copytree(labelled_ws.resolve(art.relpath), outside)
     with sqlite3.connect(labelled_ws.catalog_path) as conn:
-        conn.execute("UPDATE artifacts SET relpath = ? WHERE key = ?", (str(outside), art["key"]))
+        conn.execute("UPDATE artifacts SET relpath = ? WHERE key = ?", (str(outside), art.key))
     with pytest.raises(WorkspaceError, match=f"path '{outside}/.*' escapes the workspace"):
         plan_workspace_episodes(labelled_ws)
     proc = _publish_cli(labelled_ws, tmp_path / "reg")
@@ -98,9 +98,9 @@ def test_an_absolute_file_name_in_a_label_summary_is_refused(labelled_ws, tmp_pa
     art = _label_artifact(labelled_ws)
     elsewhere = tmp_path / "labels.npz"
     shutil.copy(labelled_ws.resolve(f"{art['relpath']}/labels.npz"), elsewhere)
-    summary = json.loads(art["summary_json"]) | {"file": str(elsewhere)}
+    summary = art.summary | {"file": str(elsewhere)}
     with sqlite3.connect(labelled_ws.catalog_path) as conn:
-        conn.execute("UPDATE artifacts SET summary_json = ? WHERE key = ?", (json.dumps(summary), art["key"]))
+        conn.execute("UPDATE artifacts SET summary_json = ? WHERE key = ?", (json.dumps(summary), art.key))
     with pytest.raises(WorkspaceError, match="escapes the workspace"):
         plan_workspace_episodes(labelled_ws)
 
@@ -211,13 +211,11 @@ def test_a_retarget_of_an_earlier_ingest_is_not_published(tmp_path):
     with ws.catalog() as catalog:
         (retarget,) = catalog.artifacts("retarget")
         segment = catalog.segments(src.lineage["capture_id"])[0]
-    import json
-
     from wbdata.io import sha256_file
 
     # the retarget records the sha256 of the exact segment bytes it read
-    assert json.loads(retarget["summary_json"])["input_sha256"] == {
-        "human": sha256_file(ws.resolve(segment["relpath"]))
+    assert retarget.summary["input_sha256"] == {
+        "human": sha256_file(ws.resolve(segment.relpath))
     }
 
     at_30 = IngestConfig.defaults().with_overrides(target_fps=30.0)

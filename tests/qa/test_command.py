@@ -1,5 +1,5 @@
-"""``wbdata qa`` (wbdata/commands/qa.py -> wbdata.qa.for_file.qa_for_file): a robot CSV is labelled and recorded, a
-human capture retargeted first; bad input is one line and exit status 1."""
+"""``wbdata qa`` (wbdata/commands/qa.py -> wbdata.qa.for_file.qa_for_file, on wbdata.api): a robot CSV is labelled
+and recorded, a human capture retargeted first; bad input is one line and exit status 1."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from wbdata.commands.qa import qa
+from wbdata.cli import cli
 from wbdata.qa.readback import read_recording_index
 
 CSV_FPS = 30.0
@@ -28,7 +28,7 @@ def robot_csv(path, num_frames=45):
 
 
 def invoke(*args):
-    return CliRunner().invoke(qa, [str(a) for a in args], catch_exceptions=False)
+    return CliRunner().invoke(cli, ["qa", *[str(a) for a in args]], catch_exceptions=False)
 
 
 def test_robot_csv_is_labelled_and_recorded(tmp_path):
@@ -69,15 +69,15 @@ def test_human_capture_is_retargeted_labelled_and_recorded_with_the_gate(tmp_pat
 def test_bad_input_is_one_line_and_exit_status_1(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("1,2,3\n")
-    result = CliRunner().invoke(qa, [str(bad), "-o", str(tmp_path / "x.rrd"), "--no-gate"])
+    result = CliRunner().invoke(cli, ["qa", str(bad), "-o", str(tmp_path / "x.rrd"), "--no-gate"])
     assert result.exit_code == 1
     assert result.output.startswith("error: ") and len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "x.rrd").exists()
-    assert CliRunner().invoke(qa, [str(bad)]).exit_code == 2  # -o is required
+    assert CliRunner().invoke(cli, ["qa", str(bad)]).exit_code == 2  # -o is required
 
 
 def test_several_segments_get_numbered_outputs(tmp_path):
-    from wbdata.qa.for_file import segment_output
+    from wbdata.api import segment_output
 
     out = tmp_path / "clip.rrd"
     assert segment_output(out, 0, 1) == out

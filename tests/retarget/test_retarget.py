@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from wbdata.commands.retarget import retarget, segment_output_paths
+from wbdata.api import segment_output
+from wbdata.cli import cli
 from wbdata.motion import RobotMotion
 from wbdata.retarget import retarget_motion
 from wbdata.retarget.ik import joint_limits
@@ -146,7 +147,7 @@ def test_feet_of_the_robot_follow_the_locked_targets_on_the_pico_sample():
 
 def test_cli_file_mode_writes_the_npz_contract_and_prints_the_report(tmp_path):
     out = tmp_path / "robot.npz"
-    result = CliRunner().invoke(retarget, [str(sample_capture_path()), "-o", str(out), "--json"])
+    result = CliRunner().invoke(cli, ["retarget", str(sample_capture_path()), "-o", str(out), "--json"])
     assert result.exit_code == 0, result.output
     lines = [json.loads(line) for line in result.output.splitlines() if line.strip()]
     assert len(lines) == 1
@@ -161,20 +162,24 @@ def test_cli_file_mode_writes_the_npz_contract_and_prints_the_report(tmp_path):
 
 def test_cli_usage_and_input_errors_are_one_line(tmp_path):
     runner = CliRunner()
-    usage = runner.invoke(retarget, [])
+    usage = runner.invoke(cli, ["retarget"])
     assert usage.exit_code == 2 and "give either FILE" in usage.output
-    assert runner.invoke(retarget, [str(sample_capture_path())]).exit_code == 2  # no -o
-    missing = runner.invoke(retarget, [str(tmp_path / "nope.bvh"), "-o", str(tmp_path / "x.npz")])
+    assert runner.invoke(cli, ["retarget", str(sample_capture_path())]).exit_code == 2  # no -o
+    missing = runner.invoke(cli, ["retarget", str(tmp_path / "nope.bvh"), "-o", str(tmp_path / "x.npz")])
     assert missing.exit_code == 1 and missing.output.startswith("error: ") and "Traceback" not in missing.output
     bad_config = runner.invoke(
-        retarget, [str(sample_capture_path()), "-o", str(tmp_path / "x.npz"), "--config", "nope"]
+        cli, ["retarget", str(sample_capture_path()), "-o", str(tmp_path / "x.npz"), "--config", "nope"]
     )
     assert bad_config.exit_code == 1 and "no packaged retarget config 'nope'" in bad_config.output
 
 
 def test_segment_outputs_are_numbered_when_a_capture_splits(tmp_path):
-    assert segment_output_paths(tmp_path / "a.npz", 1) == [tmp_path / "a.npz"]
-    assert segment_output_paths(tmp_path / "a.npz", 2) == [tmp_path / "a-seg000.npz", tmp_path / "a-seg001.npz"]
+    assert segment_output(tmp_path / "a.npz", 0, 1) == tmp_path / "a.npz"
+    assert [segment_output(tmp_path / "a.npz", i, 2) for i in range(2)] == [
+        tmp_path / "a.seg000.npz",
+        tmp_path / "a.seg001.npz",
+    ]
+    assert segment_output(tmp_path / "a", 1, 2) == tmp_path / "a.seg001.npz"  # no suffix: .npz
 
 
 def test_workspace_mode_is_idempotent_and_resumable(tmp_path):
@@ -188,7 +193,7 @@ def test_workspace_mode_is_idempotent_and_resumable(tmp_path):
         "accepted"
     ]
     runner = CliRunner()
-    first = runner.invoke(retarget, ["--ws", str(ws.root), "--json", "--jobs", "1"])
+    first = runner.invoke(cli, ["retarget", "--ws", str(ws.root), "--json", "--jobs", "1"])
     assert first.exit_code == 0, first.output
     (done,) = [json.loads(line) for line in first.output.splitlines() if line.strip()]
     assert done["status"] == "done" and done["config"] == "smpl24_pico"
@@ -197,7 +202,7 @@ def test_workspace_mode_is_idempotent_and_resumable(tmp_path):
     quality = json.loads((ws.root / done["artifact_dir"] / "quality.json").read_text())
     assert quality["verdict"] == done["verdict"]
     with ws.catalog() as catalog:
-        assert catalog.artifact(done["artifact_dir"].rsplit("/", 1)[-1])["stage"] == "retarget"
+        assert catalog.artifact(done["artifact_dir"].rsplit("/", 1)[-1]).stage == "retarget"
     # A re-run is a no-op: same artifact, reported as cached.
     (again,) = list(retarget_workspace(ws, jobs=1))
     assert again.status == "cached" and again.artifact_dir == done["artifact_dir"]

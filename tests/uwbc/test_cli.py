@@ -196,7 +196,7 @@ def test_workspace_labelling_is_resumable(tmp_path):
     assert {json.loads(line)["status"] for line in again.output.splitlines()} == {"cached"}
     with ws.catalog() as catalog:
         for line in lines:
-            assert catalog.artifact(line["segments"][0]["artifact_key"])["stage"] == "label"
+            assert catalog.artifact(line["segments"][0]["artifact_key"]).stage == "label"
 
     out_dir = tmp_path / "native"
     exported = invoke(export_native, "--ws", ws.root, "--profile", "gear_wbc", "-o", out_dir, "--json")

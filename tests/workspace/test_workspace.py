@@ -49,7 +49,7 @@ def test_catalog_transaction_rolls_back(tmp_path):
                 raise RuntimeError("crash mid-transaction")
         assert catalog.paths_of("ab" * 32) == []
         catalog.record_rejection("/y", "bad", sha256=None, format_name="pico", frame=3, field="timeStampNs")
-        assert catalog.rejections()[0]["frame"] == 3
+        assert catalog.rejections()[0].frame == 3
     with sqlite3.connect(tmp_path / "c.sqlite") as conn:
         assert conn.execute("SELECT count(*) FROM rejections").fetchone()[0] == 1
 
@@ -63,5 +63,5 @@ def test_segment_artifact_points_at_the_current_output(tmp_path):
         with catalog.transaction() as cur:
             catalog.set_segment_artifact(cur, "cap", 0, "retarget", "k2", "artifacts/retarget/k2/robot.npz")
         current = catalog.segment_artifact("cap", 0, "retarget")
-        assert current["artifact_key"] == "k2" and current["relpath"].endswith("k2/robot.npz")
+        assert current.artifact_key == "k2" and current.relpath.endswith("k2/robot.npz")
         assert catalog.segment_artifact("cap", 0, "label") is None

@@ -2,15 +2,19 @@
 (1 bad input or a failed operation, 2 usage error); toolkit errors, file-system errors and usage errors never print
 a traceback or click's multi-line usage block.
 
-- :func:`handle_errors` (decorator of every command): WbdataError, OSError, a damaged catalog (sqlite3.Error) or
-  JSON record -> one line, exit 1.
-- :class:`OneLineUsageGroup` (the ``wbdata`` group): click usage errors of any subcommand -> one line, exit 2.
+- :class:`OneLineUsageGroup` (the ``wbdata`` group) applies the contract to every command it runs, so that no
+  command can forget it: click usage errors -> one line, exit 2; WbdataError (a missing or ambiguous capture id
+  included: WorkspaceError / AmbiguousCaptureIdError), OSError, a damaged catalog (sqlite3.Error) or JSON record ->
+  one line, exit 1 (:func:`one_line_errors`).
+- :func:`handle_errors`: the same mapping as a decorator, for a command run outside the group (tests invoking one
+  command object directly).
 - :class:`OutputPath` (type of every ``-o``): an output that cannot be written is a usage error, found before any
   work is done (its parent is a file, not writable, or the output is a directory).
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import functools
 import json
@@ -18,7 +22,7 @@ import os
 import sqlite3
 import sys
 from pathlib import Path
-from typing import Any, Callable, NoReturn
+from typing import Any, Callable, Iterator, NoReturn
 
 import click
 
@@ -49,24 +53,31 @@ def usage_message(exc: click.ClickException) -> str:
     return message
 
 
+@contextlib.contextmanager
+def one_line_errors() -> Iterator[None]:
+    """Turn toolkit errors (WbdataError), file-system errors (OSError: an unwritable output, a full disk), a damaged
+    catalog and a damaged JSON record raised inside into one ``error:`` line and exit status 1."""
+    try:
+        yield
+    except WbdataError as exc:
+        fail(str(exc))
+    except OSError as exc:
+        if exc.errno == errno.EPIPE:  # stdout closed by the reader (`wbdata ... | head`): click's quiet exit
+            raise
+        fail(os_error_message(exc))
+    except sqlite3.Error as exc:  # a catalog damaged after it was opened (a torn page, a locked file)
+        fail(f"workspace catalog: {exc} (the catalog may be damaged)")
+    except json.JSONDecodeError as exc:  # a damaged JSON record in the catalog or a metadata file
+        fail(f"a damaged JSON record: {exc}")
+
+
 def handle_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn toolkit errors (WbdataError) and file-system errors (OSError: an unwritable output, a full disk) raised
-    by a command into one line and exit status 1."""
+    """:func:`one_line_errors` around ``fn`` (the group applies it to every command already)."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
+        with one_line_errors():
             return fn(*args, **kwargs)
-        except WbdataError as exc:
-            fail(str(exc))
-        except OSError as exc:
-            if exc.errno == errno.EPIPE:  # stdout closed by the reader (`wbdata ... | head`): click's quiet exit
-                raise
-            fail(os_error_message(exc))
-        except sqlite3.Error as exc:  # a catalog damaged after it was opened (a torn page, a locked file)
-            fail(f"workspace catalog: {exc} (the catalog may be damaged)")
-        except json.JSONDecodeError as exc:  # a damaged JSON record in the catalog or a metadata file
-            fail(f"a damaged JSON record: {exc}")
 
     return wrapper
 
@@ -87,9 +98,11 @@ class OneLineUsageGroup(click.Group):
             fail(usage_message(exc), exc.exit_code)
 
     def invoke(self, ctx: click.Context) -> Any:
-        """Every subcommand's parsing and body (``wbdata qa -o DIR``, ``wbdata nosuch``)."""
+        """Every subcommand's parsing and body (``wbdata qa -o DIR``, ``wbdata nosuch``), nested groups included:
+        usage errors and the errors of :func:`one_line_errors` become one line."""
         try:
-            return super().invoke(ctx)
+            with one_line_errors():
+                return super().invoke(ctx)
         except _NO_ARGS_IS_HELP:
             raise
         except click.ClickException as exc:

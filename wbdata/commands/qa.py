@@ -1,6 +1,9 @@
 """``wbdata qa``: a Rerun QA recording of a capture file (registered on the ``wbdata`` group in ``wbdata/cli.py``).
 
-``wbdata qa FILE -o OUT.rrd [--spawn] [--robots DIR] [--profiles LIST] [--no-gate] [--hand NAME] [--json]``
+``wbdata qa FILE -o OUT.rrd [--spawn] [--robots DIR] [--profiles LIST] [--no-gate] [--hand-model NAME]
+[--retarget-config NAME|PATH] [--json]`` (file mode: ``wbdata.qa.for_file.qa_for_file``, the API stages on FILE)
+and ``wbdata qa CAPTURE_ID --ws WS [--segment N] -o OUT.rrd`` (workspace mode: ``pipelines.qa.qa_for_segment``, the
+recorded artifacts).
 
 FILE is a human capture (retargeted, then labelled) or a robot-motion file (labelled). The recording holds the G1
 from its URDF driven by the motion, the human skeleton, per-keypoint errors, the UWBC fields, masks and gate, the
@@ -15,9 +18,8 @@ from pathlib import Path
 
 import click
 
-from wbdata.commands._errors import OutputPath, fail, handle_errors
-
-DEFAULT_PROFILES = "sonic,amo,gear_wbc"
+from wbdata.commands._errors import OutputPath, fail
+from wbdata.commands._options import hand_model_option, profiles_option
 
 
 @click.command("qa")
@@ -51,13 +53,7 @@ DEFAULT_PROFILES = "sonic,amo,gear_wbc"
     default=None,
     help="Official robot description directory for meshes [default: $WBDATA_ROBOTS; else primitives].",
 )
-@click.option(
-    "--profiles",
-    "profiles_text",
-    default=DEFAULT_PROFILES,
-    show_default=True,
-    help="Comma-separated controller profiles to label with (schemas/controllers/).",
-)
+@profiles_option("Comma-separated controller profiles to label with (schemas/controllers/).")
 @click.option(
     "--gate/--no-gate",
     default=True,
@@ -70,12 +66,12 @@ DEFAULT_PROFILES = "sonic,amo,gear_wbc"
     default=None,
     help="Gate map cache directory [default: $WBDATA_CACHE or ~/.cache/wbdata].",
 )
-@click.option("--hand", "hand_model", default=None, help="Hand model for fingers and manipulation (schemas/hands/).")
+@hand_model_option("Hand model for fingers and manipulation (schemas/hands/).")
 @click.option(
-    "--config",
+    "--retarget-config",
     "retarget_config",
     default=None,
-    help="Retarget config name or path [default: chosen by the capture format].",
+    help="Retarget config name or path (FILE mode) [default: chosen by the capture format].",
 )
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
 @click.option(
@@ -85,7 +81,6 @@ DEFAULT_PROFILES = "sonic,amo,gear_wbc"
     help="Frame rate of robot-motion CSV files (Hz) [default: schemas/capture/ingest.yaml].",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary per recording.")
-@handle_errors
 def qa(
     file: Path,
     ws_dir: Path | None,

@@ -6,7 +6,8 @@ Two modes:
   [--json]``: any capture file that
   ingest reads (format auto-detected). OUT.npz holds root_pos (T, 3) m, root_quat_wxyz (T, 4), q (T, 29) rad in SDK
   order, joint_names (29,), fps, frame_valid and, with a hand model, hand_q / hand_joint_names. A capture that
-  splits into several segments writes ``OUT-seg000.npz``, ``OUT-seg001.npz``, ... instead.
+  splits into several segments writes ``OUT.seg000.npz``, ``OUT.seg001.npz``, ... instead
+  (``wbdata.api.segment_output``).
 - ``wbdata retarget --ws WS [--config NAME|PATH] [--hand-model NAME] [--jobs N] [--json]``: every segment of every
   ingested human capture, in parallel, with a progress bar on stderr; resumable and idempotent (content-addressed
   artifacts: a re-run only reports them as cached).
@@ -26,15 +27,8 @@ from typing import Any
 
 import click
 
-from wbdata.commands._errors import OutputPath, fail, handle_errors
-
-
-def segment_output_paths(output: Path, num_segments: int) -> list[Path]:
-    """``output`` for one segment; ``<stem>-seg000<suffix>``, ... for several."""
-    if num_segments == 1:
-        return [output]
-    suffix = output.suffix or ".npz"
-    return [output.with_name(f"{output.stem}-seg{i:03d}{suffix}") for i in range(num_segments)]
+from wbdata.commands._errors import OutputPath, fail
+from wbdata.commands._options import hand_model_option
 
 
 def _retarget_file(
@@ -46,21 +40,22 @@ def _retarget_file(
     self_collision: bool = False,
     robots_dir: Path | None = None,
 ) -> int:
-    from wbdata.capture.registry import read_capture
+    """``wbdata.api.retarget`` on every segment of one capture file; 1 when a motion was rejected, else 0."""
+    from wbdata import api
     from wbdata.errors import CaptureError
     from wbdata.retarget.config import resolve_config, with_self_collision
-    from wbdata.retarget.retarget import retarget_motion
 
-    result = read_capture(path)
-    if result.kind != "human":
-        raise CaptureError(path, f"already a robot motion ({result.format}): nothing to retarget")
-    outputs = segment_output_paths(output, len(result.segments))
+    capture = api.read_capture(path)
+    if capture.kind != "human":
+        raise CaptureError(path, f"already a robot motion ({capture.format}): nothing to retarget")
     status = 0
-    for index, (human, out_path) in enumerate(zip(result.segments, outputs)):
+    for index, human in enumerate(capture.segments):
+        out_path = api.segment_output(output, index, len(capture.segments))
         config = resolve_config(config_ref, human.source)
         if self_collision:
             config = with_self_collision(config)
-        robot, report = retarget_motion(human, config, hand_model=hand_model, official_dir=robots_dir)
+        result = api.retarget(human, config, hand_model=hand_model, robots_dir=robots_dir)
+        robot, report = result.motion, result.report
         robot.save(out_path)
         status = max(status, 1 if report.verdict == "reject" else 0)
         if as_json:
@@ -143,7 +138,7 @@ def _retarget_workspace(
     default=None,
     help="Retarget config: a name in schemas/retarget/ or a YAML path [default: chosen by the capture format].",
 )
-@click.option("--hand-model", default=None, help="Retarget the fingers to this hand model (schemas/hands/).")
+@hand_model_option("Retarget the fingers to this hand model (schemas/hands/).")
 @click.option(
     "--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws [default: cores]."
 )
@@ -162,7 +157,6 @@ def _retarget_workspace(
     default=None,
     help="Official G1 description directory (collision meshes) for --self-collision [default: $WBDATA_ROBOTS].",
 )
-@handle_errors
 def retarget(
     file: Path | None,
     output: Path | None,

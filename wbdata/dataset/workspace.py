@@ -125,9 +125,9 @@ def _matches(patterns: Sequence[str], capture: Any, episode_id: str) -> bool:
 
 def _qualifies(artifact: dict[str, Any], profiles: Sequence[str] | None, fps: float | None) -> bool:
     """The label artifact was made with at least ``profiles`` and at ``fps`` Hz (None = any)."""
-    if profiles and not set(profiles) <= set(json.loads(artifact["config_json"]).get("profiles", [])):
+    if profiles and not set(profiles) <= set(artifact.config.get("profiles", [])):
         return False
-    return fps is None or abs(float(json.loads(artifact["summary_json"]).get("fps", -1.0)) - fps) <= 1e-9 * fps
+    return fps is None or abs(float(artifact.summary.get("fps", -1.0)) - fps) <= 1e-9 * fps
 
 
 def _labels_of(
@@ -140,12 +140,12 @@ def _labels_of(
 ) -> tuple[dict[str, Any] | None, str]:
     """The label artifact to publish for a motion, or (None, why not)."""
     if current is not None:
-        art = catalog.artifact(current["artifact_key"])
-        if art is not None and motion_sha in json.loads(art["inputs_json"]) and _qualifies(art, profiles, fps):
+        art = catalog.artifact(current.artifact_key)
+        if art is not None and motion_sha in art.inputs and _qualifies(art, profiles, fps):
             return art, ""
     others = [a for a in labels_by_input.get(motion_sha, []) if _qualifies(a, profiles, fps)]
     if others:
-        return max(others, key=lambda a: (a["created"], a["key"])), ""
+        return max(others, key=lambda a: (a.created, a.key)), ""
     if current is None and not labels_by_input.get(motion_sha):
         return None, "not labelled (run `wbdata label-uwbc --ws WS`)"
     if (profiles or fps) and labels_by_input.get(motion_sha):
@@ -159,7 +159,7 @@ def _labels_of(
     return None, "its labels are of another motion (retargeted since labelling: run `wbdata label-uwbc --ws WS`)"
 
 
-def retarget_staleness(retarget: dict[str, Any], ingest_key: str, segment_index: int, segment_path: Path) -> str:
+def retarget_staleness(retarget: Any, ingest_key: str, segment_index: int, segment_path: Path) -> str:
     """Why a retarget artifact is not of the segment's current ingest ("" when it is).
 
     Its recorded input must be the current ingest artifact's segment (a re-ingest with another config makes a new
@@ -168,12 +168,12 @@ def retarget_staleness(retarget: dict[str, Any], ingest_key: str, segment_index:
     """
     from pipelines.retarget import segment_input_id
 
-    if segment_input_id(ingest_key, segment_index) not in json.loads(retarget["inputs_json"]):
+    if segment_input_id(ingest_key, segment_index) not in retarget.inputs:
         return (
             "its retarget is of an earlier ingest of this capture (re-ingested since, e.g. with another config: "
             "run `wbdata retarget --ws WS` and `wbdata label-uwbc --ws WS`)"
         )
-    used = (json.loads(retarget["summary_json"]).get("input_sha256") or {}).get("human")
+    used = (retarget.summary.get("input_sha256") or {}).get("human")
     if used is not None and (not segment_path.is_file() or sha256_file(segment_path) != used):
         return (
             f"its retarget was made from other bytes than the segment file {segment_path} holds now "
@@ -198,29 +198,29 @@ def plan_workspace_episodes(
     with ws.catalog() as catalog:
         labels_by_input: dict[str, list[dict[str, Any]]] = {}
         for art in catalog.artifacts(LABEL_STAGE):
-            for inp in json.loads(art["inputs_json"]):
+            for inp in art.inputs:
                 labels_by_input.setdefault(inp, []).append(art)
         for capture in catalog.captures():
-            ingest = catalog.artifact(capture.artifact_key) or {}
+            ingest = catalog.artifact(capture.artifact_key)
             for seg in catalog.segments(capture.capture_id):
-                index = int(seg["segment_index"])
+                index = seg.segment_index
                 episode_id = f"{capture.capture_id}/{index}"
                 if not _matches(select, capture, episode_id):
                     continue
                 retarget = None
                 videos: dict[str, VideoRef] = {}
                 if capture.kind == "robot":
-                    robot_rel = seg["relpath"]
+                    robot_rel = seg.relpath
                 else:
                     current = catalog.segment_artifact(capture.capture_id, index, RETARGET_STAGE)
-                    retarget = catalog.artifact(current["artifact_key"]) if current else None
+                    retarget = catalog.artifact(current.artifact_key) if current else None
                     if current is None or retarget is None:
                         skipped.append(
                             {"episode_id": episode_id, "reason": "not retargeted (run `wbdata retarget --ws WS`)"}
                         )
                         continue
-                    robot_rel = current["relpath"]
-                    human_path = ws.resolve(seg["relpath"])
+                    robot_rel = current.relpath
+                    human_path = ws.resolve(seg.relpath)
                     stale = retarget_staleness(retarget, capture.artifact_key, index, human_path)
                     if stale:
                         skipped.append({"episode_id": episode_id, "reason": stale})
@@ -244,14 +244,14 @@ def plan_workspace_episodes(
                 if label is None:
                     skipped.append({"episode_id": episode_id, "reason": why})
                     continue
-                label_config = json.loads(label["config_json"])
-                keys = {INGEST_STAGE: capture.artifact_key, LABEL_STAGE: label["key"]}
-                versions = {INGEST_STAGE: ingest.get("stage_version"), LABEL_STAGE: label["stage_version"]}
+                label_config = label.config
+                keys = {INGEST_STAGE: capture.artifact_key, LABEL_STAGE: label.key}
+                versions = {INGEST_STAGE: ingest.stage_version if ingest else None, LABEL_STAGE: label.stage_version}
                 configs: dict[str, Any] = {LABEL_STAGE: label_config}
                 if retarget is not None:
-                    keys[RETARGET_STAGE] = retarget["key"]
-                    versions[RETARGET_STAGE] = retarget["stage_version"]
-                    configs[RETARGET_STAGE] = json.loads(retarget["config_json"])
+                    keys[RETARGET_STAGE] = retarget.key
+                    versions[RETARGET_STAGE] = retarget.stage_version
+                    configs[RETARGET_STAGE] = retarget.config
                 lineage = {
                     "capture_id": capture.capture_id,
                     "segment_index": index,
@@ -266,7 +266,7 @@ def plan_workspace_episodes(
                     "task_tags": list(capture.tags),
                     "instruction_source": capture.instruction_source,
                 }
-                summary = json.loads(label["summary_json"])
+                summary = label.summary
                 # every path read from the catalog (and the file names its summaries hold) goes through ws.resolve:
                 # relative, no '..', and its real location (links followed) inside the workspace
                 quality_path = (
@@ -280,12 +280,12 @@ def plan_workspace_episodes(
                         "fps": summary.get("fps"),
                         "file": summary["motion_file"],
                     }
-                    robot_path = ws.resolve(str(PurePosixPath(label["relpath"]) / summary["motion_file"]))
+                    robot_path = ws.resolve(str(PurePosixPath(label.relpath) / summary["motion_file"]))
                 sources.append(
                     EpisodeSource(
                         episode_id=episode_id,
                         robot_path=robot_path,
-                        label_path=ws.resolve(str(PurePosixPath(label["relpath"]) / summary.get("file", "labels.npz"))),
+                        label_path=ws.resolve(str(PurePosixPath(label.relpath) / summary.get("file", "labels.npz"))),
                         task=capture.instruction,
                         source_format=capture.format,
                         lineage=lineage,

@@ -1,63 +1,34 @@
 """QA of one capture file, end to end: read -> (retarget) -> label -> Rerun recording (what ``wbdata qa`` runs).
 
-- A human capture (PICO, AMASS, BVH, ...): every segment is retargeted with ``wbdata.retarget.retarget_motion``
-  (packaged config chosen by format unless one is given), its targets recomputed with ``retarget_targets`` for the
-  per-keypoint errors (the same pure function the retargeter runs first), then labelled.
+- A human capture (PICO, AMASS, BVH, ...): every segment is retargeted with ``wbdata.api.retarget`` (packaged
+  config chosen by format unless one is given); the per-keypoint errors are against the targets that retarget
+  tracked (``RetargetResult.targets``); then labelled.
 - A robot-motion file (BeyondMimic npz, GMR pkl, robot CSV): every segment is labelled as it is.
 
-Labelling is ``wbdata.uwbc.labels.label_motion`` with the requested controller profiles and, unless switched off,
-the coordination gate from the cached manipulability map (as ``wbdata label-uwbc`` does). One recording per segment:
-``OUT`` for a single segment, ``OUT``'s stem + ``.segNNN.rrd`` for several.
+Labelling is ``wbdata.api.label`` with the requested controller profiles and, unless switched off, the
+coordination gate from the cached manipulability map (as ``wbdata label-uwbc`` does). One recording per segment,
+named by ``wbdata.api.segment_output``: ``OUT`` for a single segment, ``OUT``'s stem + ``.segNNN.rrd`` for several. This is
+the file mode of ``wbdata qa``: the API stages on one input.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from wbdata.motion import HumanMotion, RobotMotion
 from wbdata.qa.config import default_qa_config
 from wbdata.qa.errors import QaError
 from wbdata.qa.readback import read_recording_index
-from wbdata.qa.recording import spawn_viewer, write_qa_recording
-
-DEFAULT_PROFILES = "sonic,amo,gear_wbc"
-
-
-def segment_output(output: Path, index: int, count: int) -> Path:
-    """OUT itself for a single segment; OUT's stem + ``.segNNN`` + suffix for several."""
-    return output if count == 1 else output.with_name(f"{output.stem}.seg{index:03d}{output.suffix or '.rrd'}")
-
-
-def _retarget(human: HumanMotion, path: Path, retarget_config: Any, hand_model: str | None):
-    """(RobotMotion, QualityReport, RetargetTargets) of one human segment."""
-    try:
-        from wbdata.retarget import retarget_motion
-        from wbdata.retarget.retarget import retarget_targets
-    except ImportError as exc:
-        raise QaError(
-            f"{path}: a human capture, and retargeting is not available in this installation ({exc}); "
-            "give a robot-motion file instead"
-        ) from None
-    robot, report = retarget_motion(human, retarget_config, hand_model=hand_model)
-    targets = retarget_targets(human, retarget_config)[0]
-    return robot, report, targets
-
-
-def _gate_map(gate: bool, gate_cache: str | Path | None):
-    if not gate:
-        return None, None
-    from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
-
-    params = GateParams.defaults()
-    return load_or_build_gate_map(params, gate_cache), params
+from wbdata.qa.recording import spawn_viewer
+from wbdata.uwbc.profiles import DEFAULT_PROFILES
 
 
 def qa_for_file(
     path: str | Path,
     output: str | Path,
     *,
-    profiles: str = DEFAULT_PROFILES,
+    profiles: str | Sequence[str] = DEFAULT_PROFILES,
     gate: bool = True,
     gate_cache: str | Path | None = None,
     hand_model: str | None = None,
@@ -72,7 +43,7 @@ def qa_for_file(
     Args:
         path: a capture file in any format ingest reads (human or robot motion).
         output: the .rrd to write (several segments: ``<stem>.segNNN.rrd`` beside it).
-        profiles: comma-separated controller profiles to label with (``schemas/controllers/``).
+        profiles: controller profiles to label with (``schemas/controllers/``; names or a comma-separated string).
         gate: compute the coordination gate (builds or loads the cached manipulability map).
         gate_cache: gate map cache directory (default ``$WBDATA_CACHE`` or ``~/.cache/wbdata``).
         hand_model: hand model (``schemas/hands/``) for the fingers and the manipulation stream; None: none.
@@ -87,40 +58,34 @@ def qa_for_file(
     Raises:
         CaptureError: unreadable capture. QaError / LabelError / SchemaError: as raised by the stages.
     """
+    from wbdata import api
     from wbdata.capture.config import IngestConfig
-    from wbdata.capture.registry import read_capture
-    from wbdata.uwbc.io import label_arrays
-    from wbdata.uwbc.labels import label_motion
-    from wbdata.uwbc.profiles import load_profiles
-    from wbdata.uwbc.spec import default_spec
 
     path, output = Path(path), Path(output)
-    profile_list = load_profiles(profiles)
-    gate_map, gate_params = _gate_map(gate, gate_cache)
     config = IngestConfig.defaults().with_overrides(trust_pickle=trust_pickle or None, robot_csv_fps=csv_fps)
-    result = read_capture(path, config)
-    slot_names = default_spec().slot_names
+    capture = api.read_capture(path, config)
     summaries, written = [], []
-    for index, segment in enumerate(result.segments):
-        human, report, targets = None, None, None
+    for index, segment in enumerate(capture.segments):
+        human, retargeted = None, None
         if isinstance(segment, HumanMotion):
             human = segment
-            robot, report, targets = _retarget(human, path, retarget_config, hand_model)
+            retargeted = api.retarget(human, retarget_config, hand_model=hand_model)
+            robot = retargeted.motion
         elif isinstance(segment, RobotMotion):
             robot = segment
         else:
             raise QaError(f"{path}: segment {index} is a {type(segment).__name__}, not a motion")
-        labels = label_motion(robot, profile_list, gate_map=gate_map, gate_params=gate_params, hand_model=hand_model)
-        out = segment_output(output, index, len(result.segments))
+        labels = api.label(
+            robot, profiles, gate=gate, fps="source", gate_cache=gate_cache, hand_model=hand_model
+        ).labels  # at the robot motion's own rate: the recording shows that motion
         written.append(
-            write_qa_recording(
-                out,
+            api.qa(
                 robot,
+                api.segment_output(output, index, len(capture.segments)),
                 human=human,
-                labels=label_arrays(labels, slot_names),
-                quality=report,
-                targets=targets,
-                official_dir=official_dir,
+                retarget_result=retargeted,
+                labels=labels,
+                robots_dir=official_dir,
                 recording_name=f"{path.name} segment {index}",
             )
         )
@@ -131,14 +96,14 @@ def qa_for_file(
                 "path": str(path),
                 "output": str(written[-1]),
                 "segment_index": index,
-                "format": result.format,
-                "kind": result.kind,
+                "format": capture.format,
+                "kind": capture.kind,
                 "frames": robot.num_frames,
                 "fps": robot.fps,
                 "duration_s": (robot.num_frames - 1) / robot.fps,
-                "verdict": report.verdict if report else None,
+                "verdict": retargeted.report.verdict if retargeted else None,
                 "profiles": list(labels.profiles),
-                "gate": labels.gate is not None,
+                "gate": labels.has_gate,
                 "entities": len(contents.entity_paths),
                 "time_range_s": [first_ns / 1e9, last_ns / 1e9],
             }

@@ -6,6 +6,7 @@ together runs in one transaction, so a killed process leaves the catalog at the 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sqlite3
 import time
@@ -99,9 +100,9 @@ CREATE TABLE IF NOT EXISTS rejections (
 class CaptureRow:
     """One accepted capture (a raw file) as the catalog records it.
 
-    ``instruction`` (language instruction, "" = none), ``tags_json`` (JSON list of task tags) and
-    ``instruction_source`` (sidecar / manifest line / --instruction) are its annotation
-    (wbdata/capture/instructions.py); they are not part of the ingest artifact.
+    ``instruction`` (language instruction, "" = none), ``tags`` (task tags) and ``instruction_source`` (sidecar /
+    manifest line / --instruction) are its annotation (wbdata/capture/instructions.py); they are not part of the
+    ingest artifact. ``duration_s`` in s, ``fps`` in Hz, ``updated`` a Unix time (s).
     """
 
     capture_id: str
@@ -116,15 +117,92 @@ class CaptureRow:
     num_segments: int
     instruction: str
     updated: float
-    tags_json: str = "[]"
+    tags: tuple[str, ...] = ()
     instruction_source: str = ""
 
-    @property
-    def tags(self) -> tuple[str, ...]:
-        return tuple(json.loads(self.tags_json or "[]"))
+    @classmethod
+    def from_sql(cls, row: sqlite3.Row) -> CaptureRow:
+        data = dict(row)
+        data["tags"] = tuple(json.loads(data.pop("tags_json") or "[]"))
+        return cls(**data)
 
     def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+        """JSON-ready (``tags`` as a list)."""
+        return {**dataclasses.asdict(self), "tags": list(self.tags)}
+
+
+@dataclass(frozen=True)
+class SegmentRow:
+    """One segment of a capture: its ingested motion file (workspace-relative ``relpath``) and its figures."""
+
+    capture_id: str
+    segment_index: int
+    relpath: str
+    frames: int
+    fps: float
+    duration_s: float
+    valid_fraction: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class ArtifactRow:
+    """One artifact of a stage: its directory (``relpath``), its input ids, and the stage config and summary
+    (parsed JSON; treat them as read-only). ``created`` a Unix time (s)."""
+
+    key: str
+    stage: str
+    stage_version: int
+    relpath: str
+    inputs: tuple[str, ...]
+    config: dict[str, Any]
+    summary: dict[str, Any]
+    created: float
+
+    @classmethod
+    def from_sql(cls, row: sqlite3.Row) -> ArtifactRow:
+        data = dict(row)
+        return cls(
+            key=data["key"],
+            stage=data["stage"],
+            stage_version=data["stage_version"],
+            relpath=data["relpath"],
+            inputs=tuple(json.loads(data["inputs_json"])),
+            config=json.loads(data["config_json"]),
+            summary=json.loads(data["summary_json"]),
+            created=data["created"],
+        )
+
+
+@dataclass(frozen=True)
+class SegmentArtifactRow:
+    """The current output of ``stage`` for one segment: the artifact ``artifact_key`` and its main file."""
+
+    capture_id: str
+    segment_index: int
+    stage: str
+    artifact_key: str
+    relpath: str
+    updated: float
+
+
+@dataclass(frozen=True)
+class RejectionRow:
+    """A rejected input file: why, and where in it (``frame``, ``field``) when known. ``at`` a Unix time (s)."""
+
+    id: int
+    sha256: str | None
+    path: str
+    format: str | None
+    reason: str
+    frame: int | None
+    field: str | None
+    at: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
 
 
 class Catalog:
@@ -179,19 +257,19 @@ class Catalog:
     # ---- raw files ----------------------------------------------------------------------------------------
     def capture_for_raw(self, sha256: str) -> CaptureRow | None:
         row = self._conn.execute("SELECT * FROM captures WHERE raw_sha256 = ?", (sha256,)).fetchone()
-        return CaptureRow(**dict(row)) if row else None
+        return CaptureRow.from_sql(row) if row else None
 
     def has_artifact(self, key: str) -> bool:
         return self._conn.execute("SELECT 1 FROM artifacts WHERE key = ?", (key,)).fetchone() is not None
 
-    def artifact(self, key: str) -> dict[str, Any] | None:
+    def artifact(self, key: str) -> ArtifactRow | None:
         row = self._conn.execute("SELECT * FROM artifacts WHERE key = ?", (key,)).fetchone()
-        return dict(row) if row else None
+        return ArtifactRow.from_sql(row) if row else None
 
-    def artifacts(self, stage: str) -> list[dict[str, Any]]:
-        """Every artifact of ``stage``, oldest first (rows as dicts)."""
+    def artifacts(self, stage: str) -> list[ArtifactRow]:
+        """Every artifact of ``stage``, oldest first."""
         rows = self._conn.execute("SELECT * FROM artifacts WHERE stage = ? ORDER BY created, key", (stage,)).fetchall()
-        return [dict(r) for r in rows]
+        return [ArtifactRow.from_sql(r) for r in rows]
 
     def record_path(self, cur: sqlite3.Cursor, sha256: str, size_bytes: int, path: str) -> None:
         now = time.time()
@@ -238,7 +316,7 @@ class Catalog:
             " artifact_key=excluded.artifact_key, frames=excluded.frames, fps=excluded.fps,"
             " duration_s=excluded.duration_s, num_segments=excluded.num_segments, instruction=excluded.instruction,"
             " updated=excluded.updated, tags_json=excluded.tags_json, instruction_source=excluded.instruction_source",
-            row.as_dict(),
+            {**dataclasses.asdict(row), "tags_json": json.dumps(list(row.tags))},
         )
         for seg in segments:
             cur.execute(
@@ -278,13 +356,13 @@ class Catalog:
             (capture_id, segment_index, stage, key, relpath, time.time()),
         )
 
-    def segment_artifact(self, capture_id: str, segment_index: int, stage: str) -> dict[str, Any] | None:
+    def segment_artifact(self, capture_id: str, segment_index: int, stage: str) -> SegmentArtifactRow | None:
         """The current ``stage`` output of one segment (artifact_key, relpath), or None."""
         row = self._conn.execute(
             "SELECT * FROM segment_artifacts WHERE capture_id = ? AND segment_index = ? AND stage = ?",
             (capture_id, segment_index, stage),
         ).fetchone()
-        return dict(row) if row else None
+        return SegmentArtifactRow(**dict(row)) if row else None
 
     def record_rejection(
         self,
@@ -305,7 +383,7 @@ class Catalog:
     # ---- queries ------------------------------------------------------------------------------------------
     def captures(self) -> list[CaptureRow]:
         rows = self._conn.execute("SELECT * FROM captures ORDER BY updated, capture_id").fetchall()
-        return [CaptureRow(**dict(r)) for r in rows]
+        return [CaptureRow.from_sql(r) for r in rows]
 
     def find_capture(self, id_prefix: str) -> CaptureRow | None:
         """The capture whose id starts with ``id_prefix`` (None if none); AmbiguousCaptureIdError when several do."""
@@ -318,16 +396,24 @@ class Catalog:
                 f"capture id prefix '{id_prefix}' is ambiguous: {len(rows)} captures start "
                 f"with it (give more characters)"
             )
-        return CaptureRow(**dict(rows[0])) if rows else None
+        return CaptureRow.from_sql(rows[0]) if rows else None
 
-    def segments(self, capture_id: str) -> list[dict[str, Any]]:
+    def segments(self, capture_id: str) -> list[SegmentRow]:
+        """The segments of a capture, in index order."""
         rows = self._conn.execute(
             "SELECT * FROM segments WHERE capture_id = ? ORDER BY segment_index", (capture_id,)
         ).fetchall()
-        return [dict(r) for r in rows]
+        return [SegmentRow(**dict(r)) for r in rows]
 
-    def rejections(self) -> list[dict[str, Any]]:
-        return [dict(r) for r in self._conn.execute("SELECT * FROM rejections ORDER BY id").fetchall()]
+    def segment(self, capture_id: str, segment_index: int) -> SegmentRow | None:
+        """One segment of a capture, or None."""
+        row = self._conn.execute(
+            "SELECT * FROM segments WHERE capture_id = ? AND segment_index = ?", (capture_id, segment_index)
+        ).fetchone()
+        return SegmentRow(**dict(row)) if row else None
+
+    def rejections(self) -> list[RejectionRow]:
+        return [RejectionRow(**dict(r)) for r in self._conn.execute("SELECT * FROM rejections ORDER BY id").fetchall()]
 
     def paths_of(self, sha256: str) -> list[str]:
         rows = self._conn.execute("SELECT path FROM raw_paths WHERE sha256 = ? ORDER BY seen", (sha256,)).fetchall()

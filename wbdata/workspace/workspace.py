@@ -17,14 +17,17 @@ import os
 import time
 from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 from wbdata import __version__
 from wbdata.errors import WorkspaceError
 from wbdata.io import atomic_write_bytes
 from wbdata.safefs import UnsafePathError, check_inside, clean_dir
-from wbdata.workspace.catalog import Catalog
+from wbdata.workspace.catalog import Catalog, CaptureRow
 from wbdata.workspace.lock import exclusive_lock
+
+if TYPE_CHECKING:
+    from wbdata.motion import HumanMotion, RobotMotion
 
 WORKSPACE_FORMAT = "wbdata.workspace/1"
 LOCK_FILE = ".lock"
@@ -148,6 +151,37 @@ class Workspace:
 
     def catalog(self) -> Catalog:
         return Catalog(self.catalog_path)
+
+    # ---- reading ------------------------------------------------------------------------------------------
+    def capture(self, capture_id: str) -> CaptureRow:
+        """The capture whose id is or starts with ``capture_id``.
+
+        Raises:
+            WorkspaceError: no such capture. AmbiguousCaptureIdError: several captures start with it.
+        """
+        with self.catalog() as catalog:
+            row = catalog.find_capture(capture_id)
+        if row is None:
+            raise WorkspaceError(f"no capture '{capture_id}' in {self.root}")
+        return row
+
+    def load_segment(self, capture_id: str, index: int) -> HumanMotion | RobotMotion:
+        """Segment ``index`` of capture ``capture_id`` (an id or a unique prefix) as ingested: a HumanMotion for a
+        human capture, a RobotMotion for a robot-motion file. The one way to load a segment.
+
+        Raises:
+            WorkspaceError: no such capture or segment, or a catalog path escaping the workspace.
+            AmbiguousCaptureIdError: several captures start with ``capture_id``. MotionValidationError: bad file.
+        """
+        from wbdata.motion import HumanMotion, RobotMotion
+
+        row = self.capture(capture_id)
+        with self.catalog() as catalog:
+            segment = catalog.segment(row.capture_id, index)
+        if segment is None:
+            raise WorkspaceError(f"capture {row.capture_id} has no segment {index} ({row.num_segments} segment(s))")
+        path = self.resolve(segment.relpath)
+        return HumanMotion.load(path) if row.kind == "human" else RobotMotion.load(path)
 
     @contextmanager
     def writer_lock(self) -> Iterator[None]:
