@@ -35,7 +35,7 @@ def worker(count: int, frames: int) -> dict:
 
     sys.path.insert(0, str(REPO))
     from tests.dataset.helpers import episode  # noqa: E402
-    from wbdata.dataset.versions import publish  # noqa: E402
+    from wbdata.dataset.publishing import publish  # noqa: E402
 
     base = [episode(i, frames + 3 * i) for i in range(10)]
 

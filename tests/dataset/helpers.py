@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbdata.dataset.episode import EpisodeInput, EpisodeLabels
+from wbdata.dataset.episode import EpisodeInput
+from wbdata.labels import Labels
 from wbdata.motion import RobotMotion, VideoRef
 from wbdata.robot import g1
 from wbdata.rotations import euler_to_matrix, matrix_to_quat_wxyz
@@ -43,7 +44,7 @@ def robot_motion(num_frames: int, seed: int, *, fps: float = FPS, hands: bool = 
     return RobotMotion(pos, matrix_to_quat_wxyz(rot), q, fps, frame_valid=valid, **kwargs)
 
 
-def labels_for(motion: RobotMotion, seed: int, *, gate_parts: bool = True, profiles=PROFILES) -> EpisodeLabels:
+def labels_for(motion: RobotMotion, seed: int, *, gate_parts: bool = True, profiles=PROFILES) -> Labels:
     """Label arrays of the contract's shapes/dtypes (values are arbitrary but deterministic)."""
     from wbdata.uwbc.spec import default_spec
 
@@ -73,7 +74,7 @@ def labels_for(motion: RobotMotion, seed: int, *, gate_parts: bool = True, profi
             "c_ref_arm": 1 + rng.random((num_frames, 2)),
         }
         parts["g_arm"][:3] = np.nan
-    return EpisodeLabels(
+    return Labels(
         uwbc=uwbc,
         uwbc_valid=valid,
         masks=masks,

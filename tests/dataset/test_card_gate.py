@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tests.dataset.helpers import episode, episodes
-from wbdata.dataset.versions import publish
+from wbdata.dataset.publishing import publish
 from wbdata.uwbc.gate import format_gate_distribution, gate_distribution
 
 

@@ -9,7 +9,7 @@ import pytest
 from tests.dataset.helpers import episode, episodes
 from wbdata.dataset.cards import PLACEHOLDERS, default_template, source_licences
 from wbdata.dataset.errors import DatasetError
-from wbdata.dataset.versions import publish
+from wbdata.dataset.publishing import publish
 
 
 def test_card_sections(tmp_path):
@@ -59,4 +59,4 @@ def test_card_template_fields_are_checked(tmp_path):
 def test_licences_schema_loads():
     licences = source_licences()
     assert {"pico", "amass", "bvh", "robot_csv"} <= set(licences)
-    assert all(set(v) == {"licence", "hub_license", "note"} for v in licences.values())
+    assert licences["amass"].hub_license == "other" and licences["pico"].licence == "unknown"

@@ -12,15 +12,16 @@ from pathlib import Path
 import numpy as np
 
 from tests.dataset.helpers import episodes
-from wbdata.dataset.features import load_feature_spec
-from wbdata.dataset.versions import KILL_AFTER_ENV, STAGING_DIR, list_versions, open_version, publish
+from wbdata.dataset.feature_spec import load_feature_spec
+from wbdata.dataset.publishing import KILL_AFTER_ENV, publish
+from wbdata.dataset.registry import STAGING_DIR, list_versions, open_version
 
 REPO = Path(__file__).resolve().parents[2]
 PUBLISH_SCRIPT = """
 import sys
 from tests.dataset.helpers import episodes
-from wbdata.dataset.features import load_feature_spec
-from wbdata.dataset.versions import publish
+from wbdata.dataset.feature_spec import load_feature_spec
+from wbdata.dataset.publishing import publish
 spec = load_feature_spec().with_layout(data_files_size_in_mb=1)
 publish("g1", sys.argv[2], episodes(6, 700), sys.argv[1], spec=spec)
 """

@@ -43,7 +43,7 @@ def test_reads_the_labellers_file(tmp_path):
 
 
 def test_publishes_real_labels(tmp_path):
-    from wbdata.dataset.versions import publish
+    from wbdata.dataset.publishing import publish
 
     for i in range(2):
         motion = robot_motion(60 + i, seed=i)

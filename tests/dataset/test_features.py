@@ -10,13 +10,10 @@ import pytest
 
 from tests.dataset.helpers import episode
 from wbdata.dataset.errors import DatasetError
-from wbdata.dataset.features import (
-    DEFAULT_FEATURES,
-    load_feature_spec,
-    modality_json,
-    parse_feature_spec,
-    resolve_schema,
-)
+from wbdata.dataset.columns import resolve_schema
+from wbdata.dataset.feature_spec import load_feature_spec, parse_feature_spec
+from wbdata.dataset.metadata import DEFAULT_FEATURES
+from wbdata.dataset.modality import modality_json
 from wbdata.errors import SchemaError
 from wbdata.schema import load_yaml, schemas_root
 from wbdata.skeleton import g1_joint_names
@@ -171,7 +168,7 @@ def test_modality_groups_cover_state_and_action():
 
 
 def test_every_source_has_its_roles():
-    from wbdata.dataset.features import SOURCE_ROLES, SOURCES
+    from wbdata.dataset.sources import SOURCE_ROLES, SOURCES
 
     assert set(SOURCES) == set(SOURCE_ROLES)
     # only what the robot observes of itself at run time: joints, pelvis IMU, odometry in the episode frame

@@ -10,8 +10,9 @@ import pytest
 
 from tests.dataset.helpers import FPS, episode, episodes
 from wbdata.dataset.errors import DatasetError
-from wbdata.dataset.features import load_feature_spec
-from wbdata.dataset.lerobot import LeRobotReader, LeRobotWriter, write_dataset
+from wbdata.dataset.feature_spec import load_feature_spec
+from wbdata.dataset.reader import LeRobotReader
+from wbdata.dataset.writer import LeRobotWriter, write_dataset
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +104,7 @@ def test_stats_equal_numpy_over_the_data(written):
         np.testing.assert_allclose(st["q90"], (counts[:, None] * eps_q).sum(0) / counts.sum(), rtol=1e-9, atol=1e-12)
     # masked features: per component over its valid frames (label.uwbc_valid per slot, label.gate_valid per frame);
     # binary / categorical UWBC slots: identity statistics (their code counts are in meta/uwbc.json)
-    from wbdata.dataset.stats import uwbc_slot_types
+    from wbdata.dataset.normalization import uwbc_slot_types
     from wbdata.uwbc.spec import default_spec
 
     continuous = np.array([t == "continuous" for t, _ in uwbc_slot_types(default_spec())])
@@ -193,9 +194,9 @@ def test_inconsistent_episode_is_refused_and_nothing_is_finalised(tmp_path):
 
 
 def test_files_roll_over_by_episode_count(tmp_path, monkeypatch):
-    import wbdata.dataset.lerobot as lerobot
+    import wbdata.dataset.writer as writer
 
-    monkeypatch.setattr(lerobot, "EPISODE_ROWS_PER_FLUSH", 2)
+    monkeypatch.setattr(writer, "EPISODE_ROWS_PER_FLUSH", 2)
     spec = load_feature_spec().with_layout(max_episodes_per_file=4)
     root = tmp_path / "ds"
     write_dataset(root, episodes(9, 20), spec)

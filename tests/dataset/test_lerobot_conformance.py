@@ -19,8 +19,10 @@ import pytest
 
 from tests.dataset.helpers import FPS, colour_index, episode, expected_source_frames, write_index_video
 from tests.dataset.lerobot_venv import ensure_venv, venv_python, venv_ready
-from wbdata.dataset.features import load_feature_spec, resolve_schema
-from wbdata.dataset.versions import hub_tag, publish
+from wbdata.dataset.columns import resolve_schema
+from wbdata.dataset.feature_spec import load_feature_spec
+from wbdata.dataset.publishing import publish
+from wbdata.dataset.refs import hub_tag
 
 CONFORMANCE_ENV = "WBDATA_LEROBOT_CONFORMANCE"
 PROBE = Path(__file__).with_name("lerobot_probe.py")
@@ -213,7 +215,7 @@ def test_episode_subset_dataloader_and_policy_features(probed):
 
 
 def test_our_reader_reads_a_dataset_lerobot_wrote(probed):
-    from wbdata.dataset.lerobot import LeRobotReader
+    from wbdata.dataset.reader import LeRobotReader
 
     *_, out = probed
     reader = LeRobotReader(out["write_root"])

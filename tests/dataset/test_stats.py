@@ -63,15 +63,8 @@ def test_running_stats_need_an_episode():
 
 
 # ------------------------------------------------------------------------------------------------- validity, types
-from wbdata.dataset.stats import (
-    CodeCounts,
-    ColumnPlan,
-    DatasetStats,
-    load_normalization,  # noqa: E402
-    masked_episode_stats,
-    masked_quantiles,
-    uwbc_slot_types,
-)
+from wbdata.dataset.normalization import ColumnPlan, load_normalization, uwbc_slot_types
+from wbdata.dataset.stats import CodeCounts, DatasetStats, masked_episode_stats, masked_quantiles
 
 
 def test_masked_stats_known_answer():
@@ -197,15 +190,18 @@ def test_dataset_stats_types_and_masks():
 
 
 def test_normalization_contract_errors_name_the_key(tmp_path):
-    from wbdata.dataset.stats import parse_normalization
+    import yaml
+
     from wbdata.errors import SchemaError
     from wbdata.schema import load_yaml, schemas_root
 
     data = load_yaml(schemas_root() / "dataset/normalization.yaml")
-    assert load_normalization().by_type["binary"][0] is False
+    assert load_normalization().decision("binary").normalize is False
     data["types"]["binary"]["normalize"] = "no"
-    with pytest.raises(SchemaError, match=r"types\.binary\.normalize"):
-        parse_normalization(data, "n.yaml")
+    path = tmp_path / "n.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(SchemaError, match=r"n\.yaml.*types\.binary\.normalize"):
+        load_normalization(path)
 
 
 def test_published_uwbc_json_says_per_slot_whether_to_normalise(tmp_path):
@@ -214,8 +210,9 @@ def test_published_uwbc_json_says_per_slot_whether_to_normalise(tmp_path):
     import json
 
     from tests.dataset.helpers import episodes
-    from wbdata.dataset.features import load_feature_spec
-    from wbdata.dataset.lerobot import LeRobotReader, write_dataset
+    from wbdata.dataset.feature_spec import load_feature_spec
+    from wbdata.dataset.reader import LeRobotReader
+    from wbdata.dataset.writer import write_dataset
     from wbdata.uwbc.spec import default_spec
 
     eps = episodes(3)

@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from tests.dataset.test_workspace import CSV_FPS
 from wbdata.commands.dataset import publish
 from wbdata.commands.uwbc import label_uwbc
-from wbdata.dataset.versions import open_version
+from wbdata.dataset.registry import open_version
 
 
 def turning_csv(path, num_frames=90, speed_m_s=0.07, yaw_rate_rad_s=0.15):
@@ -86,10 +86,10 @@ def test_the_residual_thresholds_really_disagree_on_this_walk(published):
 
 def test_each_controller_gets_the_labellers_own_vector(published):
     from wbdata.dataset.workspace import plan_workspace_episodes
-    from wbdata.uwbc.io import load_labels
+    from wbdata.labels import Labels
 
     _, ws, version, _ = published
-    labels = load_labels(plan_workspace_episodes(ws)[0][0].label_path)
+    labels = Labels.load(plan_workspace_episodes(ws)[0][0].label_path)
     reader = version.reader()
     meta = reader.meta_json("meta/uwbc.json")
     assert meta["target_profile"] == "amo" and meta["residuals_feature"] == "label.uwbc_residuals"
@@ -133,8 +133,8 @@ def test_labels_of_another_spec_revision_are_refused(tmp_path):
 
     from tests.dataset.helpers import episode
     from wbdata.dataset.errors import DatasetError
-    from wbdata.dataset.features import load_feature_spec
-    from wbdata.dataset.lerobot import write_dataset
+    from wbdata.dataset.feature_spec import load_feature_spec
+    from wbdata.dataset.writer import write_dataset
 
     ep = episode(0)
     old = dataclasses.replace(ep.labels, meta={**dict(ep.labels.meta), "spec_hash": "0" * 64, "spec_revision": 1})

@@ -14,16 +14,10 @@ import pytest
 
 from tests.dataset.helpers import episodes
 from wbdata.dataset.errors import IntegrityError, RegistryError
-from wbdata.dataset.versions import (
-    CARD_FILE,
-    RECORD_FILE,
-    RECORD_FORMAT,
-    STAGING_DIR,
-    diff_versions,
-    list_versions,
-    open_version,
-    publish,
-)
+from wbdata.dataset.diff import diff_versions
+from wbdata.dataset.published import CARD_FILE, RECORD_FILE, RECORD_FORMAT
+from wbdata.dataset.publishing import publish
+from wbdata.dataset.registry import STAGING_DIR, list_versions, open_version
 
 REPO = Path(__file__).resolve().parents[2]
 

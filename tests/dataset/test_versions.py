@@ -16,17 +16,11 @@ from wbdata.dataset.errors import (
     VersionExistsError,
     VersionNotFoundError,
 )
-from wbdata.dataset.versions import (
-    RECORD_FILE,
-    STAGING_DIR,
-    VersionRef,
-    content_hash_of,
-    diff_versions,
-    hub_tag,
-    list_versions,
-    open_version,
-    publish,
-)
+from wbdata.dataset.diff import diff_versions
+from wbdata.dataset.published import RECORD_FILE, content_hash_of
+from wbdata.dataset.publishing import publish
+from wbdata.dataset.refs import VersionRef, hub_tag
+from wbdata.dataset.registry import STAGING_DIR, list_versions, open_version
 
 
 def test_publish_open_and_read(tmp_path):
@@ -173,20 +167,3 @@ def test_registry_guards(tmp_path):
             publish("g1", "1.1.0", episodes(1), root)
     with pytest.raises(VersionNotFoundError, match="no version g1@2.0.0"):
         open_version("g1@2.0.0", root)
-
-
-def test_push_needs_huggingface_hub(tmp_path, monkeypatch):
-    import builtins
-
-    from wbdata.dataset.versions import push_to_hub
-
-    real_import = builtins.__import__
-
-    def no_hub(name, *args, **kwargs):
-        if name.startswith("huggingface_hub"):
-            raise ImportError(name)
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_hub)
-    with pytest.raises(RegistryError, match="pip install huggingface_hub"):
-        push_to_hub("g1@1.0.0", tmp_path, "me/g1")

@@ -18,9 +18,10 @@ from tests.dataset.helpers import (
     write_index_video,
 )
 from wbdata.dataset.errors import DatasetError
-from wbdata.dataset.features import load_feature_spec, parse_feature_spec
-from wbdata.dataset.lerobot import LeRobotReader, write_dataset
-from wbdata.dataset.video import ChannelHistogram, sample_indices
+from wbdata.dataset.feature_spec import load_feature_spec, parse_feature_spec
+from wbdata.dataset.reader import LeRobotReader
+from wbdata.dataset.writer import write_dataset
+from wbdata.dataset.video_stats import ChannelHistogram, sample_indices
 from wbdata.errors import SchemaError
 from wbdata.schema import load_yaml
 
@@ -198,7 +199,7 @@ def test_publish_a_pico_capture_with_its_headset_video(tmp_path):
     from wbdata.capture.config import IngestConfig
     from wbdata.capture.registry import read_capture
     from wbdata.commands.dataset import publish
-    from wbdata.dataset.versions import open_version
+    from wbdata.dataset.registry import open_version
     from wbdata.dataset.workspace import plan_workspace_episodes
     from wbdata.sample_data import sample_capture_path
     from wbdata.workspace import Workspace

@@ -98,7 +98,7 @@ def test_publish_from_workspace_cli(labelled_ws, tmp_path):
     # 60 and 75 frames at 30 Hz span 59/30 and 74/30 s: 99 + 124 frames at the 50 Hz label rate
     assert (line["name"], line["version"], line["episodes"], line["frames"]) == ("g1_walks", "1.0.0", 2, 223)
     assert len(line["skipped"]) == 1
-    from wbdata.dataset.versions import open_version
+    from wbdata.dataset.registry import open_version
 
     v = open_version("g1_walks@1.0.0", root, verify=True)
     reader = v.reader()
@@ -171,7 +171,7 @@ def test_publish_a_retargeted_human_capture(tmp_path):
     from pipelines.label import label_workspace
     from pipelines.retarget import retarget_workspace
     from wbdata.capture.config import IngestConfig
-    from wbdata.dataset.versions import open_version
+    from wbdata.dataset.registry import open_version
     from wbdata.dataset.workspace import plan_workspace_episodes
     from wbdata.retarget.quality import metric_names
     from wbdata.sample_data import sample_capture_path

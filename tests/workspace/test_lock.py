@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from wbdata.dataset.versions import publisher_lock
+from wbdata.dataset.registry import publisher_lock
 from wbdata.dataset.errors import RegistryError
 from wbdata.errors import WorkspaceError
 from wbdata.workspace import Workspace
@@ -198,7 +198,7 @@ def test_second_publisher_fails_before_planning(tmp_path):
     root = tmp_path / "reg"
     holder = _python(f"""
         import time
-        from wbdata.dataset.versions import publisher_lock
+        from wbdata.dataset.registry import publisher_lock
         with publisher_lock({str(root)!r}):
             print("held", flush=True)
             time.sleep(60)

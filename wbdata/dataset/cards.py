@@ -1,7 +1,7 @@
 """The Markdown data card of a published version, rendered from a template (``data_cards/TEMPLATE.md``).
 
 The template is plain Markdown with ``{{placeholder}}`` fields (``PLACEHOLDERS``); every field is computed from the
-version record, the writer's :class:`~wbdata.dataset.lerobot.DatasetSummary` and the written metadata, so a card
+version record, the writer's :class:`~wbdata.dataset.summary.DatasetSummary` and the written metadata, so a card
 states only what the dataset holds: sources and licences, counts and hours, tasks, features, per-profile masks, the
 label spec version, the retarget quality summary, per-slot statistics and the known issues. The card is written as
 the version's ``README.md`` (the Hub dataset card, with its YAML front matter) and optionally into a cards directory.
@@ -14,12 +14,15 @@ import os
 import re
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Annotated, Any, Mapping, Sequence
+
+import pydantic
 
 from wbdata.dataset.errors import DatasetError
-from wbdata.dataset.lerobot import UWBC_PATH, DatasetSummary, LeRobotReader
-from wbdata.errors import SchemaError
-from wbdata.schema import load_yaml, schemas_root
+from wbdata.dataset.metadata import UWBC_PATH
+from wbdata.dataset.reader import LeRobotReader
+from wbdata.dataset.summary import DatasetSummary
+from wbdata.schema import Contract, load_contract
 
 TEMPLATE_ENV = "WBDATA_CARD_TEMPLATE"
 LICENCES_FILE = "dataset/source_licences.yaml"
@@ -59,24 +62,32 @@ def default_template() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[2] / "data_cards" / "TEMPLATE.md"
 
 
+class SourceLicence(Contract):
+    """The licence of one capture format's sources (``schemas/dataset/source_licences.yaml``).
+
+    Attributes:
+        licence: the licence as the card states it (``unknown`` where the data owner sets it).
+        hub_license: the Hugging Face Hub license id (None: none applies to every source of the format).
+        note: where the terms come from.
+    """
+
+    licence: Annotated[str, pydantic.StringConstraints(min_length=1)]
+    hub_license: str | None
+    note: str
+
+
+class SourceLicences(Contract):
+    formats: dict[str, SourceLicence]
+
+
+#: A format the licences file does not list.
+UNLISTED = SourceLicence(licence=UNKNOWN, hub_license=None, note="format not in schemas/dataset/source_licences.yaml")
+
+
 @lru_cache(maxsize=1)
-def source_licences() -> dict[str, dict[str, Any]]:
-    """format -> {"licence", "hub_license", "note"} of ``schemas/dataset/source_licences.yaml`` (validated)."""
-    path = schemas_root() / LICENCES_FILE
-    data = load_yaml(path)
-    if data.get("schema") != LICENCES_KIND:
-        raise SchemaError(path, "schema", f"expected '{LICENCES_KIND}', found {data.get('schema')!r}")
-    if data.get("version") != 1:
-        raise SchemaError(path, "version", f"expected 1, found {data.get('version')!r}")
-    formats = data.get("formats")
-    if not isinstance(formats, dict):
-        raise SchemaError(path, "formats", "expected a mapping format -> entry")
-    for fmt, entry in formats.items():
-        if not isinstance(entry, dict) or set(entry) != {"licence", "hub_license", "note"}:
-            raise SchemaError(path, f"formats.{fmt}", "expected exactly the keys licence, hub_license, note")
-        if not isinstance(entry["licence"], str) or not entry["licence"]:
-            raise SchemaError(path, f"formats.{fmt}.licence", "expected a non-empty string")
-    return formats
+def source_licences() -> dict[str, SourceLicence]:
+    """format -> its :class:`SourceLicence` (``schemas/dataset/source_licences.yaml``, validated)."""
+    return load_contract(SourceLicences, LICENCES_FILE, kind=LICENCES_KIND).formats
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
@@ -99,10 +110,10 @@ def _licences(summary: DatasetSummary) -> list[tuple[str, int, int, str, str]]:
     known = source_licences()
     rows = []
     for fmt, src in sorted(summary.sources.items()):
-        default = known.get(fmt, {"licence": UNKNOWN, "note": "format not in schemas/dataset/source_licences.yaml"})
+        default = known.get(fmt, UNLISTED)
         for licence, count in sorted(src["licences"].items()):
-            text = licence or default["licence"]
-            note = "recorded per capture" if licence else default["note"]
+            text = licence or default.licence
+            note = "recorded per capture" if licence else default.note
             frames = src["frames"] if len(src["licences"]) == 1 else "-"
             rows.append((fmt, count, frames, text, note))
     return rows
@@ -112,7 +123,7 @@ def _front_matter(licence_rows: list[tuple]) -> str:
     """The Hub card's YAML header; ``license`` is a Hub id only when every source maps to the same one."""
     known = source_licences()
     hub_ids = {
-        None if note == "recorded per capture" else known.get(fmt, {}).get("hub_license")
+        None if note == "recorded per capture" else known.get(fmt, UNLISTED).hub_license
         for fmt, _, _, _, note in licence_rows
     }
     license_id = next(iter(hub_ids)) if len(hub_ids) == 1 and None not in hub_ids else "other"

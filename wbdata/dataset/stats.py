@@ -11,7 +11,7 @@ per frame, (T, 1)). ``count`` keeps LeRobot's shape (1,) and meaning (the frames
 valid counts travel beside it and weight the aggregation. A component with no valid frame gets the identity
 statistics of ``schemas/dataset/normalization.yaml``.
 
-Types (``ColumnPlan``): binary and categorical components (the UWBC residual registry's ``type``) are published with
+Types (``ColumnPlan``, :mod:`wbdata.dataset.normalization`): binary and categorical components (the UWBC residual registry's ``type``) are published with
 identity statistics (mean 0, std 1, min -1, max 1, quantiles -1/0/1), so any LeRobot normalisation leaves them
 unchanged, and with frame counts per code (``CodeCounts``) for meta/uwbc.json.
 
@@ -26,213 +26,15 @@ masked ones stats.json is exact and authoritative (lerobot would weight by the (
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from wbdata.errors import SchemaError
+from wbdata.dataset.normalization import ColumnPlan, Normalization, load_normalization
 
 STAT_KEYS = ("min", "max", "mean", "std", "count")
-NORMALIZATION_FILE = "dataset/normalization.yaml"
-NORMALIZATION_KIND = "wbdata.dataset_normalization"
-#: Value types of a feature component (``unassigned``: a residual slot without a registered field).
-VALUE_TYPES = ("continuous", "binary", "categorical", "unassigned")
-#: Types whose statistics are per-code frame counts.
-CODE_TYPES = ("binary", "categorical")
-BINARY_CODES: Mapping[str, int] = {"0": 0, "1": 1}
 
 
-# --------------------------------------------------------------------------------------------- the contract
-@dataclass(frozen=True)
-class Normalization:
-    """``schemas/dataset/normalization.yaml``: per value type whether to normalise (and why), identity stats.
-
-    Attributes:
-        by_type: type -> (normalize, reason).
-        no_valid_frame: (normalize, reason) of a component without a valid frame.
-        identity: mean, std, min, max, below_median, median, above_median.
-    """
-
-    by_type: Mapping[str, tuple[bool, str]]
-    no_valid_frame: tuple[bool, str]
-    identity: Mapping[str, float]
-
-    def identity_stats(
-        self, width: int, quantiles: Sequence[float], quantile_keys: Sequence[str]
-    ) -> dict[str, np.ndarray]:
-        """stat -> (width,) float64 identity values (no ``count``)."""
-        ident = self.identity
-        out = {k: np.full(width, float(ident[k])) for k in ("min", "max", "mean", "std")}
-        for q, key in zip(quantiles, quantile_keys):
-            side = "median" if q == 0.5 else ("below_median" if q < 0.5 else "above_median")
-            out[key] = np.full(width, float(ident[side]))
-        return out
-
-
-def parse_normalization(data: Any, source: str) -> Normalization:
-    """Validate the normalisation contract; SchemaError naming the file and key."""
-    if not isinstance(data, dict):
-        raise SchemaError(source, "<root>", "expected a mapping")
-    for key in ("schema", "version", "types", "no_valid_frame", "identity"):
-        if key not in data:
-            raise SchemaError(source, key, "missing")
-    if data["schema"] != NORMALIZATION_KIND:
-        raise SchemaError(source, "schema", f"expected '{NORMALIZATION_KIND}', found {data['schema']!r}")
-    if data["version"] != 1:
-        raise SchemaError(source, "version", f"expected 1, found {data['version']!r}")
-
-    def decision(value: Any, key: str) -> tuple[bool, str]:
-        if not isinstance(value, dict) or set(value) != {"normalize", "reason"}:
-            raise SchemaError(source, key, "expected exactly the keys normalize, reason")
-        if not isinstance(value["normalize"], bool):
-            raise SchemaError(source, f"{key}.normalize", f"expected true or false, found {value['normalize']!r}")
-        if not isinstance(value["reason"], str) or not value["reason"]:
-            raise SchemaError(source, f"{key}.reason", "expected a non-empty string")
-        return value["normalize"], value["reason"]
-
-    types = data["types"]
-    if not isinstance(types, dict) or set(types) != set(VALUE_TYPES):
-        raise SchemaError(source, "types", f"expected exactly the types {', '.join(VALUE_TYPES)}")
-    by_type = {t: decision(types[t], f"types.{t}") for t in VALUE_TYPES}
-    ident = data["identity"]
-    names = ("mean", "std", "min", "max", "below_median", "median", "above_median")
-    if not isinstance(ident, dict) or set(ident) != set(names):
-        raise SchemaError(source, "identity", f"expected exactly the keys {', '.join(names)}")
-    for k in names:
-        if isinstance(ident[k], bool) or not isinstance(ident[k], (int, float)) or not np.isfinite(ident[k]):
-            raise SchemaError(source, f"identity.{k}", f"expected a finite number, found {ident[k]!r}")
-    if not ident["std"] > 0 or not ident["max"] > ident["min"]:
-        raise SchemaError(source, "identity", "std must be > 0 and max > min (normalising divides by them)")
-    return Normalization(
-        by_type, decision(data["no_valid_frame"], "no_valid_frame"), {k: float(ident[k]) for k in names}
-    )
-
-
-@lru_cache(maxsize=1)
-def load_normalization() -> Normalization:
-    """The packaged ``schemas/dataset/normalization.yaml`` (cached)."""
-    from wbdata.schema import load_yaml, schemas_root
-
-    path = schemas_root() / NORMALIZATION_FILE
-    return parse_normalization(load_yaml(path), str(path))
-
-
-# --------------------------------------------------------------------------------------------- plans
-@dataclass(frozen=True)
-class ColumnPlan:
-    """How one feature's statistics are computed.
-
-    Attributes:
-        key: the feature.
-        valid_key: the bool feature whose True entries select the frames used (None: every frame).
-        types: (k,) value type per component (``VALUE_TYPES``).
-        codes: (k,) label -> code for binary / categorical components, None for the others.
-    """
-
-    key: str
-    valid_key: str | None
-    types: tuple[str, ...]
-    codes: tuple[Mapping[str, int] | None, ...]
-
-    def normalize(self, contract: Normalization) -> np.ndarray:
-        """(k,) bool: the components a trainer should normalise (by type; ignores valid counts)."""
-        return np.array([contract.by_type[t][0] for t in self.types], dtype=bool)
-
-    @property
-    def code_components(self) -> tuple[int, ...]:
-        return tuple(i for i, c in enumerate(self.codes) if c is not None)
-
-
-def uwbc_slot_types(uspec: Any) -> tuple[tuple[str, Mapping[str, int] | None], ...]:
-    """(dim,) (type, codes) of each UWBC slot of a :class:`wbdata.uwbc.spec.UwbcSpec`: shared-field slots are
-    continuous; residual slots take the registry's type (binary codes ``{"0": 0, "1": 1}``); unregistered residual
-    slots are ``unassigned``."""
-    out: list[tuple[str, Mapping[str, int] | None]] = []
-    for slot in range(uspec.dim):
-        if slot < uspec.residual_start:
-            out.append(("continuous", None))
-            continue
-        entry = uspec.residual_at(slot)
-        if entry is None:
-            out.append(("unassigned", None))
-        elif entry.type == "binary":
-            out.append(("binary", BINARY_CODES))
-        elif entry.type == "categorical":
-            out.append(("categorical", dict(entry.codes)))
-        else:
-            out.append(("continuous", None))
-    return tuple(out)
-
-
-def column_plans(
-    schema: Any, uwbc_types: Sequence[tuple[str, Mapping[str, int] | None]] | None, residual_start: int = 0
-) -> dict[str, ColumnPlan]:
-    """The plan of every feature of a :class:`~wbdata.dataset.features.DatasetSchema` that has a validity feature
-    or typed (UWBC) components; features without a plan get plain LeRobot statistics.
-
-    Args:
-        uwbc_types: :func:`uwbc_slot_types` of the slot table (None: UWBC slots are continuous). They type the
-            ``labels.uwbc`` parts slot by slot, and the ``labels.profile_residuals`` parts (every profile's
-            residual slots ``[residual_start, dim)``, profile after profile).
-        residual_start: the slot table's first residual slot.
-
-    Raises:
-        DatasetError: a feature's ``valid`` feature is not in the dataset or has another width (not 1, not k).
-    """
-    from wbdata.dataset.errors import DatasetError
-
-    by_key = {f.key: f for f in schema.features}
-    plans: dict[str, ColumnPlan] = {}
-    for feat in schema.features:
-        valid = feat.definition.valid
-        if valid is not None:
-            target = by_key.get(valid)
-            if target is None:
-                raise DatasetError(
-                    f"{schema.spec.path}: features[{feat.key}].valid: {valid} is not in this dataset "
-                    f"(features: {', '.join(by_key)})"
-                )
-            if target.width not in (1, feat.width):
-                raise DatasetError(
-                    f"{schema.spec.path}: features[{feat.key}].valid: {valid} has {target.width} "
-                    f"components, expected 1 (per frame) or {feat.width} (per component)"
-                )
-        types: list[str] = []
-        codes: list[Mapping[str, int] | None] = []
-        residual_types = tuple(uwbc_types or ())[residual_start:]
-        for part, width in zip(feat.parts, feat.widths):
-            if part.source == "labels.uwbc" and uwbc_types is not None and len(uwbc_types) == width:
-                types += [t for t, _ in uwbc_types]
-                codes += [c for _, c in uwbc_types]
-            elif (
-                part.source == "labels.profile_residuals" and residual_types and width % len(residual_types) == 0
-            ):  # <profile>.<residual slot>, profile after profile
-                types += [t for t, _ in residual_types] * (width // len(residual_types))
-                codes += [c for _, c in residual_types] * (width // len(residual_types))
-            else:
-                types += ["continuous"] * width
-                codes += [None] * width
-        if valid is not None or any(t != "continuous" for t in types):
-            plans[feat.key] = ColumnPlan(feat.key, valid, tuple(types), tuple(codes))
-    return plans
-
-
-def dataset_column_plans(schema: Any) -> dict[str, ColumnPlan]:
-    """:func:`column_plans` with the packaged UWBC slot table's types (UWBC slots continuous when it does not load)."""
-    from wbdata.errors import WbdataError
-
-    try:
-        from wbdata.uwbc.spec import default_spec
-
-        uspec = default_spec()
-    except (ImportError, WbdataError):
-        return column_plans(schema, None)
-    return column_plans(schema, uwbc_slot_types(uspec), uspec.residual_start)
-
-
-# --------------------------------------------------------------------------------------------- per episode
 def episode_stats(
     values: np.ndarray, quantiles: Sequence[float], quantile_keys: Sequence[str]
 ) -> dict[str, np.ndarray]:
@@ -348,7 +150,6 @@ def with_identity(
     return {k: (v if k == "count" else np.where(components, ident[k], v)) for k, v in stats.items()}
 
 
-# --------------------------------------------------------------------------------------------- aggregation
 class RunningStats:
     """Dataset statistics of one feature, folded from per-episode statistics (LeRobot's aggregation, streamed),
     weighted per component by its valid frames."""
@@ -543,15 +344,15 @@ class DatasetStats:
             names = (slot_names or {}).get(key) or [str(i) for i in range(len(plan.types))]
             comps = []
             for i, typ in enumerate(plan.types):
-                normalize, reason = self.contract.by_type[typ]
-                if normalize and valid[i] == 0:
-                    normalize, reason = self.contract.no_valid_frame
+                decision = self.contract.decision(typ)
+                if decision.normalize and valid[i] == 0:
+                    decision = self.contract.no_valid_frame
                 entry: dict[str, Any] = {
                     "index": i,
                     "name": names[i],
                     "type": typ,
-                    "normalize": normalize,
-                    "reason": reason,
+                    "normalize": decision.normalize,
+                    "reason": decision.reason,
                     "valid_frames": int(valid[i]),
                 }
                 if i in codes:

@@ -13,11 +13,7 @@ over by size as lerobot does (before an episode, ``size + bytes_per_frame * T >=
 Streaming: the decoder yields one source frame at a time and at most two (the bracketing pair) are held, so memory
 does not depend on the video's length.
 
-Statistics (lerobot 0.6.1 ``compute_episode_stats`` for ``video`` features): per channel over the pixels of sampled
-frames (``sample_indices``: ``estimate_num_samples(T)`` frames evenly spread; frames larger than 300 px downsampled
-by striding to about 150 px), divided by 255 (so in [0, 1]), shape (3, 1, 1); ``count`` = the number of sampled
-frames. We accumulate a 256-bin histogram of the uint8 values per channel, which gives min, max, mean, std and the
-quantiles exactly (numpy's linear interpolation) in constant memory.
+Statistics of the sampled frames: :mod:`wbdata.dataset.video_stats`.
 """
 
 from __future__ import annotations
@@ -25,118 +21,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Iterator, Sequence
 
+import av
 import numpy as np
 
 from wbdata.dataset.errors import DatasetError
-from wbdata.errors import SchemaError
+from wbdata.dataset.feature_spec import VideoDef
+from wbdata.dataset.metadata import VIDEO_PATH, FileCallback
+from wbdata.dataset.video_stats import ChannelHistogram, sample_indices
 
-VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 VIDEO_NAMES = ["height", "width", "channels"]
-# lerobot 0.6.1 datasets/compute_stats.py constants of its image/video statistics (estimate_num_samples,
-# auto_downsample_height_width): kept equal to lerobot's so our stats are the ones lerobot would compute.
-LEROBOT_MIN_SAMPLES = 100
-LEROBOT_MAX_SAMPLES = 10_000
-LEROBOT_SAMPLES_POWER = 0.75
-LEROBOT_DOWNSAMPLE_TARGET_PX = 150
-LEROBOT_DOWNSAMPLE_ABOVE_PX = 300
 #: A target time may lie this many source frame periods outside the decoded frames before it is an error.
 MAX_GAP_SOURCE_FRAMES = 1.0
 
-FileCallback = Callable[[Path], None]
 
-
-# ------------------------------------------------------------------------------------------------- spec
-@dataclass(frozen=True)
-class VideoDef:
-    """One video feature of the spec.
-
-    Attributes:
-        key: feature key (``observation.images.head``); a LeRobot camera key.
-        camera: the ``EpisodeInput.videos`` entry it is made from (``head``: the PICO headset camera).
-        encoder: PyAV/FFmpeg encoder name (``libx264``).
-        pix_fmt: encoded pixel format (``yuv420p``).
-        gop: keyframe interval in frames (small = fast random access when decoding).
-        crf: constant rate factor (quality; lower = better, larger files).
-        preset: encoder speed preset.
-        meaning: what the camera shows (info.json).
-    """
-
-    key: str
-    camera: str
-    encoder: str
-    pix_fmt: str
-    gop: int
-    crf: int
-    preset: str
-    meaning: str
-
-    def encoder_options(self) -> dict[str, str]:
-        return {"crf": str(self.crf), "g": str(self.gop), "preset": self.preset}
-
-
-def parse_video_defs(value: Any, source: str, feature_keys: set[str]) -> tuple[VideoDef, ...]:
-    """The ``videos`` list of a feature spec (may be absent: no video features).
-
-    Raises:
-        SchemaError: naming the file and the bad key (``videos[<i>].<field>``).
-    """
-    if value is None:
-        return ()
-    if not isinstance(value, list):
-        raise SchemaError(source, "videos", "expected a list of video features")
-    fields = {"key", "camera", "encoder", "pix_fmt", "gop", "crf", "preset", "meaning"}
-    out: list[VideoDef] = []
-    for i, item in enumerate(value):
-        where = f"videos[{i}]"
-        if not isinstance(item, dict):
-            raise SchemaError(source, where, "expected a mapping")
-        missing = sorted(fields - item.keys())
-        if missing:
-            raise SchemaError(source, f"{where}.{missing[0]}", "missing")
-        unknown = sorted(str(k) for k in item.keys() - fields)
-        if unknown:
-            raise SchemaError(source, f"{where}.{unknown[0]}", "unknown key")
-        for name in ("key", "camera", "encoder", "pix_fmt", "preset", "meaning"):
-            if not isinstance(item[name], str) or not item[name]:
-                raise SchemaError(source, f"{where}.{name}", f"expected a non-empty string, found {item[name]!r}")
-        for name in ("gop", "crf"):
-            if isinstance(item[name], bool) or not isinstance(item[name], int) or item[name] < 0:
-                raise SchemaError(source, f"{where}.{name}", f"expected a non-negative integer, found {item[name]!r}")
-        if item["gop"] == 0:
-            raise SchemaError(source, f"{where}.gop", "expected a positive keyframe interval")
-        if not item["key"].startswith("observation.images."):
-            raise SchemaError(
-                source,
-                f"{where}.key",
-                f"a camera key starts with 'observation.images.' (LeRobot's camera convention), found {item['key']!r}",
-            )
-        if item["key"] in feature_keys or any(v.key == item["key"] for v in out):
-            raise SchemaError(source, f"{where}.key", f"duplicate feature {item['key']!r}")
-        if any(v.camera == item["camera"] for v in out):
-            raise SchemaError(source, f"{where}.camera", f"camera {item['camera']!r} is used twice")
-        try:
-            import av
-
-            av.codec.Codec(item["encoder"], "w")
-        except Exception as exc:  # av.codec.codec.UnknownCodecError and friends
-            raise SchemaError(source, f"{where}.encoder", f"not an FFmpeg encoder available to PyAV: {exc}") from None
-        out.append(
-            VideoDef(
-                item["key"],
-                item["camera"],
-                item["encoder"],
-                item["pix_fmt"],
-                item["gop"],
-                item["crf"],
-                item["preset"],
-                item["meaning"],
-            )
-        )
-    return tuple(out)
-
-
+# ------------------------------------------------------------------------------------------------- the dataset's videos
 @dataclass(frozen=True)
 class ResolvedVideo:
     """A video feature of a dataset: its definition and the frame size fixed by the first episode's video."""
@@ -156,8 +56,6 @@ class ResolvedVideo:
     def info(self, fps: int) -> dict[str, Any]:
         """info.json ``features[key]`` (lerobot 0.6.1: dtype video, (H, W, 3), ``info`` as ``get_video_info``)."""
         d = self.definition
-        import av
-
         return {
             "dtype": "video",
             "shape": [self.height, self.width, 3],
@@ -187,8 +85,6 @@ def probe_video(path: str | Path, where: str) -> tuple[int, int]:
     Raises:
         DatasetError: missing file, not a video, or odd dimensions (yuv420p needs even ones); names ``where``.
     """
-    import av
-
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"{where}: video {path}: no such file")
@@ -217,8 +113,6 @@ def nearest_source_frames(path: str | Path, times_s: np.ndarray, where: str) -> 
     Raises:
         DatasetError: unreadable video, or a target time the video does not cover (names ``where``, frame, times).
     """
-    import av
-
     times_s = np.asarray(times_s, dtype=np.float64)
     try:
         container = av.open(str(path))
@@ -256,72 +150,6 @@ def nearest_source_frames(path: str | Path, times_s: np.ndarray, where: str) -> 
                 yield prev
         except av.FFmpegError as exc:
             raise DatasetError(f"{where}: video {path}: decoding failed: {exc}") from None
-
-
-# ------------------------------------------------------------------------------------------------- statistics
-def estimate_num_samples(num_frames: int) -> int:
-    """lerobot 0.6.1 ``estimate_num_samples``: frames sampled per episode for image statistics."""
-    low = min(LEROBOT_MIN_SAMPLES, num_frames)
-    return max(low, min(int(num_frames**LEROBOT_SAMPLES_POWER), LEROBOT_MAX_SAMPLES))
-
-
-def sample_indices(num_frames: int) -> np.ndarray:
-    """lerobot 0.6.1 ``sample_indices``: the sampled frame indices, evenly spread over the episode."""
-    return np.unique(np.round(np.linspace(0, num_frames - 1, estimate_num_samples(num_frames))).astype(int))
-
-
-def downsample(rgb: np.ndarray) -> np.ndarray:
-    """lerobot 0.6.1 ``auto_downsample_height_width`` on an (H, W, 3) frame."""
-    height, width = rgb.shape[:2]
-    if max(width, height) < LEROBOT_DOWNSAMPLE_ABOVE_PX:
-        return rgb
-    factor = int(width / LEROBOT_DOWNSAMPLE_TARGET_PX) if width > height else int(height / LEROBOT_DOWNSAMPLE_TARGET_PX)
-    return rgb[::factor, ::factor]
-
-
-class ChannelHistogram:
-    """Per-channel 256-bin histogram of uint8 RGB frames -> lerobot's video statistics (values / 255)."""
-
-    def __init__(self) -> None:
-        self.hist = np.zeros((3, 256), dtype=np.int64)
-        self.frames = 0
-
-    def add(self, rgb: np.ndarray) -> None:
-        small = downsample(rgb)
-        for c in range(3):
-            self.hist[c] += np.bincount(small[..., c].ravel(), minlength=256)
-        self.frames += 1
-
-    def stats(self, quantiles: Sequence[float], quantile_keys: Sequence[str]) -> dict[str, np.ndarray]:
-        """stat -> (3,) float64 in [0, 1] (``count`` -> (1,) int64 = sampled frames), as RunningStats folds them."""
-        values = np.arange(256, dtype=np.float64)
-        n = self.hist.sum(axis=1).astype(np.float64)
-        mean = (self.hist * values).sum(axis=1) / n
-        var = (self.hist * (values[None, :] - mean[:, None]) ** 2).sum(axis=1) / n
-        nonzero = self.hist > 0
-        out = {
-            "min": nonzero.argmax(axis=1).astype(np.float64) / 255,
-            "max": (255 - nonzero[:, ::-1].argmax(axis=1)).astype(np.float64) / 255,
-            "mean": mean / 255,
-            "std": np.sqrt(var) / 255,
-            "count": np.array([self.frames], dtype=np.int64),
-        }
-        cum = np.cumsum(self.hist, axis=1)
-        for q, key in zip(quantiles, quantile_keys):
-            vals = np.empty(3)
-            for c in range(3):
-                pos = q * (n[c] - 1)  # numpy 'linear': sorted[floor] + frac * (sorted[ceil] - sorted[floor])
-                lo, hi = int(np.floor(pos)), int(np.ceil(pos))
-                v_lo = np.searchsorted(cum[c], lo, side="right")
-                v_hi = np.searchsorted(cum[c], hi, side="right")
-                vals[c] = v_lo + (pos - lo) * (v_hi - v_lo)
-            out[key] = vals / 255
-        return out
-
-
-def image_stats_shape(stats: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """(3,) stats as lerobot stores image/video stats: (3, 1, 1); ``count`` stays (1,)."""
-    return {k: v if k == "count" else np.asarray(v).reshape(-1, 1, 1) for k, v in stats.items()}
 
 
 # ------------------------------------------------------------------------------------------------- writing
@@ -375,8 +203,6 @@ class RollingVideoWriter:
         return size + size / self._frames_in_file * num_frames >= self.max_bytes
 
     def _open(self) -> None:
-        import av
-
         d = self.video.definition
         path = self.current_path
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -393,8 +219,6 @@ class RollingVideoWriter:
         Raises:
             DatasetError: the video is unreadable, of another size than the dataset's, or does not cover the episode.
         """
-        import av
-
         height, width = probe_video(source, where)
         if (height, width) != (self.video.height, self.video.width):
             raise DatasetError(
