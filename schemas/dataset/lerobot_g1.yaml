@@ -1,5 +1,5 @@
 # Feature spec of the wbdata G1 LeRobot datasets (format LeRobot v3.0, lerobot 0.6.1). Loaded and validated by
-# wbdata/dataset/features.py: an error names this file and the bad key (e.g. features[label.gate].parts[0].source).
+# wbdata/dataset/feature_spec.py: an error names this file and the bad key (e.g. features[label.gate].parts[0].source).
 #
 # Keys
 #   codebase_version   LeRobot format written (info.json codebase_version). Only v3.0 is supported.
@@ -23,7 +23,7 @@
 #                      gate, reference pose; LeRobot treats any key starting with observation/action as model input).
 #     dtype            float32 | bool.
 #     parts            the column's components, concatenated in order. Per part:
-#       source         a named per-frame array (wbdata/dataset/features.py SOURCES).
+#       source         a named per-frame array (wbdata/dataset/sources.py SOURCES).
 #       names          a naming rule (sdk_joint_q, hand_joint_q, uwbc_slots, manipulation) or an explicit list.
 #       optional       true: the part is left out when the first episode has no such array (e.g. no hands); every
 #                      later episode must then agree with the first.

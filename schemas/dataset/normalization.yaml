@@ -1,5 +1,5 @@
 # How published statistics treat validity and value types (meta/stats.json, meta/uwbc.json `normalization`).
-# Loaded and validated by wbdata/dataset/stats.py (load_normalization); errors name this file and the bad key.
+# Loaded and validated by wbdata/dataset/normalization.py (load_normalization); errors name this file and the bad key.
 #
 # Validity. A feature whose spec entry names a `valid` feature (schemas/dataset/lerobot_g1.yaml: action.uwbc ->
 # label.uwbc_valid per slot, the gate columns -> label.gate_valid per frame) has its min/max/mean/std/quantiles

@@ -149,7 +149,7 @@ def uwbc_slot_types(uspec: UwbcSpec) -> tuple[tuple[str, Mapping[str, int] | Non
 def column_plans(
     schema: Any, uwbc_types: Sequence[tuple[str, Mapping[str, int] | None]] | None, residual_start: int = 0
 ) -> dict[str, ColumnPlan]:
-    """The plan of every feature of a :class:`~wbdata.dataset.features.DatasetSchema` that has a validity feature
+    """The plan of every feature of a :class:`~wbdata.dataset.columns.DatasetSchema` that has a validity feature
     or typed (UWBC) components; features without a plan get plain LeRobot statistics.
 
     Args:

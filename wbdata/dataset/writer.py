@@ -80,7 +80,7 @@ class LeRobotWriter:
 
     Args:
         root: output directory.
-        spec: the feature spec (:func:`wbdata.dataset.features.load_feature_spec`).
+        spec: the feature spec (:func:`wbdata.dataset.feature_spec.load_feature_spec`).
         profiles: controller profiles whose masks go into meta/uwbc.json (None = those of the first episode), in
             name order whatever order they are given in; every episode must carry a mask for each.
         target_profile: the profile whose residual derivation fills ``action.uwbc``'s residual slots (None = the
@@ -460,7 +460,7 @@ class LeRobotWriter:
                 "episodes_providing": {names[i]: int(c) for i, c in enumerate(self._mask_count[name]) if c},
             }
         out["profiles"] = profiles
-        # per slot: normalise or not (and why), valid frames, frames per code (dataset/stats.py, stats.json rule)
+        # per slot: normalise or not (and why), valid frames, frames per code (dataset/normalization.py, dataset/stats.py)
         out["normalization"] = self._stats.normalization({f.key: list(f.names) for f in schema.features})
         out["mask_rule"] = (
             "a slot is active for a profile when the profile consumes it AND every episode provides it "
