@@ -45,6 +45,17 @@ def best_seconds(fn, repeats: int) -> float:
     return min(times)
 
 
+def benchmark_gate(motion: RobotMotion, gate_map, params, repeats: int) -> dict[str, float]:
+    """Time :func:`wbdata.uwbc.gate.compute_gate` on ``motion``; best of ``repeats``.
+
+    Per-core figures need a single-threaded BLAS (``OPENBLAS_NUM_THREADS=1`` set before numpy is imported).
+    """
+    from wbdata.uwbc.gate import compute_gate
+
+    best = best_seconds(lambda: compute_gate(motion, gate_map, params), repeats)
+    return {"best_s": best, "frames_per_s": motion.num_frames / best}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=100_000)
@@ -74,7 +85,6 @@ def main() -> None:
         )
     if args.no_gate:
         return
-    from wbdata.uwbc.gate import benchmark_gate
     from wbdata.uwbc.gate_map import GateParams, build_gate_map, load_or_build_gate_map
 
     for label, params in (
@@ -102,7 +112,7 @@ def main() -> None:
             f"gate map load from cache: {seconds * 1e3:.1f} ms; file {size / 1e6:.1f} MB, arrays "
             f"{gate_map.nbytes() / 1e6:.1f} MB"
         )
-        gate_only = benchmark_gate(gate_map, params, num_frames=args.frames, repeats=max(1, args.repeats // 2))
+        gate_only = benchmark_gate(motion, gate_map, params, repeats=max(1, args.repeats // 2))
         print(
             f"gate alone, {args.frames:>7} frames: {gate_only['best_s'] * 1e3:8.2f} ms  -> "
             f"{gate_only['frames_per_s']:12,.0f} frames/s"

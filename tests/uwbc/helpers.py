@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from wbdata.motion import RobotMotion
+from wbdata.robot import g1
 from wbdata.rotations import euler_to_matrix, matrix_to_quat_wxyz
 
 FPS = 50.0
@@ -61,3 +62,23 @@ def random_joint_motion(num_frames=120, seed=0, fps=FPS) -> RobotMotion:
     pos = np.stack([0.3 * t + 0.1 * np.sin(t), 0.2 * np.sin(0.7 * t), 0.75 + 0.03 * np.sin(2 * t)], axis=1)
     rot = rotation_zyx(0.4 * np.sin(0.5 * t) + 1.0, 0.1 * np.sin(1.3 * t), 0.05 * np.cos(0.9 * t))
     return motion(pos, rot, q, fps)
+
+
+def synthetic_arm_motion(num_frames: int, fps: float, seed: int) -> RobotMotion:
+    """A smooth motion of both arms (sums of 3 sinusoids per joint, within the joint limits; legs and waist still),
+    exercising the gate. Not a physical demonstration."""
+    rng = np.random.default_rng(seed)
+    limits = np.array([j.position_limits_rad for j in g1().actuated_joints])
+    centre, half = limits.mean(axis=1), 0.45 * (limits[:, 1] - limits[:, 0])
+    t = np.arange(num_frames)[:, None, None] / fps
+    freq_hz = rng.uniform(0.1, 1.0, size=(1, 29, 3))
+    phase = rng.uniform(0, 2 * np.pi, size=(1, 29, 3))
+    q = centre + half * np.sin(2 * np.pi * freq_hz * t + phase).mean(axis=2)
+    q[:, :15] = 0.0
+    return RobotMotion(
+        root_pos_world_m=np.tile([0.0, 0.0, 0.79], (num_frames, 1)),
+        root_quat_world_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (num_frames, 1)),
+        joint_pos_rad=q,
+        fps=fps,
+        source={"synthetic": "tests.uwbc.helpers.synthetic_arm_motion"},
+    )

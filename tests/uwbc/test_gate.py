@@ -18,14 +18,14 @@ from wbdata.uwbc.arm_kinematics import (
 )
 from wbdata.uwbc.gate import (
     arm_gate,
-    benchmark_gate,
     compute_gate,
     format_gate_distribution,
     gate_distribution,
-    synthetic_arm_motion,
     task_directions,
 )
 from wbdata.uwbc.gate_map import GateMapError, GateParams, build_gate_map
+
+from .helpers import synthetic_arm_motion
 
 FPS = 50.0
 
@@ -268,11 +268,6 @@ def test_map_parameters_must_match(gate_map, params):
         compute_gate(synthetic_arm_motion(10, FPS, 0), gate_map, params.with_overrides(damping_lambda_m_s=0.2))
     result = compute_gate(synthetic_arm_motion(10, FPS, 0), gate_map, params.with_overrides(hold_frames=0))
     assert not result.direction_held.any()
-
-
-def test_benchmark_reports_throughput(gate_map, params):
-    figures = benchmark_gate(gate_map, params, num_frames=500, repeats=1)
-    assert figures["num_frames"] == 500 and figures["frames_per_s"] > 0
 
 
 # ------------------------------------------------------------------------------------------- distribution summary

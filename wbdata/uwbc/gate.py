@@ -22,7 +22,6 @@ or a reference); ``g_arm`` and ``gate`` are always finite, in [0, 1].
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -228,50 +227,3 @@ def format_gate_distribution(summary: dict) -> str:
         f"g > 0.5 on {100 * summary['fraction_above_half']:.1f}%, mean {summary['mean']:.3f}, quantiles "
         + " ".join(f"{k} {v:.3f}" for k, v in q.items())
     )
-
-
-def synthetic_arm_motion(num_frames: int, fps: float, seed: int) -> RobotMotion:
-    """A smooth motion of both arms (sums of 3 sinusoids per joint, within the joint limits; legs and waist still),
-    for timing. Not a physical demonstration: use real retargeted motions for anything but speed."""
-    from wbdata.robot.description import g1
-
-    rng = np.random.default_rng(seed)
-    limits = np.array([j.position_limits_rad for j in g1().actuated_joints])
-    centre, half = limits.mean(axis=1), 0.45 * (limits[:, 1] - limits[:, 0])
-    t = np.arange(num_frames)[:, None, None] / fps
-    freq_hz = rng.uniform(0.1, 1.0, size=(1, 29, 3))
-    phase = rng.uniform(0, 2 * np.pi, size=(1, 29, 3))
-    q = centre + half * np.sin(2 * np.pi * freq_hz * t + phase).mean(axis=2)
-    q[:, :15] = 0.0
-    return RobotMotion(
-        root_pos_world_m=np.tile([0.0, 0.0, 0.79], (num_frames, 1)),
-        root_quat_world_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (num_frames, 1)),
-        joint_pos_rad=q,
-        fps=fps,
-        source={"synthetic": "wbdata.uwbc.gate.synthetic_arm_motion"},
-    )
-
-
-def benchmark_gate(
-    gate_map: GateMap, params: GateParams, num_frames: int = 20000, repeats: int = 5, fps: float = 50.0, seed: int = 0
-) -> dict[str, float]:
-    """Time :func:`compute_gate` on a synthetic motion of ``num_frames`` frames; best of ``repeats``.
-
-    Per-core figures need a single-threaded BLAS (``OPENBLAS_NUM_THREADS=1`` set before numpy is imported).
-
-    Returns:
-        ``{"num_frames", "best_s", "frames_per_s", "direction_valid_fraction"}``.
-    """
-    motion = synthetic_arm_motion(num_frames, fps, seed)
-    best = float("inf")
-    result = None
-    for _ in range(repeats):
-        started = time.perf_counter()
-        result = compute_gate(motion, gate_map, params)
-        best = min(best, time.perf_counter() - started)
-    return {
-        "num_frames": float(num_frames),
-        "best_s": best,
-        "frames_per_s": num_frames / best,
-        "direction_valid_fraction": float(result.direction_valid.mean()),
-    }
