@@ -48,6 +48,32 @@ class SamplerConfig(Contract):
     shift: pydantic.PositiveFloat
 
 
+class TrainConfig(Contract):
+    """Trainer settings (model/trainer/; DreamZero's recipe: AdamW betas (0.95, 0.999), no decay on biases and
+    norms, warmup ratio 0.05 then cosine, grad-norm clip 1.0; paper: lr 1e-5, LoRA r = alpha = 4)."""
+
+    lr: pydantic.PositiveFloat
+    weight_decay: pydantic.NonNegativeFloat
+    betas: list[float]
+    adam_eps: pydantic.PositiveFloat
+    warmup_ratio: float = pydantic.Field(ge=0.0, lt=1.0)
+    lr_schedule: Literal["cosine", "constant"]
+    grad_clip_norm: pydantic.NonNegativeFloat  # 0 = no clipping
+    batch_size: PositiveInt
+    checkpoint_every: PositiveInt
+    log_every: PositiveInt
+    seed: NonNegInt
+    lora: bool  # True: LoRA adapters on the backbone (model/lora.py), base frozen; False: train every parameter
+    lora_rank: PositiveInt
+    lora_alpha: pydantic.PositiveFloat
+
+    @pydantic.model_validator(mode="after")
+    def _check_betas(self) -> TrainConfig:
+        if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
+            raise ValueError(f"betas must be two numbers in [0, 1), found {self.betas}")
+        return self
+
+
 class WamConfig(Contract):
     """Geometry and switches of one WholeBodyWAM network (see the comments in schemas/model/presets.yaml)."""
 
@@ -83,6 +109,7 @@ class WamConfig(Contract):
     ablation: AblationConfig
     flow: FlowConfig
     sampler: SamplerConfig
+    train: TrainConfig
 
     @pydantic.model_validator(mode="after")
     def _check_geometry(self) -> WamConfig:

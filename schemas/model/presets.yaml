@@ -55,6 +55,22 @@ defaults:
     name: unipc               # unipc | euler
     steps: 16
     shift: 5.0
+  # --- trainer (model/trainer/): DZ recipe; tiny-cpu trains from scratch, so every weight and a larger lr ---
+  train:
+    lr: 1.0e-5                # paper
+    weight_decay: 1.0e-5      # DZ (yam_training.sh); not on biases and norms
+    betas: [0.95, 0.999]      # DZ conf.yaml
+    adam_eps: 1.0e-8
+    warmup_ratio: 0.05        # linear warmup over this fraction of the run's steps
+    lr_schedule: cosine       # cosine | constant (after the warmup)
+    grad_clip_norm: 1.0       # max global grad norm (0 = off)
+    batch_size: 1             # per process (paper: 1 per GPU)
+    checkpoint_every: 500     # steps
+    log_every: 1              # steps between JSON-lines metrics records
+    seed: 0
+    lora: true                # LoRA on q,k,v,o,ffn.0,ffn.2; base frozen; new heads trained
+    lora_rank: 4
+    lora_alpha: 4.0
 
 presets:
   tiny-cpu:
@@ -62,6 +78,11 @@ presets:
     num_layers: 2
     num_heads: 4
     ffn_dim: 256
+    train:
+      lr: 1.0e-3
+      lora: false
+      batch_size: 4
+      checkpoint_every: 50
 
   small-gpu:
     dim: 512
@@ -75,6 +96,9 @@ presets:
     latent_frames_per_block: 2
     head_hidden: 512
     gradient_checkpointing: true
+    train:                    # no pre-trained weights at this size: every weight, a from-scratch lr
+      lr: 1.0e-4
+      lora: false
 
   dreamzero-14b:              # Wan2.1-I2V-14B as DreamZero's CausalWanModel wraps it
     dim: 5120
