@@ -184,7 +184,7 @@ def test_jitter_is_the_mean_absolute_jerk():
 
 
 def test_judge_thresholds():
-    thresholds = {"a": Threshold(1.0, 2.0), "b": Threshold(0.0, 0.5)}
+    thresholds = {"a": Threshold(suspect=1.0, reject=2.0), "b": Threshold(suspect=0.0, reject=0.5)}
     assert judge({"a": 0.5, "b": 0.0}, thresholds) == ("ok", [])
     verdict, reasons = judge({"a": 1.5, "b": None}, thresholds)  # unmeasured metrics flag nothing
     assert verdict == "suspect" and reasons == ["suspect: a = 1.5 > 1"]
@@ -200,7 +200,7 @@ def test_quality_params_validation():
         {"thresholds": {"jitter_mean_abs_jerk_rad_s3": None, "keypoint_pos_err_m.p95": {"suspect": 0.1, "reject": 0.2}}}
     )
     assert "jitter_mean_abs_jerk_rad_s3" not in custom.thresholds
-    assert custom.thresholds["keypoint_pos_err_m.p95"] == Threshold(0.1, 0.2)
+    assert custom.thresholds["keypoint_pos_err_m.p95"] == Threshold(suspect=0.1, reject=0.2)
     with pytest.raises(SchemaError, match=r"thresholds\.bogus.*unknown metric"):
         quality_params({"thresholds": {"bogus": {"suspect": 1.0, "reject": 2.0}}})
     with pytest.raises(SchemaError, match=r"thresholds\.ground_float_m\.p95\.reject"):

@@ -11,31 +11,31 @@ Frames and units: Z-up world, metres, seconds. Feet are ``[left, right]`` on axi
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import Field
 from scipy.signal import savgol_filter
 
 from wbdata.errors import MotionValidationError
 from wbdata.retarget.artifact_params import resolve_params
+from wbdata.schema import Contract
 
 #: The Savitzky-Golay derivative needs at least this many samples in its window to beat central differences.
 _MIN_SAVGOL_WINDOW = 5
 
 
-@dataclass(frozen=True)
-class ContactParams:
+class ContactParams(Contract):
     """See ``schemas/retarget/artifacts.yaml`` (section ``contacts``) for the meaning of each field."""
 
-    floor_percentile: float = field(metadata={"ge": 0.0, "le": 100.0})
-    enter_height_m: float = field(metadata={"ge": 0.0})
-    exit_height_m: float = field(metadata={"ge": 0.0})
-    enter_speed_m_s: float = field(metadata={"ge": 0.0})
-    exit_speed_m_s: float = field(metadata={"ge": 0.0})
-    speed_window_s: float = field(metadata={"ge": 0.0})
-    min_contact_s: float = field(metadata={"ge": 0.0})
-    min_swing_s: float = field(metadata={"ge": 0.0})
+    floor_percentile: Annotated[float, Field(ge=0.0, le=100.0)]
+    enter_height_m: Annotated[float, Field(ge=0.0)]
+    exit_height_m: Annotated[float, Field(ge=0.0)]
+    enter_speed_m_s: Annotated[float, Field(ge=0.0)]
+    exit_speed_m_s: Annotated[float, Field(ge=0.0)]
+    speed_window_s: Annotated[float, Field(ge=0.0)]
+    min_contact_s: Annotated[float, Field(ge=0.0)]
+    min_swing_s: Annotated[float, Field(ge=0.0)]
 
     def check(self) -> list[tuple[str, str]]:
         out = []

@@ -14,13 +14,14 @@ Frames and units: Z-up world, metres, seconds. Feet are ``[left, right]`` on axi
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field
 
 from wbdata.errors import MotionValidationError
 from wbdata.retarget.artifact_params import resolve_params
+from wbdata.schema import Contract
 from wbdata.retarget.contacts import (
     check_contacts,
     check_foot_positions,
@@ -30,12 +31,11 @@ from wbdata.retarget.contacts import (
 from wbdata.retarget.ground import estimate_ground_height_m
 
 
-@dataclass(frozen=True)
-class FootLockParams:
+class FootLockParams(Contract):
     """See ``schemas/retarget/artifacts.yaml`` (section ``foot_lock``)."""
 
-    pin_horizontal: str = field(metadata={"choices": ("median", "first")})
-    blend_s: float = field(metadata={"ge": 0.0})
+    pin_horizontal: Literal["median", "first"]
+    blend_s: Annotated[float, Field(ge=0.0)]
 
 
 def smoothstep(s: np.ndarray) -> np.ndarray:

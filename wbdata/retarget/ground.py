@@ -13,20 +13,20 @@ Frames and units: Z-up world, metres.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import Field
 
 from wbdata.retarget.artifact_params import resolve_params
+from wbdata.schema import Contract
 from wbdata.retarget.contacts import check_contacts, check_foot_positions
 
 
-@dataclass(frozen=True)
-class GroundParams:
+class GroundParams(Contract):
     """See ``schemas/retarget/artifacts.yaml`` (section ``ground``)."""
 
-    fallback_percentile: float = field(metadata={"ge": 0.0, "le": 100.0})
+    fallback_percentile: Annotated[float, Field(ge=0.0, le=100.0)]
 
 
 def estimate_ground_height_m(

@@ -26,13 +26,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
+from pydantic import NonNegativeFloat, PositiveInt
 
 from wbdata.errors import MotionValidationError, SchemaError
 from wbdata.motion import RobotMotion
@@ -47,32 +48,31 @@ from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.model import FramePoses, forward_kinematics
 from wbdata.rotations import quat_wxyz_to_matrix, rotation_angle_rad
-from wbdata.schema import schemas_root
+from wbdata.schema import Contract, schemas_root
 
 QUALITY_FILE = "retarget/quality.yaml"
 QUALITY_KIND = "wbdata.retarget_quality"
-VERDICTS = ("ok", "suspect", "reject")
+Verdict = Literal["ok", "suspect", "reject"]
+VERDICTS: tuple[str, ...] = get_args(Verdict)
 
 
 # --------------------------------------------------------------------------------------------------- parameters
 
 
-@dataclass(frozen=True)
-class MeasureParams:
+class MeasureParams(Contract):
     """See ``schemas/retarget/quality.yaml`` (section ``measure``)."""
 
-    joint_limit_epsilon_rad: float = field(metadata={"ge": 0.0})
-    self_penetration_depth_m: float = field(metadata={"ge": 0.0})
-    self_collision_stride: int = field(metadata={"ge": 1})
-    self_collision_unchecked_verdict: str = field(metadata={"choices": VERDICTS})
+    joint_limit_epsilon_rad: NonNegativeFloat
+    self_penetration_depth_m: NonNegativeFloat
+    self_collision_stride: PositiveInt
+    self_collision_unchecked_verdict: Verdict
 
 
-@dataclass(frozen=True)
-class Threshold:
+class Threshold(Contract):
     """A metric above ``suspect`` makes the clip suspect, above ``reject`` rejects it."""
 
-    suspect: float = field(metadata={"ge": 0.0})
-    reject: float = field(metadata={"ge": 0.0})
+    suspect: NonNegativeFloat
+    reject: NonNegativeFloat
 
     def check(self) -> list[tuple[str, str]]:
         if self.reject < self.suspect:
@@ -128,9 +128,9 @@ def quality_params(params: QualityParams | Mapping[str, Any] | None = None) -> Q
     if unknown:
         raise SchemaError(OVERRIDE_SOURCE, unknown[0], "unknown key (known: measure, thresholds)")
     measure = params_from_mapping(
-        MeasureParams, dataclasses.asdict(base.measure) | dict(params.get("measure", {})), OVERRIDE_SOURCE, "measure"
+        MeasureParams, base.measure.model_dump() | dict(params.get("measure", {})), OVERRIDE_SOURCE, "measure"
     )
-    merged = {k: dataclasses.asdict(v) for k, v in base.thresholds.items()}
+    merged = {k: v.model_dump() for k, v in base.thresholds.items()}
     overrides = params.get("thresholds", {})
     if not isinstance(overrides, Mapping):
         raise SchemaError(OVERRIDE_SOURCE, "thresholds", f"expected a mapping, found {type(overrides).__name__}")

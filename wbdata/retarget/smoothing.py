@@ -20,14 +20,15 @@ frames on axis 0 (any joint order; the limits follow it).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import Field
 from scipy.signal import butter, sosfiltfilt
 
 from wbdata.errors import MotionValidationError
 from wbdata.retarget.artifact_params import resolve_params
+from wbdata.schema import Contract
 from wbdata.retarget.contacts import check_fps
 
 #: The velocity projection aims this fraction below each limit, so that float rounding in the passes and their
@@ -35,13 +36,12 @@ from wbdata.retarget.contacts import check_fps
 _VELOCITY_ROUNDING_MARGIN = 1e-9
 
 
-@dataclass(frozen=True)
-class SmoothingParams:
+class SmoothingParams(Contract):
     """See ``schemas/retarget/artifacts.yaml`` (section ``smoothing``)."""
 
-    cutoff_hz: float = field(metadata={"gt": 0.0})
-    filter_order: int = field(metadata={"ge": 1, "le": 10})
-    max_deviation_rad: float = field(metadata={"ge": 0.0})
+    cutoff_hz: Annotated[float, Field(gt=0.0)]
+    filter_order: Annotated[int, Field(ge=1, le=10)]
+    max_deviation_rad: Annotated[float, Field(ge=0.0)]
 
 
 def smoothing_params(params: SmoothingParams | Mapping[str, Any] | None = None) -> SmoothingParams:
