@@ -64,6 +64,11 @@ def _check_finite(name: str, arr: np.ndarray) -> None:
         raise MotionValidationError(f"{name}: non-finite value at frame {frame}")
 
 
+#: A quaternion whose norm is this close to 1 is unit already and kept as it is: normalizing is then idempotent, so a
+#: motion saved and loaded again (the workspace) has exactly the arrays of the one read from the capture file.
+UNIT_NORM_TOL = 1e-14
+
+
 def _unit_quats(name: str, quat: np.ndarray) -> np.ndarray:
     _check_finite(name, quat)
     norm = np.linalg.norm(quat, axis=-1)
@@ -71,7 +76,8 @@ def _unit_quats(name: str, quat: np.ndarray) -> np.ndarray:
     if off.any():
         frame = int(np.argwhere(off)[0][0])
         raise MotionValidationError(f"{name}: quaternion norm {norm[tuple(np.argwhere(off)[0])]:.4f} at frame {frame}")
-    return quat / norm[..., None]
+    unit = np.abs(norm - 1.0) <= UNIT_NORM_TOL
+    return np.where(unit[..., None], quat, quat / norm[..., None])
 
 
 def frozen_array(arr: np.ndarray) -> np.ndarray:
