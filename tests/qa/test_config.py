@@ -32,7 +32,7 @@ def test_packaged_config_loads_with_the_panels_the_brief_asks_for():
 @pytest.mark.parametrize(
     ("edit", "key", "reason"),
     [
-        (lambda d: d["style"].update(human_joint_radius_m=-0.01), "style.human_joint_radius_m", "positive number"),
+        (lambda d: d["style"].update(human_joint_radius_m=-0.01), "style.human_joint_radius_m", "greater than 0"),
         (lambda d: d["style"].update(target_rgba=[0, 0, 300, 255]), "style.target_rgba", "0..255"),
         (lambda d: d["style"].pop("error_rgba"), "style.error_rgba", "missing"),
         (
