@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field
 
 from wbdata.errors import SchemaError
-from wbdata.schema import load_schema, require
+from wbdata.schema import Contract, load_contract
 
 
 @dataclass(frozen=True)
@@ -39,34 +41,48 @@ class Skeleton:
             raise KeyError(f"joint '{joint_name}' is not in skeleton '{self.name}'") from None
 
 
+class _JointEntry(Contract):
+    name: Annotated[str, Field(min_length=1)]
+    parent: str | None
+
+
+class SkeletonFile(Contract):
+    """``schemas/skeletons/<name>.yaml`` (kind ``wbdata.skeleton``) without its envelope."""
+
+    name: str
+    joints: Annotated[list[_JointEntry], Field(min_length=1)]
+    mirror_pairs: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = []
+
+
+class RobotJointsFile(Contract):
+    """``schemas/robots/unitree_g1_29dof_joints.yaml`` (kind ``wbdata.robot_joints``) without its envelope."""
+
+    robot: str
+    joints: Annotated[list[str], Field(min_length=29, max_length=29)]
+
+
 @lru_cache(maxsize=None)
 def load_skeleton(name: str) -> Skeleton:
     """Load ``schemas/skeletons/<name>.yaml``."""
     rel = f"skeletons/{name}.yaml"
-    data = load_schema(rel, "wbdata.skeleton")
-    joints = require(data, "joints", list, rel)
-    names = []
-    for i, joint in enumerate(joints):
-        if not isinstance(joint, dict) or not isinstance(joint.get("name"), str):
-            raise SchemaError(rel, f"joints[{i}].name", "expected a string")
-        names.append(joint["name"])
+    file = load_contract(SkeletonFile, rel, kind="wbdata.skeleton")
+    names = [joint.name for joint in file.joints]
     if len(set(names)) != len(names):
         raise SchemaError(rel, "joints", "duplicate joint names")
     parents = np.full(len(names), -1, dtype=np.int64)
-    for i, joint in enumerate(joints):
-        parent = joint.get("parent")
-        if parent is None:
+    for i, joint in enumerate(file.joints):
+        if joint.parent is None:
             continue
-        if parent not in names:
-            raise SchemaError(rel, f"joints[{i}].parent", f"unknown joint '{parent}'")
-        parents[i] = names.index(parent)
+        if joint.parent not in names:
+            raise SchemaError(rel, f"joints[{i}].parent", f"unknown joint '{joint.parent}'")
+        parents[i] = names.index(joint.parent)
     pairs = []
-    for k, pair in enumerate(data.get("mirror_pairs", [])):
-        if not (isinstance(pair, list) and len(pair) == 2 and all(p in names for p in pair)):
+    for k, pair in enumerate(file.mirror_pairs):
+        if not all(p in names for p in pair):
             raise SchemaError(rel, f"mirror_pairs[{k}]", "expected [left joint, right joint]")
         pairs.append((names.index(pair[0]), names.index(pair[1])))
     parents.setflags(write=False)
-    return Skeleton(data.get("name", name), tuple(names), parents, tuple(pairs))
+    return Skeleton(file.name, tuple(names), parents, tuple(pairs))
 
 
 def smpl24() -> Skeleton:
@@ -83,8 +99,7 @@ def hand26() -> Skeleton:
 def g1_joint_names() -> tuple[str, ...]:
     """The 29 G1 joint names in Unitree SDK order."""
     rel = "robots/unitree_g1_29dof_joints.yaml"
-    data = load_schema(rel, "wbdata.robot_joints")
-    names = require(data, "joints", list, rel)
-    if len(names) != 29 or len(set(names)) != 29:
-        raise SchemaError(rel, "joints", f"expected 29 distinct names, found {len(names)}")
+    names = load_contract(RobotJointsFile, rel, kind="wbdata.robot_joints").joints
+    if len(set(names)) != 29:
+        raise SchemaError(rel, "joints", f"expected 29 distinct names, found {len(set(names))}")
     return tuple(names)
