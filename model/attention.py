@@ -138,19 +138,27 @@ def masked_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, ctx: Att
 
 
 def _flex_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, ctx: AttentionContext) -> torch.Tensor:
+    """FlexAttention with ``score_mod = native ? s + beta * g[b] * sel[q, k] : -inf``. On CUDA the native mask is
+    also given as a block mask (skips fully masked tiles); on CPU building one costs seconds, so only the
+    score_mod masks there (same result)."""
     native = ctx.native
     length = native.shape[0]
     sel = ctx.layout.casa_selector.to(q.device)
     bias = (ctx.beta * ctx.gate.to(torch.float32)).to(q.device)
-
-    def mask_mod(b, h, q_idx, kv_idx):
-        return native[q_idx, kv_idx]
+    neg_inf = torch.tensor(float("-inf"), device=q.device)
 
     def score_mod(score, b, h, q_idx, kv_idx):
-        return score + torch.where(sel[q_idx, kv_idx], bias[b], 0.0).to(score.dtype)
+        biased = score + torch.where(sel[q_idx, kv_idx], bias[b], 0.0).to(score.dtype)
+        return torch.where(native[q_idx, kv_idx], biased, neg_inf.to(score.dtype))
 
-    block_mask = create_block_mask(mask_mod, None, None, length, length, device=q.device)
-    return flex_attention(q, k, v, score_mod=score_mod if ctx.casa_active else None, block_mask=block_mask)
+    block_mask = None
+    if q.device.type == "cuda":
+
+        def mask_mod(b, h, q_idx, kv_idx):
+            return native[q_idx, kv_idx]
+
+        block_mask = create_block_mask(mask_mod, None, None, length, length, device=q.device)
+    return flex_attention(q, k, v, score_mod=score_mod, block_mask=block_mask)
 
 
 class SelfAttention(nn.Module):

@@ -99,20 +99,19 @@ class WholeBodyWAM(nn.Module):
 
     Args:
         config: the preset (model/config.py).
-        text_encoder: maps ``list[str]`` to ``(features (B, Lt, text_dim), mask (B, Lt) bool)`` (or features only);
-            required by ``loss``/``sample`` (model/encoders.py: HashTextEncoder, umT5 loader).
-        vae: video autoencoder with ``encode(video (B, 3, T, H, W) in [-1, 1]) -> (B, C, F, h, w)``; required only
-            for batches with ``images``.
-        manipulation_real_dim: real manipulation width D_m of the data (<= manipulation_dim); None = take it from
-            the batch.
+        text_encoder: a model.encoders.TextEncoder: ``list[str] -> (features (B, Lt, text_dim), mask (B, Lt))``;
+            required by ``loss``/``sample`` (HashTextEncoder on CPU, load_umt5 for real weights).
+        vae: a model.encoders.VideoAutoencoder: ``encode(video (B, 3, T, H, W) in [-1, 1]) -> (B, C, F, h, w)``;
+            required only for batches with ``images`` (PatchVAE on CPU, load_wan_vae for real weights).
     """
 
     def __init__(self, config: WamConfig, text_encoder=None, vae=None):
         super().__init__()
         c = config
         self.config = c
-        self.text_encoder = text_encoder
-        self.vae = vae
+        # Frozen encoders live outside the module tree: their weights are not parameters of the WAM (not trained,
+        # not in its state dict or checkpoints, not moved by .to()); move them to the device yourself.
+        self.encoders = _Frozen(text_encoder=text_encoder, vae=vae)
         self.structured = c.ablation.structured_streams
         self.wbc_dim = c.uwbc_dim if c.ablation.wbc_interface == "uwbc" else c.ablation.native_dim
         if self.wbc_dim <= 0:
@@ -285,9 +284,10 @@ class WholeBodyWAM(nn.Module):
     # ------------------------------------------------------------------------------------------------------------
     def encode_text(self, instructions: list[str], device: torch.device) -> tuple[Tensor, Tensor | None]:
         """Text features (B, Lt, text_dim) and mask (B, Lt) for the instructions."""
-        if self.text_encoder is None:
+        if self.encoders.text_encoder is None:
             raise RuntimeError("WholeBodyWAM has no text_encoder (pass one, e.g. model.encoders.HashTextEncoder)")
-        out = self.text_encoder(list(instructions))
+        with torch.no_grad():
+            out = self.encoders.text_encoder(list(instructions))
         feats, mask = out if isinstance(out, tuple) else (out, None)
         if mask is not None:
             mask = mask.to(device=device, dtype=torch.bool)
@@ -296,12 +296,14 @@ class WholeBodyWAM(nn.Module):
 
     def encode_video(self, images: Tensor) -> Tensor:
         """Camera frames (B, V, T, 3, H, W) uint8 -> latents (B, C, F, h, w); views tiled side by side."""
-        if self.vae is None:
+        vae = self.encoders.vae
+        if vae is None:
             raise RuntimeError("the batch has images but WholeBodyWAM has no vae (e.g. model.encoders.PatchVAE)")
         b, nv, t, ch, h, w = images.shape
         video = images.permute(0, 3, 2, 4, 1, 5).reshape(b, ch, t, h, nv * w)
         video = video.float().div(127.5).sub(1.0)
-        latents = self.vae.encode(video)
+        with torch.no_grad():
+            latents = vae.encode(video.to(_module_device(vae, video.device))).to(video.device)
         expected = 1 + self.config.num_blocks * self.config.latent_frames_per_block
         if latents.shape[2] != expected:
             raise ValueError(
@@ -464,6 +466,22 @@ class WholeBodyWAM(nn.Module):
             result["uwbc"][:, asl] = out["uwbc"]
             context[:, :, 1 + blk * fb : 1 + (blk + 1) * fb] = out["video"]
         return Prediction(result["manipulation"], result["uwbc"], u_mask, video=result["video"])
+
+
+class _Frozen:
+    """A plain holder (not an nn.Module) for the frozen text encoder and video autoencoder."""
+
+    def __init__(self, text_encoder=None, vae=None):
+        self.text_encoder = text_encoder
+        self.vae = vae
+
+
+def _module_device(obj, default: torch.device) -> torch.device:
+    """The device of ``obj``'s first parameter or buffer when it is an nn.Module, else ``default``."""
+    if isinstance(obj, nn.Module):
+        for t in list(obj.parameters()) + list(obj.buffers()):
+            return t.device
+    return default
 
 
 def count_parameters(module: nn.Module) -> int:

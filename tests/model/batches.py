@@ -75,3 +75,15 @@ def make_batch(
         batch["native_command"] = torch.randn(b, h, native_dim, generator=g)
         batch["native_command_mask"] = (~is_pad)[..., None].expand(b, h, native_dim).clone()
     return batch
+
+
+def tiny_model(seed: int = 0, **overrides):
+    """A tiny-cpu WholeBodyWAM (preset overrides as keyword arguments) with the CPU stand-in encoders
+    (HashTextEncoder, PatchVAE), initialised from ``seed``."""
+    from model.config import load_preset
+    from model.encoders import HashTextEncoder, PatchVAE
+    from model.wam import WholeBodyWAM
+
+    config = load_preset("tiny-cpu", **overrides)
+    torch.manual_seed(seed)
+    return WholeBodyWAM(config, text_encoder=HashTextEncoder(config.text_dim, config.text_len), vae=PatchVAE())

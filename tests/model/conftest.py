@@ -14,9 +14,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+import torch
 
 from tests.dataset.helpers import episode
 from wbdata.dataset.episode import EpisodeInput
+
+# The model tests run tiny tensors: one intra-op thread avoids oversubscribing the shared cores (7x faster
+# under load, same results).
+torch.set_num_threads(1)
 
 TINY_NAME = "model_tiny"
 TINY_VERSION = "1.0.0"
