@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from tests.capture.test_bvh import lafan_tpose_text
+from tests.capture.bvh.helpers import lafan_tpose_text
 from wbdata.sample_data import sample_capture_path
 
 #: The first lines of the bundled synthetic PICO sample: the header line, then frames (about 1.4 s).

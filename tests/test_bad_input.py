@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pipelines.ingest import ingest_paths
-from tests.capture.test_bvh import lafan_tpose_text
+from tests.capture.bvh.helpers import lafan_tpose_text
 from wbdata.capture.config import IngestConfig
 from wbdata.sample_data import sample_capture_path
 from wbdata.workspace import Workspace

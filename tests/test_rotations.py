@@ -90,3 +90,19 @@ def test_slerp_pairs_agrees_with_scipy_and_takes_the_short_arc():
     np.testing.assert_allclose(np.abs(np.sum(flipped * want, axis=1)), 1.0, atol=1e-12)
     same = rot.slerp_pairs_wxyz(q[:1], q[:1], np.array([[0.3]]))  # identical ends: the lerp fallback
     np.testing.assert_allclose(same, q[:1], atol=1e-12)
+
+
+def test_axis_rotation_matrix_known_answers_and_scipy_agreement():
+    quarter = rot.axis_rotation_matrix("Z", np.array(np.pi / 2))
+    np.testing.assert_allclose(quarter @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)  # Rz(90 deg): x -> y
+    np.testing.assert_allclose(
+        rot.axis_rotation_matrix("X", np.array(np.pi / 2)) @ [0, 1.0, 0], [0, 0, 1.0], atol=1e-15
+    )
+    np.testing.assert_allclose(
+        rot.axis_rotation_matrix("Y", np.array(np.pi / 2)) @ [0, 0, 1.0], [1.0, 0, 0], atol=1e-15
+    )
+    angles = np.random.default_rng(0).uniform(-4.0, 4.0, (5, 2))
+    for axis in "XYZ":
+        np.testing.assert_allclose(
+            rot.axis_rotation_matrix(axis, angles), rot.euler_to_matrix(axis, angles[..., None]), atol=1e-12
+        )

@@ -2,7 +2,7 @@
 """Write a HumanMotion (e.g. a CMU BVH clip) as a PICO 4 Ultra / XRoboToolkit recording (``trackingData_*.txt``).
 
 A test and benchmark helper, not a runtime dependency of wbdata: it lets a real studio clip be delivered to the
-pipeline the way a PICO user's capture is (``wbdata/capture/pico.py`` reads it back), e.g. CMU 01_01 at 120 Hz as a
+pipeline the way a PICO user's capture is (``wbdata/capture/pico/reader.py`` reads it back), e.g. CMU 01_01 at 120 Hz as a
 60 Hz PICO recording that the reader resamples to its default 50 Hz.
 
 What is written (format of ``tools/make_sample_capture.py``: a header line, then one JSON frame per line):

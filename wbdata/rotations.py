@@ -199,3 +199,20 @@ def heading_rad(rotation_world: np.ndarray) -> np.ndarray:
     """Heading psi = atan2(R[1,0], R[0,0]) of (..., 3, 3) world rotations (yaw of the projected x axis)."""
     r = np.asarray(rotation_world)
     return np.arctan2(r[..., 1, 0], r[..., 0, 0])
+
+
+def axis_rotation_matrix(axis: str, angle_rad: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) right-handed rotations by ``angle_rad`` (...,) about the "X", "Y" or "Z" axis.
+
+    Fast path (cos/sin written into the matrix, no scipy round trip): a BVH file applies one per channel per frame.
+    """
+    a = "XYZ".index(axis)
+    i, k = (a + 1) % 3, (a + 2) % 3
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    m = np.zeros(np.shape(angle_rad) + (3, 3))
+    m[..., a, a] = 1.0
+    m[..., i, i] = c
+    m[..., k, k] = c
+    m[..., i, k] = -s
+    m[..., k, i] = s
+    return m

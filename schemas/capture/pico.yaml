@@ -1,4 +1,4 @@
-# The PICO / XRoboToolkit recorded-file contract (wbdata/capture/pico.py). Every value is checked at load; an
+# The PICO / XRoboToolkit recorded-file contract (wbdata/capture/pico/format.py). Every value is checked at load; an
 # error names this file and the key.
 #
 # File (XRoboToolkit Unity client, trackingData_YYYYMMDD_HHMMSS.txt): JSON lines. Line 1 is a header

@@ -1,4 +1,4 @@
-# Sanity bounds of the robot-motion readers (wbdata/capture/robot_files.py: BeyondMimic/holosoma npz, GMR pkl,
+# Sanity bounds of the robot-motion readers (wbdata/capture/robot_files/: BeyondMimic/holosoma npz, GMR pkl,
 # robot CSV). Every value is checked at load; an error names this file and the key.
 schema: wbdata.robot_files
 version: 1

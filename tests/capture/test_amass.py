@@ -62,7 +62,9 @@ def capture(family: str, num_frames: int = 40, seed: int = 0, *, pose_scale: flo
 
 
 def config(model_dir: Path | None = None, **kw) -> IngestConfig:
-    return IngestConfig(smpl_model_dir=str(model_dir) if model_dir else None, min_segment_s=0.0, **kw)
+    return IngestConfig.defaults().with_overrides(
+        smpl_model_dir=str(model_dir) if model_dir else None, min_segment_s=0.0, **kw
+    )
 
 
 # ---- body model joints --------------------------------------------------------------------------------------
@@ -412,7 +414,7 @@ def test_target_fps_resamples_and_keeps_source_samples(models, tmp_path):
 def test_sequence_shorter_than_min_segment_is_dropped_with_a_note(models, tmp_path):
     root, _ = models
     path = write_capture(tmp_path / "a.npz", **capture("smpl", num_frames=10))
-    result = READER.read(path, IngestConfig(smpl_model_dir=str(root), min_segment_s=1.0))
+    result = READER.read(path, IngestConfig.defaults().with_overrides(smpl_model_dir=str(root), min_segment_s=1.0))
     assert result.segments == [] and "min_segment_s" in result.repairs[-1]
 
 

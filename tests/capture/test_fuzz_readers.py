@@ -21,10 +21,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.capture.test_bvh import lafan_tpose_text
+from tests.capture.bvh.helpers import lafan_tpose_text
 from wbdata.capture.config import IngestConfig
 from wbdata.capture.registry import read_capture
-from wbdata.capture.robot_files import _csv_column_names
+from wbdata.capture.robot_files.robot_csv import csv_column_names
 from wbdata.errors import WbdataError
 from wbdata.sample_data import __file__ as _sample_init
 
@@ -32,7 +32,7 @@ from wbdata.sample_data import __file__ as _sample_init
 MEMORY_CEILING_BYTES = 64 * 2**20
 DEFAULT_EXAMPLES = 200
 SLOW_EXAMPLES = 1500
-CONFIG = IngestConfig(min_segment_s=0.0, max_joint_speed_m_s=1e9)
+CONFIG = IngestConfig.defaults().with_overrides(min_segment_s=0.0, max_joint_speed_m_s=1e9)
 
 #: Byte strings that broke parsers before (issue 9): overflowing numbers, denormals, non-ASCII digits, bad UTF-8.
 TOKENS = [
@@ -93,7 +93,7 @@ def _amass_seed() -> bytes:
 
 def _beyondmimic_seed() -> bytes:
     rng = np.random.default_rng(1)
-    names = np.array(list(_csv_column_names())[7:])  # the 29 SDK joint names, in SDK order
+    names = np.array(list(csv_column_names())[7:])  # the 29 SDK joint names, in SDK order
     return _npz_bytes(
         {
             "joint_pos": rng.normal(0, 0.2, (6, 29)),

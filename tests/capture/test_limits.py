@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.capture.test_bvh import lafan_tpose_text
+from tests.capture.bvh.helpers import lafan_tpose_text
 from wbdata.capture.config import IngestConfig
-from wbdata.capture.limits import check_npz_sizes, input_limits
+from wbdata.capture.limits import check_npz_sizes
 from wbdata.capture.registry import read_capture
-from wbdata.dataset.versions import check_name, check_version
-from wbdata.errors import CaptureError, SchemaError, WbdataError
+from wbdata.dataset.refs import check_name, check_version
+from wbdata.errors import CaptureError, WbdataError
 
-CONFIG = IngestConfig(min_segment_s=0.0, max_joint_speed_m_s=1e9)
+CONFIG = IngestConfig.defaults().with_overrides(min_segment_s=0.0, max_joint_speed_m_s=1e9)
 
 
 def _peak_error(path: Path, fmt: str | None = None) -> tuple[CaptureError, int]:
@@ -174,26 +174,11 @@ def test_amass_frame_rate_outside_the_bounds_is_refused(tmp_path, fps):
 
 
 def test_gmr_int_beyond_float_range_is_a_field_error(tmp_path):
-    from wbdata.capture.robot_files import _float_array
+    from wbdata.capture.robot_files.track import float_array
 
     with pytest.raises(CaptureError) as info:
-        _float_array(tmp_path / "g.pkl", "root_pos", [[10**400, 0, 0]], (None, 3))
+        float_array(tmp_path / "g.pkl", "root_pos", [[10**400, 0, 0]], (None, 3))
     assert info.value.field == "root_pos"
-
-
-def test_limits_are_data_and_validated():
-    lim = input_limits()
-    assert lim.min_fps < lim.max_fps and lim.max_joints >= 100 and lim.max_hierarchy_depth >= 30
-
-
-def test_trust_pickle_cannot_come_from_a_config_file(tmp_path):
-    cfg = tmp_path / "c.yaml"
-    cfg.write_text("trust_pickle: true\n")
-    with pytest.raises(SchemaError, match="trust_pickle.*--trust-pickle"):
-        IngestConfig.defaults().with_user_file(cfg)
-    cfg.write_text("max_gap_s: 0.5\n")
-    config = IngestConfig.defaults().with_user_file(cfg)
-    assert config.max_gap_s == 0.5 and config.trust_pickle is False
 
 
 @pytest.mark.parametrize("check, value", [(check_name, "pick\n"), (check_version, "1.0.0\n")])

@@ -20,7 +20,7 @@ SKEL = smpl24()
 PARENTS = SKEL.parents
 CONV = frame_convention("amass_zup")
 FPS = 30.0
-CONFIG = IngestConfig(min_segment_s=0.0)
+CONFIG = IngestConfig.defaults().with_overrides(min_segment_s=0.0)
 
 
 def random_rest_skeleton(rng: np.random.Generator) -> np.ndarray:
@@ -163,7 +163,8 @@ def test_body_model_capture_exports_and_reads_back_without_the_model(tmp_path):
     )
     reader = AmassReader()
     original = reader.read(
-        tmp_path / "amass.npz", IngestConfig(smpl_model_dir=str(tmp_path / "models"), min_segment_s=0.0)
+        tmp_path / "amass.npz",
+        IngestConfig.defaults().with_overrides(smpl_model_dir=str(tmp_path / "models"), min_segment_s=0.0),
     ).segments[0]
     back = reader.read(export_smpl_sequence(original, tmp_path / "out.npz"), CONFIG).segments[0]
     assert np.abs(back.joint_pos_world_m - original.joint_pos_world_m).max() < 1e-6

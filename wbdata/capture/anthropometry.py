@@ -5,8 +5,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from pydantic import NonNegativeFloat
 
-from wbdata.schema import load_schema
+from wbdata.schema import Contract, load_contract
 from wbdata.skeleton import smpl24
 
 _CHAINS = (
@@ -16,9 +17,16 @@ _CHAINS = (
 _SPINE = ("Pelvis", "Spine1", "Spine2", "Spine3", "Neck", "Head")
 
 
+class HeightConstants(Contract):
+    """``schemas/capture/anthropometry.yaml``: the parts of the standing height no joint spans, m."""
+
+    ankle_height_m: NonNegativeFloat
+    head_top_above_head_joint_m: NonNegativeFloat
+
+
 @lru_cache(maxsize=1)
-def _constants() -> dict:
-    return load_schema("capture/anthropometry.yaml", "wbdata.anthropometry")
+def height_constants() -> HeightConstants:
+    return load_contract(HeightConstants, "capture/anthropometry.yaml", kind="wbdata.anthropometry")
 
 
 def estimate_subject_height_m(joint_pos_m: np.ndarray, frame_valid: np.ndarray | None = None) -> float:
@@ -44,5 +52,5 @@ def estimate_subject_height_m(joint_pos_m: np.ndarray, frame_valid: np.ndarray |
     hip_mid = 0.5 * (pos[:, skel.index("Left_Hip")] + pos[:, skel.index("Right_Hip")])
     drop = float(np.median(np.linalg.norm(pos[:, skel.index("Pelvis")] - hip_mid, axis=-1)))
     spine = sum(seg(a, b) for a, b in zip(_SPINE[:-1], _SPINE[1:]))
-    c = _constants()
-    return c["ankle_height_m"] + legs + drop + spine + c["head_top_above_head_joint_m"]
+    c = height_constants()
+    return c.ankle_height_m + legs + drop + spine + c.head_top_above_head_joint_m

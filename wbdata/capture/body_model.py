@@ -29,15 +29,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import NonNegativeInt, PositiveInt
 
 from wbdata.capture.safe_npz import npz_member_names, npz_object_members, read_npz_arrays
 from wbdata.capture.trusted_unpickle import ForbiddenGlobalError, trusted_loads
 from wbdata.errors import CaptureError, SchemaError, WbdataError
 from wbdata.io import sha256_file
-from wbdata.schema import load_schema, require
+from wbdata.schema import Contract, load_contract
 from wbdata.skeleton import smpl24
 
 _REL = "capture/smpl_families.yaml"
@@ -73,13 +74,38 @@ class FamilyLayout:
         return 3 * self.num_joints
 
 
+class _HandJoint(Contract):
+    name: str
+    index: NonNegativeInt
+
+
+class _SeparateKey(Contract):
+    key: str
+    width: PositiveInt
+
+
+class _Family(Contract):
+    stem: str
+    extensions: list[str]
+    num_joints: PositiveInt
+    hand_joints: dict[Literal["Left_Hand", "Right_Hand"], _HandJoint]
+    separate_keys: list[_SeparateKey]
+
+
+class SmplFamilies(Contract):
+    """``schemas/capture/smpl_families.yaml`` (see the file for each key)."""
+
+    model_files: list[str]
+    genders: list[str]
+    ignored_object_members: list[str]
+    body_joints: PositiveInt
+    families: dict[str, _Family]
+
+
 @lru_cache(maxsize=1)
-def _schema() -> dict[str, Any]:
-    data = load_schema(_REL, "wbdata.smpl_families")
-    require(data, "model_files", list, _REL)
-    require(data, "genders", list, _REL)
-    require(data, "families", dict, _REL)
-    if require(data, "body_joints", int, _REL) != smpl24().num_joints - len(SMPL24_HANDS):
+def _schema() -> SmplFamilies:
+    data = load_contract(SmplFamilies, _REL, kind="wbdata.smpl_families")
+    if data.body_joints != smpl24().num_joints - len(SMPL24_HANDS):
         raise SchemaError(_REL, "body_joints", f"expected {smpl24().num_joints - len(SMPL24_HANDS)}")
     return data
 
@@ -88,45 +114,38 @@ def _schema() -> dict[str, Any]:
 def family_layout(name: str) -> FamilyLayout:
     """The layout of family ``name`` (``smpl``, ``smplh``, ``smplx``); SchemaError names a bad key."""
     data = _schema()
-    families = data["families"]
-    if name not in families:
-        raise SchemaError(_REL, f"families.{name}", f"unknown family (known: {', '.join(families)})")
-    entry = families[name]
+    if name not in data.families:
+        raise SchemaError(_REL, f"families.{name}", f"unknown family (known: {', '.join(data.families)})")
+    entry = data.families[name]
     key = f"families.{name}"
-    if not isinstance(entry, dict):
-        raise SchemaError(_REL, key, "expected a mapping")
-    num_joints = require(entry, "num_joints", int, f"{_REL} {key}")
-    body = data["body_joints"]
-    hands = require(entry, "hand_joints", dict, f"{_REL} {key}")
+    body = data.body_joints
     index = list(range(body))
     for hand in SMPL24_HANDS:
-        spec = hands.get(hand)
-        joint = spec.get("index") if isinstance(spec, dict) else None
-        if not (isinstance(joint, int) and body <= joint < num_joints):
-            raise SchemaError(_REL, f"{key}.hand_joints.{hand}.index", f"expected an integer in [{body}, {num_joints})")
-        index.append(joint)
-    separate = []
-    for k, item in enumerate(require(entry, "separate_keys", list, f"{_REL} {key}")):
-        if not (isinstance(item, dict) and isinstance(item.get("key"), str) and isinstance(item.get("width"), int)):
-            raise SchemaError(_REL, f"{key}.separate_keys[{k}]", "expected {key: str, width: int}")
-        separate.append((item["key"], item["width"]))
-    if sum(w for _, w in separate) != 3 * num_joints:
-        raise SchemaError(_REL, f"{key}.separate_keys", f"widths must add up to 3 * num_joints = {3 * num_joints}")
-    extensions = require(entry, "extensions", list, f"{_REL} {key}")
+        spec = entry.hand_joints.get(hand)
+        if spec is None or not body <= spec.index < entry.num_joints:
+            raise SchemaError(
+                _REL, f"{key}.hand_joints.{hand}.index", f"expected an integer in [{body}, {entry.num_joints})"
+            )
+        index.append(spec.index)
+    separate = tuple((item.key, item.width) for item in entry.separate_keys)
+    if sum(w for _, w in separate) != 3 * entry.num_joints:
+        raise SchemaError(
+            _REL, f"{key}.separate_keys", f"widths must add up to 3 * num_joints = {3 * entry.num_joints}"
+        )
     smpl24_index = np.array(index, dtype=np.int64)
     smpl24_index.setflags(write=False)
     return FamilyLayout(
         name=name,
-        stem=require(entry, "stem", str, f"{_REL} {key}"),
-        extensions=tuple(str(e) for e in extensions),
-        num_joints=num_joints,
+        stem=entry.stem,
+        extensions=tuple(entry.extensions),
+        num_joints=entry.num_joints,
         smpl24_index=smpl24_index,
-        separate_keys=tuple(separate),
+        separate_keys=separate,
     )
 
 
 def family_names() -> tuple[str, ...]:
-    return tuple(_schema()["families"])
+    return tuple(_schema().families)
 
 
 def family_for_pose_width(width: int) -> FamilyLayout | None:
@@ -139,14 +158,14 @@ def family_for_pose_width(width: int) -> FamilyLayout | None:
 
 
 def genders() -> tuple[str, ...]:
-    return tuple(_schema()["genders"])
+    return tuple(_schema().genders)
 
 
 def model_file_candidates(model_dir: str | Path, family: str, gender: str) -> list[Path]:
     """Every path where the model file of (family, gender) is looked for, in lookup order."""
     layout = family_layout(family)
     out = []
-    for pattern in _schema()["model_files"]:
+    for pattern in _schema().model_files:
         for ext in layout.extensions:
             rel = pattern.format(family=family, STEM=layout.stem, GENDER=gender.upper(), gender=gender, ext=ext)
             out.append(Path(model_dir) / rel)
@@ -199,10 +218,7 @@ class BodyModel:
 
 
 def _ignored_object_members() -> frozenset[str]:
-    names = require(_schema(), "ignored_object_members", list, _REL)
-    if not all(isinstance(n, str) for n in names):
-        raise SchemaError(_REL, "ignored_object_members", "expected a list of member names")
-    return frozenset(names)
+    return frozenset(_schema().ignored_object_members)
 
 
 def _read_model_npz(path: Path) -> dict[str, Any]:

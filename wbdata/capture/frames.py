@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Annotated
 
 import numpy as np
+import pydantic
 
 from wbdata.errors import SchemaError
 from wbdata.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
-from wbdata.schema import load_schema
+from wbdata.schema import Contract, load_contract, schemas_root
 
 _REL = "capture/frames.yaml"
 
@@ -40,23 +42,41 @@ class FrameConvention:
         return matrix_to_quat_wxyz(self.rotations(quat_wxyz_to_matrix(quat_source_wxyz)))
 
 
-def _rotation(value: object, key: str) -> np.ndarray:
+def _proper_rotation(value: list[list[float]]) -> list[list[float]]:
     m = np.asarray(value, dtype=np.float64)
     if m.shape != (3, 3) or not np.allclose(m @ m.T, np.eye(3)) or not np.isclose(np.linalg.det(m), 1.0):
-        raise SchemaError(_REL, key, "expected a 3x3 proper rotation matrix")
-    return m
+        raise ValueError("expected a 3x3 proper rotation matrix")
+    return value
+
+
+Rotation3 = Annotated[list[list[float]], pydantic.AfterValidator(_proper_rotation)]
+
+
+class _Convention(Contract):
+    world_to_wbdata: Rotation3
+    canonical_to_joint_rest: Rotation3
+
+
+class _FramesFile(Contract):
+    """``schemas/capture/frames.yaml``."""
+
+    conventions: dict[str, _Convention]
+
+
+@lru_cache(maxsize=1)
+def _frames_file() -> _FramesFile:
+    return load_contract(_FramesFile, _REL, kind="wbdata.frames")
 
 
 @lru_cache(maxsize=None)
 def frame_convention(name: str) -> FrameConvention:
     """Load one convention by name (``yup_face_z``, ``openxr``, ``amass_zup``)."""
-    data = load_schema(_REL, "wbdata.frames")
-    conventions = data.get("conventions", {})
+    conventions = _frames_file().conventions
     if name not in conventions:
-        raise SchemaError(_REL, f"conventions.{name}", "unknown convention")
+        raise SchemaError(schemas_root() / _REL, f"conventions.{name}", "unknown convention")
     entry = conventions[name]
-    m = _rotation(entry.get("world_to_wbdata"), f"conventions.{name}.world_to_wbdata")
-    c = _rotation(entry.get("canonical_to_joint_rest"), f"conventions.{name}.canonical_to_joint_rest")
+    m = np.array(entry.world_to_wbdata, dtype=np.float64)
+    c = np.array(entry.canonical_to_joint_rest, dtype=np.float64)
     m.setflags(write=False)
     c.setflags(write=False)
     return FrameConvention(name, m, c)

@@ -14,9 +14,13 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Annotated, Any, Mapping
 
-from wbdata.errors import CaptureError, SchemaError, WbdataError
+import pydantic
+from pydantic import PositiveInt
+
+from wbdata.errors import CaptureError, WbdataError
+from wbdata.schema import Contract, load_contract
 
 RULES_FILE = "capture/instructions.yaml"
 RULES_KIND = "wbdata.capture_instructions"
@@ -30,16 +34,15 @@ class ManifestError(WbdataError):
     """An ingest manifest is malformed: names the file, the line and the column."""
 
 
-@dataclass(frozen=True)
-class InstructionRules:
-    """The validated ``schemas/capture/instructions.yaml``."""
+class InstructionRules(Contract):
+    """``schemas/capture/instructions.yaml`` (see the file for each key)."""
 
-    max_instruction_chars: int
-    max_tags: int
+    max_instruction_chars: PositiveInt
+    max_tags: PositiveInt
     tag_pattern: re.Pattern[str]
-    tag_separator: str
-    max_sidecar_bytes: int
-    max_manifest_rows: int
+    tag_separator: Annotated[str, pydantic.StringConstraints(min_length=1)]
+    max_sidecar_bytes: PositiveInt
+    max_manifest_rows: PositiveInt
 
 
 @dataclass(frozen=True)
@@ -60,24 +63,7 @@ class Annotation:
 @lru_cache(maxsize=1)
 def rules() -> InstructionRules:
     """The packaged rules (validated, cached)."""
-    from wbdata.schema import load_schema, schemas_root
-
-    data = load_schema(RULES_FILE, RULES_KIND)
-    src = schemas_root() / RULES_FILE
-    out: dict[str, Any] = {}
-    for key in ("max_instruction_chars", "max_tags", "max_sidecar_bytes", "max_manifest_rows"):
-        value = data.get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            raise SchemaError(src, key, f"expected a positive integer, found {value!r}")
-        out[key] = value
-    for key in ("tag_pattern", "tag_separator"):
-        if not isinstance(data.get(key), str) or not data[key]:
-            raise SchemaError(src, key, "expected a non-empty string")
-    try:
-        pattern = re.compile(data["tag_pattern"])
-    except re.error as exc:
-        raise SchemaError(src, "tag_pattern", f"not a regular expression: {exc}") from None
-    return InstructionRules(tag_pattern=pattern, tag_separator=data["tag_separator"], **out)
+    return load_contract(InstructionRules, RULES_FILE, kind=RULES_KIND)
 
 
 def check_annotation(instruction: Any, tags: Any, where: str, fail: Any) -> Annotation:

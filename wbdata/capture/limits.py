@@ -1,6 +1,6 @@
 """Input size guards: what a capture file may declare before anything of that size is allocated.
 
-The numbers are data (``limits:`` of ``schemas/capture/ingest.yaml``); the readers call these checks on declared
+The numbers are data (``limits:`` of ``schemas/capture/ingest.yaml``, loaded by ``wbdata.capture.config``); the readers call these checks on declared
 sizes (lines, joints, hierarchy depth, npz array shapes, sample rates) so that a small file cannot make a reader
 allocate gigabytes, and a number outside what a capture can be is a one-line CaptureError naming the field.
 """
@@ -10,54 +10,13 @@ from __future__ import annotations
 import math
 import os
 import zipfile
-from dataclasses import dataclass, fields
-from functools import lru_cache
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from wbdata.errors import CaptureError, SchemaError
-from wbdata.schema import load_schema, schemas_root
-
-
-@dataclass(frozen=True)
-class InputLimits:
-    """See ``limits:`` in ``schemas/capture/ingest.yaml`` for each field (counts, bytes, Hz)."""
-
-    max_lines: int
-    max_joints: int
-    max_hierarchy_depth: int
-    max_declared_array_bytes: int
-    max_npz_expansion_ratio: float
-    npz_ratio_floor_bytes: int
-    min_fps: float
-    max_fps: float
-    max_frames: int
-    max_abs_position_m: float
-    max_abs_angle_deg: float
-
-
-@lru_cache(maxsize=1)
-def input_limits() -> InputLimits:
-    """The packaged limits (validated: every field present, a positive number; min_fps < max_fps)."""
-    source = schemas_root() / "capture/ingest.yaml"
-    data = load_schema("capture/ingest.yaml", "wbdata.ingest_config").get("limits")
-    if not isinstance(data, dict):
-        raise SchemaError(source, "limits", "expected a mapping of input size guards")
-    names = [f.name for f in fields(InputLimits)]
-    values = {}
-    for name in names:
-        value = data.get(name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or not math.isfinite(value):
-            raise SchemaError(source, f"limits.{name}", f"expected a positive number, got {value!r}")
-        values[name] = value
-    unknown = set(data) - set(names)
-    if unknown:
-        raise SchemaError(source, f"limits.{sorted(unknown)[0]}", f"unknown key (known: {', '.join(names)})")
-    if not values["min_fps"] < values["max_fps"]:
-        raise SchemaError(source, "limits.min_fps", "must be below limits.max_fps")
-    return InputLimits(**values)
+from wbdata.capture.config import input_limits
+from wbdata.errors import CaptureError
 
 
 def check_count(path: str | Path, count: int, limit_name: str, what: str, field: str | None = None) -> None:

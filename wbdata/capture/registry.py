@@ -16,9 +16,11 @@ SNIFF_BYTES = 4096
 def readers() -> tuple[Reader, ...]:
     """Every reader, in detection order (most specific first)."""
     from wbdata.capture.amass import AmassReader
-    from wbdata.capture.bvh import BvhReader
-    from wbdata.capture.pico import PicoReader
-    from wbdata.capture.robot_files import BeyondMimicReader, GmrPickleReader, RobotCsvReader
+    from wbdata.capture.bvh.reader import BvhReader
+    from wbdata.capture.pico.reader import PicoReader
+    from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader
+    from wbdata.capture.robot_files.gmr_pkl import GmrPickleReader
+    from wbdata.capture.robot_files.robot_csv import RobotCsvReader
 
     return (PicoReader(), BvhReader(), BeyondMimicReader(), AmassReader(), GmrPickleReader(), RobotCsvReader())
 

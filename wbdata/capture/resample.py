@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from wbdata.errors import CaptureError
+from wbdata.rotations import slerp_pairs_wxyz
 
 #: Tolerance (s) when counting how many samples of a uniform grid fit in a time span (float round-off).
 _GRID_EPS_S = 1e-9
@@ -258,24 +259,11 @@ def lerp_bracketed(values: np.ndarray, lo: np.ndarray, frac: np.ndarray) -> np.n
 def slerp_bracketed(quats_wxyz: np.ndarray, lo: np.ndarray, frac: np.ndarray) -> np.ndarray:
     """Spherical interpolation of (T, ..., 4) unit quaternions (wxyz) at the bracketed queries -> (N, ..., 4).
 
-    Vectorised over queries and any middle axes (joints); takes the shorter arc (q and -q are the same rotation)
-    and falls back to normalised lerp where the two rotations are closer than ~1e-6 rad.
+    Vectorised over queries and any middle axes (joints): :func:`wbdata.rotations.slerp_pairs_wxyz` (shorter arc,
+    normalised lerp where the two rotations are closer than ~1e-6 rad).
     """
     q = np.asarray(quats_wxyz, dtype=np.float64)
-    q0 = q[lo]
-    q1 = q[lo + 1]
-    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(dot < 0.0, -q1, q1)
-    dot = np.clip(np.abs(dot), 0.0, 1.0)
-    theta = np.arccos(dot)
-    sin_theta = np.sin(theta)
-    w = _weights(frac, q.ndim)
-    small = sin_theta < 1e-6
-    safe = np.where(small, 1.0, sin_theta)
-    w0 = np.where(small, 1.0 - w, np.sin((1.0 - w) * theta) / safe)
-    w1 = np.where(small, w, np.sin(w * theta) / safe)
-    out = w0 * q0 + w1 * q1
-    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+    return slerp_pairs_wxyz(q[lo], q[lo + 1], _weights(frac, q.ndim))
 
 
 def flags_bracketed(flags: np.ndarray, lo: np.ndarray, frac: np.ndarray) -> np.ndarray:

@@ -1,8 +1,8 @@
-"""Reading npz archives and pickles without letting a file run code.
+"""Reading npz archives without letting a file run code.
 
 npz members are read with ``allow_pickle=False``. A member of dtype object (which needs unpickling) raises
 UntrustedFileError unless the caller passes ``trust_pickle``; even then it is unpickled in a child process by the
-hardened unpickler of :mod:`wbdata.capture.trusted_unpickle` (an exact allow-list; numpy arrays rebuilt only from
+hardened unpickler (:mod:`wbdata.capture.trusted_unpickle`) (an exact allow-list; numpy arrays rebuilt only from
 validated dtypes, shapes and buffers), so a trusted-but-malicious file can neither run code nor crash the batch.
 (Hand-written because numpy offers only all-or-nothing ``allow_pickle``.)
 """
@@ -12,38 +12,16 @@ from __future__ import annotations
 import zipfile
 import zlib
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
 import numpy as np
 
-from wbdata.capture.trusted_unpickle import ForbiddenPickleGlobal, SafeUnpickler, trusted_loads
+from wbdata.capture.trusted_unpickle import trusted_loads
 from wbdata.errors import CaptureError, UntrustedFileError
-
-__all__ = [
-    "ForbiddenPickleGlobal",
-    "RestrictedUnpickler",
-    "npz_object_members",
-    "read_npz_arrays",
-    "restricted_load",
-    "untrusted_error",
-]
-
-# ---- trusted unpickling (wbdata/capture/trusted_unpickle.py) ----------------------------------------------------
-
-#: The in-process hardened unpickler (plain containers, bounded numbers, validated numpy arrays of simple dtypes).
-RestrictedUnpickler = SafeUnpickler
-
-
-def restricted_load(path: Path, fh: BinaryIO, field: str | None = None) -> Any:
-    """Unpickle the rest of ``fh`` (a trusted pickle of file ``path``) in an isolated child process.
-
-    See :func:`wbdata.capture.trusted_unpickle.trusted_loads`: a refused global, an invalid object, a crash, a
-    timeout or exhausted memory all raise CaptureError naming the file (and field).
-    """
-    return trusted_loads(path, fh.read(), field=field)
 
 
 def untrusted_error(path: Path, what: str, field: str | None = None) -> UntrustedFileError:
+    """The refusal of a pickle-based input without ``--trust-pickle`` (``what`` says which part needs unpickling)."""
     return UntrustedFileError(
         path,
         f"{what} needs unpickling, which can run code; pass --trust-pickle if the file is trusted "
@@ -51,8 +29,6 @@ def untrusted_error(path: Path, what: str, field: str | None = None) -> Untruste
         field=field,
     )
 
-
-# ---- npz members, never unpickled unless trusted ----------------------------------------------------------------
 
 _NPY_READ_ERRORS = (ValueError, OSError, EOFError, zlib.error, zipfile.BadZipFile, SyntaxError, TypeError, KeyError)
 
@@ -77,7 +53,7 @@ def _read_npy_member(path: Path, zf: zipfile.ZipFile, member: str, field: str, t
             if dtype.hasobject:
                 if not trust_pickle:
                     raise untrusted_error(path, "this array has dtype object and", field=field)
-                array = restricted_load(path, fp, field=field)
+                array = trusted_loads(path, fp.read(), field=field)
                 if not isinstance(array, np.ndarray):
                     raise CaptureError(path, f"expected an array, found {type(array).__name__}", field=field)
                 return array

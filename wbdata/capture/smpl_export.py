@@ -29,9 +29,11 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Annotated
 
 import numpy as np
+import pydantic
+from pydantic import NonNegativeInt, PositiveFloat
 
 from wbdata.capture.frames import frame_convention
 from wbdata.capture.skeleton_fk import (
@@ -40,11 +42,11 @@ from wbdata.capture.skeleton_fk import (
     rest_offsets_from_motion,
     rest_positions_from_offsets,
 )
-from wbdata.errors import MotionValidationError, SchemaError
+from wbdata.errors import MotionValidationError
 from wbdata.io import save_npz_atomic
 from wbdata.motion import HumanMotion
 from wbdata.rotations import matrix_to_axis_angle, quat_wxyz_to_matrix
-from wbdata.schema import load_schema, require
+from wbdata.schema import Contract, load_contract
 from wbdata.skeleton import smpl24
 
 SMPL_SEQUENCE_FORMAT = "wbdata.smpl_sequence/1"
@@ -52,20 +54,19 @@ CONVENTION = "amass_zup"
 _REL = "capture/smpl_export.yaml"
 
 
+class ExportSettings(Contract):
+    """``schemas/capture/smpl_export.yaml`` (see the file for each key)."""
+
+    max_fk_error_m: PositiveFloat
+    gender: str
+    num_betas: NonNegativeInt
+    rest_root_m: Annotated[list[float], pydantic.Field(min_length=3, max_length=3)]
+
+
 @lru_cache(maxsize=1)
-def export_settings() -> dict[str, Any]:
+def export_settings() -> ExportSettings:
     """``schemas/capture/smpl_export.yaml``, validated."""
-    data = load_schema(_REL, "wbdata.smpl_export")
-    tol = require(data, "max_fk_error_m", (int, float), _REL)
-    if not tol > 0:
-        raise SchemaError(_REL, "max_fk_error_m", "expected a positive number")
-    require(data, "gender", str, _REL)
-    if require(data, "num_betas", int, _REL) < 0:
-        raise SchemaError(_REL, "num_betas", "expected an integer >= 0")
-    root = require(data, "rest_root_m", list, _REL)
-    if len(root) != 3 or not all(isinstance(v, (int, float)) for v in root):
-        raise SchemaError(_REL, "rest_root_m", "expected [x, y, z]")
-    return data
+    return load_contract(ExportSettings, _REL, kind="wbdata.smpl_export")
 
 
 def smpl_global_rotations(motion: HumanMotion) -> np.ndarray:
@@ -79,7 +80,7 @@ def fit_rest_skeleton(global_rot: np.ndarray, joint_pos_m: np.ndarray, frame_val
     """(24, 3) rest joint positions, m, SMPL model frame, root at ``rest_root_m``, from the valid frames."""
     parents = smpl24().parents
     offsets = rest_offsets_from_motion(global_rot[frame_valid], joint_pos_m[frame_valid], parents)
-    return rest_positions_from_offsets(offsets, parents, np.asarray(export_settings()["rest_root_m"], float))
+    return rest_positions_from_offsets(offsets, parents, np.asarray(export_settings().rest_root_m, float))
 
 
 def _check_rigid(fk_m: np.ndarray, joint_pos_m: np.ndarray, frame_valid: np.ndarray, tol_m: float) -> None:
@@ -107,7 +108,7 @@ def _check_rigid(fk_m: np.ndarray, joint_pos_m: np.ndarray, frame_valid: np.ndar
 def smpl_sequence_arrays(motion: HumanMotion, max_fk_error_m: float | None = None) -> dict[str, np.ndarray]:
     """The arrays of the export (see the module docstring); MotionValidationError for a non-rigid capture."""
     settings = export_settings()
-    tol = float(settings["max_fk_error_m"] if max_fk_error_m is None else max_fk_error_m)
+    tol = float(settings.max_fk_error_m if max_fk_error_m is None else max_fk_error_m)
     skel = smpl24()
     conv = frame_convention(CONVENTION)
     pos = motion.joint_pos_world_m @ conv.world_to_wbdata  # p_amass = M^T p_wbdata, row vectors
@@ -121,8 +122,8 @@ def smpl_sequence_arrays(motion: HumanMotion, max_fk_error_m: float | None = Non
         "poses": poses,
         "trans": trans,
         "mocap_framerate": np.array(motion.fps),
-        "gender": np.array(settings["gender"]),
-        "betas": np.zeros(settings["num_betas"]),
+        "gender": np.array(settings.gender),
+        "betas": np.zeros(settings.num_betas),
         "skeleton_rest_joints_m": rest,
         "skeleton_parents": np.asarray(skel.parents, dtype=np.int64),
         "joints": pos,
