@@ -158,6 +158,18 @@ def parse_contract(model: type[ContractT], data: Any, source: str | Path, *, pre
         raise SchemaError(source, key, reason) from None
 
 
+def named_entries(entries: Any, source: str | Path, key: str) -> list[tuple[str, Any]]:
+    """(error key, entry) per entry of the list ``entries``: ``key[name]`` where the entry has a string ``name``
+    (errors then name the robot joint, the hand joint, the slot field), else ``key[index]``."""
+    if not isinstance(entries, list):
+        raise SchemaError(source, key, f"expected a list, found {type(entries).__name__}")
+    out = []
+    for i, entry in enumerate(entries):
+        name = entry.get("name") if isinstance(entry, dict) else None
+        out.append((f"{key}[{name}]" if isinstance(name, str) and name else f"{key}[{i}]", entry))
+    return out
+
+
 def load_contract(
     model: type[ContractT], path: str | Path, *, kind: str | None = None, max_version: int = 1
 ) -> ContractT:

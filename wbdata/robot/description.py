@@ -18,12 +18,14 @@ from dataclasses import asdict, dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Annotated, Any, Literal, Mapping
 
 import numpy as np
+from pydantic import Field, NonNegativeFloat, PositiveFloat
 
+from wbdata.errors import SchemaError
 from wbdata.rotations import matrix_to_quat_wxyz, rpy_to_matrix
-from wbdata.schema import SchemaChecker, load_yaml, schemas_root
+from wbdata.schema import Contract, ContractT, load_yaml, named_entries, parse_contract, schemas_root
 
 SCHEMA_KIND = "wbdata.robot_description"
 SCHEMA_VERSION = 1
@@ -291,226 +293,284 @@ def model_hash(description: RobotDescription) -> str:
 # --------------------------------------------------------------------------------------------------- validation
 
 
-class _Ctx(SchemaChecker):
-    """The file being validated, for error messages."""
-
-    def vector(self, value: Any, key: str, n: int) -> tuple[float, ...]:
-        if not isinstance(value, list) or len(value) != n:
-            raise self.fail(key, f"expected a list of {n} numbers, found {value!r}")
-        return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))
-
-    def name(self, value: Any, key: str) -> str:
-        if not isinstance(value, str) or not value:
-            raise self.fail(key, f"expected a non-empty string, found {value!r}")
-        return value
+Name = Annotated[str, Field(min_length=1)]
+Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Limits = Annotated[list[float], Field(min_length=2, max_length=2)]
 
 
-def _origin(ctx: _Ctx, value: Any, key: str) -> Origin:
-    value = ctx.mapping(value, key, {"xyz_m", "rpy_rad"})
-    return Origin(ctx.vector(value["xyz_m"], f"{key}.xyz_m", 3), ctx.vector(value["rpy_rad"], f"{key}.rpy_rad", 3))
+class OriginFile(Contract):
+    xyz_m: Vector3
+    rpy_rad: Vector3
+
+    def build(self) -> Origin:
+        return Origin(tuple(self.xyz_m), tuple(self.rpy_rad))  # type: ignore[arg-type]
 
 
-def _inertial(ctx: _Ctx, value: Any, key: str) -> Inertial:
-    value = ctx.mapping(value, key, {"mass_kg", "com_m", "inertia_kgm2"})
-    mass = ctx.number(value["mass_kg"], f"{key}.mass_kg", positive=True)
-    com = ctx.vector(value["com_m"], f"{key}.com_m", 3)
-    ixx, ixy, ixz, iyy, iyz, izz = ctx.vector(value["inertia_kgm2"], f"{key}.inertia_kgm2", 6)
-    # Positive definite (Sylvester's criterion on the symmetric 3x3 tensor).
-    minors = (
-        ixx,
-        ixx * iyy - ixy * ixy,
-        ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz) + ixz * (ixy * iyz - iyy * ixz),
-    )
-    if min(minors) <= 0:
-        raise ctx.fail(f"{key}.inertia_kgm2", "inertia tensor is not positive definite")
-    return Inertial(mass, com, (ixx, ixy, ixz, iyy, iyz, izz))
+class InertialFile(Contract):
+    mass_kg: PositiveFloat
+    com_m: Vector3
+    inertia_kgm2: Annotated[list[float], Field(min_length=6, max_length=6)]
 
 
-_GEOMETRY_KEYS = {"sphere": {"radius_m"}, "cylinder": {"radius_m", "length_m"}, "box": {"size_m"}, "mesh": {"file"}}
+class _GeometryFile(Contract):
+    origin: OriginFile | None = None
+    rgba: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=4, max_length=4)] | None = None
 
 
-def _geometry(ctx: _Ctx, value: Any, key: str) -> Geometry:
-    if not isinstance(value, dict) or value.get("type") not in GEOMETRY_TYPES:
-        found = value.get("type") if isinstance(value, dict) else value
-        raise ctx.fail(f"{key}.type", f"expected one of {', '.join(GEOMETRY_TYPES)}, found {found!r}")
-    kind = value["type"]
-    value = ctx.mapping(value, key, {"type"} | _GEOMETRY_KEYS[kind], {"origin", "rgba"})
-    fields: dict[str, Any] = {}
-    if "origin" in value:
-        fields["origin"] = _origin(ctx, value["origin"], f"{key}.origin")
-    if "rgba" in value:
-        rgba = ctx.vector(value["rgba"], f"{key}.rgba", 4)
-        if not all(0.0 <= c <= 1.0 for c in rgba):
-            raise ctx.fail(f"{key}.rgba", "components must lie in [0, 1]")
-        fields["rgba"] = rgba
-    for dim in ("radius_m", "length_m"):
-        if dim in value:
-            fields[dim] = ctx.number(value[dim], f"{key}.{dim}", positive=True)
-    if kind == "box":
-        fields["size_m"] = ctx.vector(value["size_m"], f"{key}.size_m", 3)
-        if min(fields["size_m"]) <= 0:
-            raise ctx.fail(f"{key}.size_m", "edge lengths must be > 0")
-    if kind == "mesh":
-        file = ctx.name(value["file"], f"{key}.file")
-        if Path(file).name != file:
-            raise ctx.fail(
-                f"{key}.file", f"expected a bare file name in the official meshes/ directory, found {file!r}"
-            )
-        fields["mesh_file"] = file
-    return Geometry(kind, **fields)
+class SphereFile(_GeometryFile):
+    type: Literal["sphere"]
+    radius_m: PositiveFloat
 
 
-def _link(ctx: _Ctx, value: Any, key: str) -> Link:
-    value = ctx.mapping(value, key, {"name"}, {"inertial", "visual", "collision"})
-    geoms = {}
-    for part in ("visual", "collision"):
-        items = value.get(part, [])
-        if not isinstance(items, list):
-            raise ctx.fail(f"{key}.{part}", "expected a list of geometry items")
-        geoms[part] = tuple(_geometry(ctx, g, f"{key}.{part}[{i}]") for i, g in enumerate(items))
-    inertial = _inertial(ctx, value["inertial"], f"{key}.inertial") if "inertial" in value else None
-    return Link(ctx.name(value["name"], f"{key}.name"), inertial, geoms["visual"], geoms["collision"])
+class CylinderFile(_GeometryFile):
+    type: Literal["cylinder"]
+    radius_m: PositiveFloat
+    length_m: PositiveFloat
 
 
-_REVOLUTE_KEYS = {"axis", "position_limits_rad", "velocity_limit_rad_s", "effort_limit_nm"}
-_MJCF_KEYS = {"mjcf_position_limits_rad", "mjcf_effort_limit_nm"}
+class BoxFile(_GeometryFile):
+    type: Literal["box"]
+    size_m: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)]
 
 
-def _limits(ctx: _Ctx, value: Any, key: str) -> tuple[float, float]:
-    lower, upper = ctx.vector(value, key, 2)
-    if not lower < upper:
-        raise ctx.fail(key, f"expected lower < upper, found [{lower}, {upper}]")
-    return lower, upper
+class MeshFile(_GeometryFile):
+    type: Literal["mesh"]
+    file: Name
 
 
-def _joint(ctx: _Ctx, value: Any, key: str) -> Joint:
-    if not isinstance(value, dict) or value.get("type") not in JOINT_TYPES:
-        found = value.get("type") if isinstance(value, dict) else value
-        raise ctx.fail(f"{key}.type", f"expected one of {', '.join(JOINT_TYPES)}, found {found!r}")
-    common = {"name", "type", "parent", "child", "origin"}
-    if value["type"] == "fixed":
-        value = ctx.mapping(value, key, common, {"dont_collapse"})
-        extra: dict[str, Any] = {}
-    else:
-        value = ctx.mapping(value, key, common | _REVOLUTE_KEYS, _MJCF_KEYS)
-        axis = ctx.vector(value["axis"], f"{key}.axis", 3)
-        if abs(math.sqrt(sum(a * a for a in axis)) - 1.0) > 1e-9:
-            raise ctx.fail(f"{key}.axis", f"expected a unit vector, found {list(axis)}")
-        extra = {
-            "axis": axis,
-            "position_limits_rad": _limits(ctx, value["position_limits_rad"], f"{key}.position_limits_rad"),
-            "velocity_limit_rad_s": ctx.number(
-                value["velocity_limit_rad_s"], f"{key}.velocity_limit_rad_s", positive=True
-            ),
-            "effort_limit_nm": ctx.number(value["effort_limit_nm"], f"{key}.effort_limit_nm", positive=True),
-        }
-        if "mjcf_position_limits_rad" in value:
-            extra["mjcf_position_limits_rad"] = _limits(
-                ctx, value["mjcf_position_limits_rad"], f"{key}.mjcf_position_limits_rad"
-            )
-        if "mjcf_effort_limit_nm" in value:
-            extra["mjcf_effort_limit_nm"] = ctx.number(
-                value["mjcf_effort_limit_nm"], f"{key}.mjcf_effort_limit_nm", positive=True
-            )
-    if "dont_collapse" in value:
-        if not isinstance(value["dont_collapse"], bool):
-            raise ctx.fail(f"{key}.dont_collapse", "expected true or false")
-        extra["dont_collapse"] = value["dont_collapse"]
-    return Joint(
-        ctx.name(value["name"], f"{key}.name"),
-        value["type"],
-        ctx.name(value["parent"], f"{key}.parent"),
-        ctx.name(value["child"], f"{key}.child"),
-        _origin(ctx, value["origin"], f"{key}.origin"),
-        **extra,
-    )
+GEOMETRY_FILES: Mapping[str, type[_GeometryFile]] = MappingProxyType(
+    {"sphere": SphereFile, "cylinder": CylinderFile, "box": BoxFile, "mesh": MeshFile}
+)
 
 
-def _parts(ctx: _Ctx, data: dict[str, Any], prefix: str) -> tuple[list[Link], list[Joint]]:
-    links = [_link(ctx, v, k) for k, v in ctx.items(data["links"], f"{prefix}links")]
-    joints = [_joint(ctx, v, k) for k, v in ctx.items(data["joints"], f"{prefix}joints")]
-    return links, joints
+class LinkFile(Contract):
+    name: Name
+    inertial: InertialFile | None = None
+    visual: list[Any] = []
+    collision: list[Any] = []
 
 
-def _check_tree(ctx: _Ctx, root: str, links: list[Link], joints: list[Joint]) -> None:
-    """Unique names; every joint connects known links; every link but the root has exactly one parent joint and is
-    reachable from the root (so the graph is one tree)."""
-    names: set[str] = set()
-    for link in links:
-        if link.name in names:
-            raise ctx.fail(f"links[{link.name}]", "duplicate link name")
-        names.add(link.name)
-    if root not in names:
-        raise ctx.fail("floating_base.link", f"unknown link '{root}'")
-    parent_of: dict[str, str] = {}
-    joint_names: set[str] = set()
-    for joint in joints:
-        key = f"joints[{joint.name}]"
-        if joint.name in joint_names:
-            raise ctx.fail(key, "duplicate joint name")
-        joint_names.add(joint.name)
-        for end in ("parent", "child"):
-            if getattr(joint, end) not in names:
-                raise ctx.fail(f"{key}.{end}", f"unknown link '{getattr(joint, end)}'")
-        if joint.child == root:
-            raise ctx.fail(f"{key}.child", f"the root link '{root}' cannot be a child")
-        if joint.child in parent_of:
-            raise ctx.fail(f"{key}.child", f"link '{joint.child}' already has parent joint '{parent_of[joint.child]}'")
-        parent_of[joint.child] = joint.name
-    orphans = sorted(names - {root} - parent_of.keys())
-    if orphans:
-        raise ctx.fail(f"links[{orphans[0]}]", "no joint has this link as its child (disconnected from the tree)")
-    by_name = {j.name: j for j in joints}
-    for link in sorted(names - {root}):
-        seen, cur = {link}, link
-        while cur != root:
-            cur = by_name[parent_of[cur]].parent
-            if cur in seen:
-                raise ctx.fail(f"joints[{parent_of[link]}]", f"kinematic loop through link '{link}'")
-            seen.add(cur)
+class FixedJointFile(Contract):
+    name: Name
+    type: Literal["fixed"]
+    parent: Name
+    child: Name
+    origin: OriginFile
+    dont_collapse: bool = False
 
 
-def _frames(ctx: _Ctx, value: Any, key: str, link_names: set[str]) -> tuple[dict[str, str], list[ExtraFrame]]:
-    value = ctx.mapping(value, key, {"roles"}, {"extra"})
-    extra = []
-    for ekey, entry in ctx.items(value.get("extra", []), f"{key}.extra"):
-        entry = ctx.mapping(entry, ekey, {"name", "parent", "origin"})
-        name, parent = ctx.name(entry["name"], f"{ekey}.name"), ctx.name(entry["parent"], f"{ekey}.parent")
-        if name in link_names or name in {f.name for f in extra}:
-            raise ctx.fail(f"{ekey}.name", f"frame '{name}' already exists")
-        if parent not in link_names:
-            raise ctx.fail(f"{ekey}.parent", f"unknown link '{parent}'")
-        extra.append(ExtraFrame(name, parent, _origin(ctx, entry["origin"], f"{ekey}.origin")))
-    roles = value["roles"]
-    if not isinstance(roles, dict):
-        raise ctx.fail(f"{key}.roles", "expected a mapping role -> frame name")
-    return {str(r): ctx.name(f, f"{key}.roles.{r}") for r, f in roles.items()}, extra
+class RevoluteJointFile(FixedJointFile):
+    type: Literal["revolute"]  # type: ignore[assignment]
+    axis: Vector3
+    position_limits_rad: Limits
+    velocity_limit_rad_s: PositiveFloat
+    effort_limit_nm: PositiveFloat
+    mjcf_position_limits_rad: Limits | None = None
+    mjcf_effort_limit_nm: PositiveFloat | None = None
 
 
-def _check_roles(ctx: _Ctx, roles: dict[str, str], frame_names: set[str], key: str) -> None:
-    for role, frame in roles.items():
-        if frame not in frame_names:
-            raise ctx.fail(f"{key}.{role}", f"unknown frame '{frame}'")
+JOINT_FILES: Mapping[str, type[FixedJointFile]] = MappingProxyType(
+    {"revolute": RevoluteJointFile, "fixed": FixedJointFile}
+)
 
 
-def _feet(ctx: _Ctx, value: Any, link_names: set[str]) -> dict[str, FootContacts]:
-    value = ctx.mapping(value, "foot_contacts", {"left", "right"})
-    feet = {}
-    for side in ("left", "right"):
-        key = f"foot_contacts.{side}"
-        foot = ctx.mapping(value[side], key, {"link", "radius_m", "sphere_centers_m"})
-        link = ctx.name(foot["link"], f"{key}.link")
-        if link not in link_names:
-            raise ctx.fail(f"{key}.link", f"unknown link '{link}'")
-        centers = foot["sphere_centers_m"]
-        if not isinstance(centers, list) or len(centers) < 3:
-            raise ctx.fail(f"{key}.sphere_centers_m", "expected a list of at least 3 points")
-        feet[side] = FootContacts(
-            link,
-            ctx.number(foot["radius_m"], f"{key}.radius_m", positive=True),
-            tuple(ctx.vector(c, f"{key}.sphere_centers_m[{i}]", 3) for i, c in enumerate(centers)),
+class ExtraFrameFile(Contract):
+    name: Name
+    parent: Name
+    origin: OriginFile
+
+
+class FramesFile(Contract):
+    roles: dict[str, Name]
+    extra: list[Any] = []
+
+
+class FloatingBaseFile(Contract):
+    link: Name
+    joint: Name
+    default_height_m: NonNegativeFloat
+
+
+class FootFile(Contract):
+    link: Name
+    radius_m: PositiveFloat
+    sphere_centers_m: Annotated[list[Vector3], Field(min_length=3)]
+
+
+class FootContactsFile(Contract):
+    left: FootFile
+    right: FootFile
+
+
+class HandSectionFile(Contract):
+    robot: Name
+    replaces_links: list[str]
+    replaces_joints: list[str]
+    links: list[Any]
+    joints: list[Any]
+    frames: FramesFile | None = None
+
+
+class DescriptionFile(Contract):
+    """A ``wbdata.robot_description`` file without its envelope. Links, joints, extra frames and hand sections are
+    validated entry by entry (their errors name the entry: ``joints[left_knee_joint].axis``)."""
+
+    robot: Name
+    floating_base: FloatingBaseFile
+    links: list[Any]
+    joints: list[Any]
+    frames: FramesFile
+    foot_contacts: FootContactsFile
+    source: dict[str, Any] = {}
+    hands: dict[str, Any] = {}
+
+
+class _Parser:
+    """Entry-by-entry validation and the checks across entries, for one source file."""
+
+    def __init__(self, source: str | Path):
+        self.source = str(source)
+
+    def fail(self, key: str, reason: str) -> SchemaError:
+        return SchemaError(self.source, key, reason)
+
+    def typed(self, files: Mapping[str, type[ContractT]], value: Any, key: str) -> ContractT:
+        """``value`` validated by the model its ``type`` names."""
+        kind = value.get("type") if isinstance(value, dict) else value
+        if kind not in files:
+            raise self.fail(f"{key}.type", f"expected one of {', '.join(files)}, found {kind!r}")
+        return parse_contract(files[kind], value, self.source, prefix=key)
+
+    def geometry(self, value: Any, key: str) -> Geometry:
+        geom = self.typed(GEOMETRY_FILES, value, key)
+        fields: dict[str, Any] = {}
+        if geom.origin is not None:
+            fields["origin"] = geom.origin.build()
+        if geom.rgba is not None:
+            fields["rgba"] = tuple(geom.rgba)
+        for dim in ("radius_m", "length_m"):
+            if hasattr(geom, dim):
+                fields[dim] = getattr(geom, dim)
+        if isinstance(geom, BoxFile):
+            fields["size_m"] = tuple(geom.size_m)
+        if isinstance(geom, MeshFile):
+            if Path(geom.file).name != geom.file:
+                raise self.fail(
+                    f"{key}.file", f"expected a bare file name in the official meshes/ directory, found {geom.file!r}"
+                )
+            fields["mesh_file"] = geom.file
+        return Geometry(geom.type, **fields)
+
+    def inertial(self, value: InertialFile, key: str) -> Inertial:
+        ixx, ixy, ixz, iyy, iyz, izz = value.inertia_kgm2
+        # Positive definite (Sylvester's criterion on the symmetric 3x3 tensor).
+        minors = (
+            ixx,
+            ixx * iyy - ixy * ixy,
+            ixx * (iyy * izz - iyz * iyz) - ixy * (ixy * izz - iyz * ixz) + ixz * (ixy * iyz - iyy * ixz),
         )
-    return feet
+        if min(minors) <= 0:
+            raise self.fail(f"{key}.inertia_kgm2", "inertia tensor is not positive definite")
+        return Inertial(value.mass_kg, tuple(value.com_m), (ixx, ixy, ixz, iyy, iyz, izz))  # type: ignore[arg-type]
+
+    def link(self, value: Any, key: str) -> Link:
+        link = parse_contract(LinkFile, value, self.source, prefix=key)
+        return Link(
+            link.name,
+            None if link.inertial is None else self.inertial(link.inertial, f"{key}.inertial"),
+            tuple(self.geometry(g, f"{key}.visual[{i}]") for i, g in enumerate(link.visual)),
+            tuple(self.geometry(g, f"{key}.collision[{i}]") for i, g in enumerate(link.collision)),
+        )
+
+    def limits(self, value: list[float], key: str) -> tuple[float, float]:
+        lower, upper = value
+        if not lower < upper:
+            raise self.fail(key, f"expected lower < upper, found [{lower}, {upper}]")
+        return lower, upper
+
+    def joint(self, value: Any, key: str) -> Joint:
+        joint = self.typed(JOINT_FILES, value, key)
+        extra: dict[str, Any] = {"dont_collapse": joint.dont_collapse}
+        if isinstance(joint, RevoluteJointFile):
+            if abs(math.sqrt(sum(a * a for a in joint.axis)) - 1.0) > 1e-9:
+                raise self.fail(f"{key}.axis", f"expected a unit vector, found {joint.axis}")
+            extra |= {
+                "axis": tuple(joint.axis),
+                "position_limits_rad": self.limits(joint.position_limits_rad, f"{key}.position_limits_rad"),
+                "velocity_limit_rad_s": joint.velocity_limit_rad_s,
+                "effort_limit_nm": joint.effort_limit_nm,
+                "mjcf_effort_limit_nm": joint.mjcf_effort_limit_nm,
+            }
+            if joint.mjcf_position_limits_rad is not None:
+                extra["mjcf_position_limits_rad"] = self.limits(
+                    joint.mjcf_position_limits_rad, f"{key}.mjcf_position_limits_rad"
+                )
+        return Joint(joint.name, joint.type, joint.parent, joint.child, joint.origin.build(), **extra)
+
+    def parts(self, links: list[Any], joints: list[Any], prefix: str) -> tuple[list[Link], list[Joint]]:
+        return (
+            [self.link(v, k) for k, v in named_entries(links, self.source, f"{prefix}links")],
+            [self.joint(v, k) for k, v in named_entries(joints, self.source, f"{prefix}joints")],
+        )
+
+    def check_tree(self, root: str, links: list[Link], joints: list[Joint]) -> None:
+        """Unique names; every joint connects known links; every link but the root has exactly one parent joint
+        and is reachable from the root (so the graph is one tree)."""
+        names: set[str] = set()
+        for link in links:
+            if link.name in names:
+                raise self.fail(f"links[{link.name}]", "duplicate link name")
+            names.add(link.name)
+        if root not in names:
+            raise self.fail("floating_base.link", f"unknown link '{root}'")
+        parent_of: dict[str, str] = {}
+        joint_names: set[str] = set()
+        for joint in joints:
+            key = f"joints[{joint.name}]"
+            if joint.name in joint_names:
+                raise self.fail(key, "duplicate joint name")
+            joint_names.add(joint.name)
+            for end in ("parent", "child"):
+                if getattr(joint, end) not in names:
+                    raise self.fail(f"{key}.{end}", f"unknown link '{getattr(joint, end)}'")
+            if joint.child == root:
+                raise self.fail(f"{key}.child", f"the root link '{root}' cannot be a child")
+            if joint.child in parent_of:
+                raise self.fail(
+                    f"{key}.child", f"link '{joint.child}' already has parent joint '{parent_of[joint.child]}'"
+                )
+            parent_of[joint.child] = joint.name
+        orphans = sorted(names - {root} - parent_of.keys())
+        if orphans:
+            raise self.fail(f"links[{orphans[0]}]", "no joint has this link as its child (disconnected from the tree)")
+        by_name = {j.name: j for j in joints}
+        for link in sorted(names - {root}):
+            seen, cur = {link}, link
+            while cur != root:
+                cur = by_name[parent_of[cur]].parent
+                if cur in seen:
+                    raise self.fail(f"joints[{parent_of[link]}]", f"kinematic loop through link '{link}'")
+                seen.add(cur)
+
+    def frames(self, value: FramesFile, key: str, link_names: set[str]) -> tuple[dict[str, str], list[ExtraFrame]]:
+        extra: list[ExtraFrame] = []
+        for ekey, raw in named_entries(value.extra, self.source, f"{key}.extra"):
+            entry = parse_contract(ExtraFrameFile, raw, self.source, prefix=ekey)
+            if entry.name in link_names or entry.name in {f.name for f in extra}:
+                raise self.fail(f"{ekey}.name", f"frame '{entry.name}' already exists")
+            if entry.parent not in link_names:
+                raise self.fail(f"{ekey}.parent", f"unknown link '{entry.parent}'")
+            extra.append(ExtraFrame(entry.name, entry.parent, entry.origin.build()))
+        return dict(value.roles), extra
+
+    def feet(self, value: FootContactsFile, link_names: set[str]) -> dict[str, FootContacts]:
+        feet = {}
+        for side in ("left", "right"):
+            foot: FootFile = getattr(value, side)
+            if foot.link not in link_names:
+                raise self.fail(f"foot_contacts.{side}.link", f"unknown link '{foot.link}'")
+            feet[side] = FootContacts(foot.link, foot.radius_m, tuple(tuple(c) for c in foot.sphere_centers_m))  # type: ignore[misc]
+        return feet
 
 
 def parse_description(data: dict[str, Any], source: str | Path, hands: str | None = None) -> RobotDescription:
@@ -519,73 +579,68 @@ def parse_description(data: dict[str, Any], source: str | Path, hands: str | Non
     Raises:
         SchemaError: naming ``source`` and the bad key.
     """
-    ctx = _Ctx(source)
-    data = ctx.mapping(
-        data,
-        "",
-        {"schema", "version", "robot", "floating_base", "links", "joints", "frames", "foot_contacts"},
-        {"source", "hands"},
-    )
+    p = _Parser(source)
+    if not isinstance(data, dict):
+        raise p.fail("<root>", "expected a mapping")
+    for key in ("schema", "version"):
+        if key not in data:
+            raise p.fail(key, "missing")
     if data["schema"] != SCHEMA_KIND:
-        raise ctx.fail("schema", f"expected '{SCHEMA_KIND}', found {data['schema']!r}")
+        raise p.fail("schema", f"expected '{SCHEMA_KIND}', found {data['schema']!r}")
     if data["version"] != SCHEMA_VERSION or isinstance(data["version"], bool):
-        raise ctx.fail("version", f"expected {SCHEMA_VERSION}, found {data['version']!r}")
-    base = ctx.mapping(data["floating_base"], "floating_base", {"link", "joint", "default_height_m"})
-    root = ctx.name(base["link"], "floating_base.link")
-    links, joints = _parts(ctx, data, "")
-    _check_tree(ctx, root, links, joints)
+        raise p.fail("version", f"expected {SCHEMA_VERSION}, found {data['version']!r}")
+    file = parse_contract(DescriptionFile, {k: v for k, v in data.items() if k not in ("schema", "version")}, source)
+    root = file.floating_base.link
+    links, joints = p.parts(file.links, file.joints, "")
+    p.check_tree(root, links, joints)
     link_names = {link.name for link in links}
-    roles, extra = _frames(ctx, data["frames"], "frames", link_names)
-    feet = _feet(ctx, data["foot_contacts"], link_names)
-    robot = ctx.name(data["robot"], "robot")
-    source_meta = data.get("source", {})
-    if not isinstance(source_meta, dict):
-        raise ctx.fail("source", "expected a mapping")
+    roles, extra = p.frames(file.frames, "frames", link_names)
+    feet = p.feet(file.foot_contacts, link_names)
+    robot = file.robot
 
     if hands is not None:
-        sections = data.get("hands", {})
-        if not isinstance(sections, dict) or hands not in sections:
-            known = sorted(sections) if isinstance(sections, dict) else []
-            raise ctx.fail(f"hands.{hands}", f"no such hand model; available: {known}")
+        if hands not in file.hands:
+            raise p.fail(f"hands.{hands}", f"no such hand model; available: {sorted(file.hands)}")
         hkey = f"hands.{hands}"
-        section = ctx.mapping(
-            sections[hands], hkey, {"robot", "replaces_links", "replaces_joints", "links", "joints"}, {"frames"}
-        )
-        robot = ctx.name(section["robot"], f"{hkey}.robot")
+        section = parse_contract(HandSectionFile, file.hands[hands], source, prefix=hkey)
+        robot = section.robot
         drop = {}
         for part, names in (("links", link_names), ("joints", {j.name for j in joints})):
-            listed = section[f"replaces_{part}"]
-            if not isinstance(listed, list) or any(n not in names for n in listed):
-                raise ctx.fail(f"{hkey}.replaces_{part}", f"expected a list of existing {part[:-1]} names")
+            listed = getattr(section, f"replaces_{part}")
+            if any(n not in names for n in listed):
+                raise p.fail(f"{hkey}.replaces_{part}", f"expected a list of existing {part[:-1]} names")
             drop[part] = set(listed)
-        hand_links, hand_joints = _parts(ctx, section, f"{hkey}.")
+        hand_links, hand_joints = p.parts(section.links, section.joints, f"{hkey}.")
         links = [link for link in links if link.name not in drop["links"]] + hand_links
         joints = [j for j in joints if j.name not in drop["joints"]] + hand_joints
-        _check_tree(ctx, root, links, joints)
+        p.check_tree(root, links, joints)
         link_names = {link.name for link in links}
         for f in extra:
             if f.parent not in link_names:
-                raise ctx.fail(f"{hkey}.replaces_links", f"removes link '{f.parent}', parent of frame '{f.name}'")
+                raise p.fail(f"{hkey}.replaces_links", f"removes link '{f.parent}', parent of frame '{f.name}'")
         for side, foot in feet.items():
             if foot.link not in link_names:
-                raise ctx.fail(f"{hkey}.replaces_links", f"removes the {side} foot link '{foot.link}'")
-        if "frames" in section:
-            hand_roles, hand_extra = _frames(ctx, section["frames"], f"{hkey}.frames", link_names)
+                raise p.fail(f"{hkey}.replaces_links", f"removes the {side} foot link '{foot.link}'")
+        if section.frames is not None:
+            hand_roles, hand_extra = p.frames(section.frames, f"{hkey}.frames", link_names)
             roles, extra = {**roles, **hand_roles}, extra + hand_extra
-    _check_roles(ctx, roles, link_names | {f.name for f in extra}, "frames.roles")
+    frame_names = link_names | {f.name for f in extra}
+    for role, frame in roles.items():
+        if frame not in frame_names:
+            raise p.fail(f"frames.roles.{role}", f"unknown frame '{frame}'")
 
     return RobotDescription(
         robot=robot,
         hands=hands,
         root_link=root,
-        root_joint=ctx.name(base["joint"], "floating_base.joint"),
-        default_height_m=ctx.number(base["default_height_m"], "floating_base.default_height_m", nonnegative=True),
+        root_joint=file.floating_base.joint,
+        default_height_m=file.floating_base.default_height_m,
         links=tuple(links),
         joints=tuple(joints),
         frame_roles=MappingProxyType(roles),
         extra_frames=tuple(extra),
         feet=MappingProxyType(feet),
-        source=MappingProxyType(source_meta),
+        source=MappingProxyType(file.source),
         path=str(source),
     )
 
