@@ -158,7 +158,7 @@ BAD_FILES = [
     (lambda d: d["joints"]["right"].pop(), "joints.right", "the left hand has 7"),
     (lambda d: _first(d).update(unit="deg"), f"{JOINT0}.unit", "rad, normalized"),
     (lambda d: _first(d).update(limits=[1.0, -1.0]), f"{JOINT0}.limits", "lower < upper"),
-    (lambda d: _first(d).update(limits=[0.0, "a"]), f"{JOINT0}.limits[1]", "finite number"),
+    (lambda d: _first(d).update(limits=[0.0, "a"]), f"{JOINT0}.limits[1]", "valid number"),
     (lambda d: _first(d).update(unit="normalized", limits=[0.0, 2.0]), f"{JOINT0}.limits", "[0, 1]"),
     (lambda d: _first(d).pop("sdk_name"), f"{JOINT0}.sdk_name", "missing"),
     (lambda d: _first(d).update(colour="red"), f"{JOINT0}.colour", "unknown key"),
@@ -183,7 +183,7 @@ BAD_FILES = [
         "joints.left[left_hand_middle_0_joint].derive.joints",
         "at least 3",
     ),
-    (lambda d: _first(d)["map"].update(gain="1"), f"{JOINT0}.map.gain", "finite number"),
+    (lambda d: _first(d)["map"].update(gain="1"), f"{JOINT0}.map.gain", "valid number"),
     (lambda d: _first(d)["map"].update(gain=0), f"{JOINT0}.map.gain", "must not be 0"),
     (lambda d: _first(d)["map"].pop("offset"), f"{JOINT0}.map.offset", "missing"),
     (

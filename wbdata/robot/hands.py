@@ -18,17 +18,17 @@ every key, type and number and raises :class:`~wbdata.errors.SchemaError` naming
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Annotated, Any, Mapping
 
 import numpy as np
+from pydantic import Field
 
 from wbdata.errors import SchemaError
-from wbdata.schema import SchemaChecker, load_yaml, schemas_root
+from wbdata.schema import Contract, load_yaml, named_entries, parse_contract, schemas_root
 from wbdata.skeleton import hand26
 
 SCHEMA_KIND = "wbdata.hand_model"
@@ -168,78 +168,104 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------- validation
 
 
-class _Ctx(SchemaChecker):
-    """The file being validated, for error messages."""
-
-    def name(self, value: Any, key: str) -> str:
-        if not isinstance(value, str) or not value:
-            raise self.fail(key, f"expected a non-empty string, found {value!r}")
-        return value
-
-    def number(self, value: Any, key: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.fail(key, f"expected a finite number, found {value!r}")
-        return float(value)
-
-    def pair(self, value: Any, key: str) -> tuple[float, float]:
-        if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(key, f"expected a list of 2 numbers, found {value!r}")
-        return self.number(value[0], f"{key}[0]"), self.number(value[1], f"{key}[1]")
+Name = Annotated[str, Field(min_length=1)]
 
 
-_JOINT_KEYS = {"name", "sdk_name", "unit", "limits", "derive", "map"}
+class DeriveFile(Contract):
+    kind: str
+    joints: list[str]
 
 
-def _derive(ctx: _Ctx, value: Any, key: str) -> tuple[str, tuple[str, ...]]:
-    value = ctx.mapping(value, key, {"kind", "joints"})
-    kind = value["kind"]
+class MapFile(Contract):
+    gain: float
+    offset: float
+
+
+class UrdfAngleFile(Contract):
+    at_0: float
+    at_1: float
+
+
+class HandJointFile(Contract):
+    name: Name
+    sdk_name: Name
+    unit: str
+    limits: Annotated[list[float], Field(min_length=2, max_length=2)]
+    derive: DeriveFile
+    map: MapFile
+    urdf_angle_rad: UrdfAngleFile | None = None
+
+
+class SidesFile(Contract):
+    left: list[Any]
+    right: list[Any]
+
+
+class HandModelFile(Contract):
+    """A ``wbdata.hand_model`` file without its envelope; joints are validated entry by entry (errors name them)."""
+
+    name: Name
+    title: Name
+    lerobot_robot_type: Name
+    joints: SidesFile
+    source: dict[str, Any] = {}
+
+
+def _derive(source: str, value: DeriveFile, key: str) -> tuple[str, tuple[str, ...]]:
+    kind, chain = value.kind, value.joints
     if kind not in DERIVATION_KINDS:
-        raise ctx.fail(f"{key}.kind", f"expected one of {', '.join(DERIVATION_KINDS)}, found {kind!r}")
-    chain = value["joints"]
+        raise SchemaError(source, f"{key}.kind", f"expected one of {', '.join(DERIVATION_KINDS)}, found {kind!r}")
     lo, hi = DERIVATION_KINDS[kind]
     count = f"{lo}" if lo == hi else f"at least {lo}" if hi is None else f"{lo} to {hi}"
-    if not isinstance(chain, list) or len(chain) < lo or (hi is not None and len(chain) > hi):
-        raise ctx.fail(f"{key}.joints", f"kind '{kind}' takes a list of {count} hand26 joint names, found {chain!r}")
+    if len(chain) < lo or (hi is not None and len(chain) > hi):
+        raise SchemaError(
+            source, f"{key}.joints", f"kind '{kind}' takes a list of {count} hand26 joint names, found {chain!r}"
+        )
     known = hand26().joint_names
     for i, joint in enumerate(chain):
         if joint not in known:
-            raise ctx.fail(f"{key}.joints[{i}]", f"unknown hand26 joint {joint!r}")
+            raise SchemaError(source, f"{key}.joints[{i}]", f"unknown hand26 joint {joint!r}")
     for i in range(1, len(chain)):
         if chain[i] == chain[i - 1]:
-            raise ctx.fail(f"{key}.joints[{i}]", f"repeats joint {chain[i]!r}: a bone needs two different joints")
+            raise SchemaError(
+                source, f"{key}.joints[{i}]", f"repeats joint {chain[i]!r}: a bone needs two different joints"
+            )
     return kind, tuple(chain)
 
 
-def _joint(ctx: _Ctx, value: Any, key: str, side: str) -> HandJoint:
-    value = ctx.mapping(value, key, _JOINT_KEYS, {"urdf_angle_rad"})
-    name = ctx.name(value["name"], f"{key}.name")
-    sdk_name = ctx.name(value["sdk_name"], f"{key}.sdk_name")
-    unit = value["unit"]
-    if unit not in UNITS:
-        raise ctx.fail(f"{key}.unit", f"expected one of {', '.join(UNITS)}, found {unit!r}")
-    lower, upper = ctx.pair(value["limits"], f"{key}.limits")
+def _joint(source: str, raw: Any, key: str, side: str) -> HandJoint:
+    value = parse_contract(HandJointFile, raw, source, prefix=key)
+    if value.unit not in UNITS:
+        raise SchemaError(source, f"{key}.unit", f"expected one of {', '.join(UNITS)}, found {value.unit!r}")
+    lower, upper = value.limits
     if not lower < upper:
-        raise ctx.fail(f"{key}.limits", f"expected lower < upper, found [{lower}, {upper}]")
-    if unit == "normalized" and not (0.0 <= lower and upper <= 1.0):
-        raise ctx.fail(f"{key}.limits", f"a normalized joint's limits lie in [0, 1], found [{lower}, {upper}]")
-    kind, chain = _derive(ctx, value["derive"], f"{key}.derive")
-    lin = ctx.mapping(value["map"], f"{key}.map", {"gain", "offset"})
-    gain = ctx.number(lin["gain"], f"{key}.map.gain")
-    offset = ctx.number(lin["offset"], f"{key}.map.offset")
-    if gain == 0.0:
-        raise ctx.fail(f"{key}.map.gain", "must not be 0 (the joint would ignore the captured hand)")
-    urdf = None
-    if "urdf_angle_rad" in value:
-        if unit != "normalized":
-            raise ctx.fail(f"{key}.urdf_angle_rad", "only normalized joints map to a URDF angle")
-        urdf_map = ctx.mapping(value["urdf_angle_rad"], f"{key}.urdf_angle_rad", {"at_0", "at_1"})
-        urdf = (
-            ctx.number(urdf_map["at_0"], f"{key}.urdf_angle_rad.at_0"),
-            ctx.number(urdf_map["at_1"], f"{key}.urdf_angle_rad.at_1"),
+        raise SchemaError(source, f"{key}.limits", f"expected lower < upper, found [{lower}, {upper}]")
+    if value.unit == "normalized" and not (0.0 <= lower and upper <= 1.0):
+        raise SchemaError(
+            source, f"{key}.limits", f"a normalized joint's limits lie in [0, 1], found [{lower}, {upper}]"
         )
+    kind, chain = _derive(source, value.derive, f"{key}.derive")
+    if value.map.gain == 0.0:
+        raise SchemaError(source, f"{key}.map.gain", "must not be 0 (the joint would ignore the captured hand)")
+    urdf = None
+    if value.urdf_angle_rad is not None:
+        if value.unit != "normalized":
+            raise SchemaError(source, f"{key}.urdf_angle_rad", "only normalized joints map to a URDF angle")
+        urdf = (value.urdf_angle_rad.at_0, value.urdf_angle_rad.at_1)
         if urdf[0] == urdf[1]:
-            raise ctx.fail(f"{key}.urdf_angle_rad", "at_0 and at_1 must differ")
-    return HandJoint(name, sdk_name, side, unit, (lower, upper), kind, chain, gain, offset, urdf)
+            raise SchemaError(source, f"{key}.urdf_angle_rad", "at_0 and at_1 must differ")
+    return HandJoint(
+        value.name,
+        value.sdk_name,
+        side,
+        value.unit,
+        (lower, upper),
+        kind,
+        chain,
+        value.map.gain,
+        value.map.offset,
+        urdf,
+    )
 
 
 def parse_hand_model(data: dict[str, Any], source: str | Path, expected_name: str | None = None) -> HandModel:
@@ -253,44 +279,42 @@ def parse_hand_model(data: dict[str, Any], source: str | Path, expected_name: st
     Raises:
         SchemaError: naming ``source`` and the bad key.
     """
-    ctx = _Ctx(source)
-    data = ctx.mapping(data, "", {"schema", "version", "name", "title", "lerobot_robot_type", "joints"}, {"source"})
+    source = str(source)
+    if not isinstance(data, dict):
+        raise SchemaError(source, "<root>", "expected a mapping")
+    for key in ("schema", "version"):
+        if key not in data:
+            raise SchemaError(source, key, "missing")
     if data["schema"] != SCHEMA_KIND:
-        raise ctx.fail("schema", f"expected '{SCHEMA_KIND}', found {data['schema']!r}")
+        raise SchemaError(source, "schema", f"expected '{SCHEMA_KIND}', found {data['schema']!r}")
     if isinstance(data["version"], bool) or data["version"] != SCHEMA_VERSION:
-        raise ctx.fail("version", f"expected {SCHEMA_VERSION}, found {data['version']!r}")
-    name = ctx.name(data["name"], "name")
-    if expected_name is not None and name != expected_name:
-        raise ctx.fail("name", f"expected '{expected_name}' (the file name), found {name!r}")
-    sides = ctx.mapping(data["joints"], "joints", set(SIDES))
+        raise SchemaError(source, "version", f"expected {SCHEMA_VERSION}, found {data['version']!r}")
+    file = parse_contract(HandModelFile, {k: v for k, v in data.items() if k not in ("schema", "version")}, source)
+    if expected_name is not None and file.name != expected_name:
+        raise SchemaError(source, "name", f"expected '{expected_name}' (the file name), found {file.name!r}")
     joints: list[HandJoint] = []
     for side in SIDES:
-        entries = sides[side]
-        if not isinstance(entries, list) or not entries:
-            raise ctx.fail(f"joints.{side}", "expected a non-empty list of joints")
-        for i, entry in enumerate(entries):
-            label = entry.get("name") if isinstance(entry, dict) else None
-            key = f"joints.{side}[{label if isinstance(label, str) and label else i}]"
-            joints.append(_joint(ctx, entry, key, side))
-    if len(sides["left"]) != len(sides["right"]):
-        raise ctx.fail("joints.right", f"{len(sides['right'])} joints, but the left hand has {len(sides['left'])}")
+        entries = getattr(file.joints, side)
+        if not entries:
+            raise SchemaError(source, f"joints.{side}", "expected a non-empty list of joints")
+        joints += [_joint(source, entry, key, side) for key, entry in named_entries(entries, source, f"joints.{side}")]
+    left, right = len(file.joints.left), len(file.joints.right)
+    if left != right:
+        raise SchemaError(source, "joints.right", f"{right} joints, but the left hand has {left}")
     for attr in ("name", "sdk_name"):
         seen: set[str] = set()
         for joint in joints:
             value = getattr(joint, attr)
             if value in seen:
-                raise ctx.fail(f"joints.{joint.side}[{joint.name}].{attr}", f"duplicate {attr} {value!r}")
+                raise SchemaError(source, f"joints.{joint.side}[{joint.name}].{attr}", f"duplicate {attr} {value!r}")
             seen.add(value)
-    source_meta = data.get("source", {})
-    if not isinstance(source_meta, dict):
-        raise ctx.fail("source", "expected a mapping")
     return HandModel(
-        name=name,
-        title=ctx.name(data["title"], "title"),
-        lerobot_robot_type=ctx.name(data["lerobot_robot_type"], "lerobot_robot_type"),
+        name=file.name,
+        title=file.title,
+        lerobot_robot_type=file.lerobot_robot_type,
         joints=tuple(joints),
-        source=MappingProxyType(source_meta),
-        path=str(source),
+        source=MappingProxyType(file.source),
+        path=source,
     )
 
 
