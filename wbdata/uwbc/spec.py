@@ -15,12 +15,14 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Annotated, Any, Mapping
+
+from pydantic import Field, PositiveInt
 
 from wbdata.errors import SchemaError
-from wbdata.schema import load_yaml, schemas_root
+from wbdata.schema import Contract, load_yaml, named_entries, parse_contract, schemas_root
 from wbdata.skeleton import g1_joint_names
-from wbdata.uwbc._checks import Checker, content_hash
+from wbdata.uwbc._checks import content_hash
 from wbdata.uwbc.residuals import DERIVATION_KINDS
 
 SLOTS_KIND = "wbdata.uwbc_slots"
@@ -170,134 +172,216 @@ class UwbcSpec:
         return tuple(units)
 
 
-def _parse_fields(ck: Checker, data: dict[str, Any], shared_stop: int) -> tuple[SlotField, ...]:
+Name = Annotated[str, Field(min_length=1)]
+#: A half-open ``[start, stop)`` slot range.
+SlotRange = Annotated[list[int], Field(min_length=2, max_length=2)]
+
+
+class FieldFile(Contract):
+    name: Name
+    slots: SlotRange
+    components: Annotated[list[Name], Field(min_length=1)]
+    unit: Name
+    frame: str
+    time_derivative: bool
+    meaning: Name
+
+
+class ManipulationFile(Contract):
+    arm_joints: Annotated[list[Name], Field(min_length=1)]
+
+
+class SlotsFile(Contract):
+    """``schemas/uwbc/uwbc1.yaml`` (kind ``wbdata.uwbc_slots``) without its envelope; fields are validated one by one
+    (errors name them: ``fields[heading].frame``)."""
+
+    name: Name
+    revision: PositiveInt = 1
+    dim: PositiveInt
+    shared_slots: SlotRange
+    residual_slots: SlotRange
+    fields: list[Any]
+    residual_registry: Name
+    manipulation: ManipulationFile
+    conventions: Any = None
+
+
+class DerivationFile(Contract):
+    kind: str
+    parameters: list[Name]
+    parameters_location: Name
+
+
+class ResidualFile(Contract):
+    slot: int
+    name: Name
+    type: str
+    unit: Name
+    meaning: Name
+    derivation: DerivationFile
+    consumers: list[Name]
+    codes: dict[str, int] | None = None
+
+
+class RegistryFile(Contract):
+    """``schemas/uwbc/residuals.yaml`` (kind ``wbdata.uwbc_residuals``) without its envelope."""
+
+    slots: SlotRange
+    entries: list[Any]
+
+
+def _check_header(source: str | Path, data: Any, kind: str) -> dict[str, Any]:
+    """``data`` without its ``schema``/``version`` envelope, which must be ``kind`` version 1."""
+    if not isinstance(data, dict):
+        raise SchemaError(source, "<root>", "expected a mapping at the top level")
+    if data.get("schema") != kind:
+        raise SchemaError(source, "schema", f"expected '{kind}', found {data.get('schema')!r}")
+    found = data.get("version")
+    if isinstance(found, bool) or found != SCHEMA_VERSION:
+        raise SchemaError(source, "version", f"expected {SCHEMA_VERSION}, found {found!r}")
+    return {k: v for k, v in data.items() if k not in ("schema", "version")}
+
+
+def _slot_range(source: str | Path, value: list[int], key: str, lower: int, upper: int) -> tuple[int, int]:
+    start, stop = value
+    if not lower <= start < stop <= upper:
+        raise SchemaError(source, key, f"expected {lower} <= start < stop <= {upper}, found [{start}, {stop}]")
+    return start, stop
+
+
+def _distinct(source: str | Path, names: list[str], key: str) -> tuple[str, ...]:
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise SchemaError(source, key, f"duplicate name '{dup[0]}'")
+    return tuple(names)
+
+
+def _parse_fields(source: str | Path, entries: list[Any], shared_stop: int) -> tuple[SlotField, ...]:
     fields: list[SlotField] = []
     expected_start = 0
-    for key, entry in ck.items(data["fields"], "fields"):
-        entry = ck.mapping(entry, key, {"name", "slots", "components", "unit", "frame", "time_derivative", "meaning"})
-        name = ck.text(entry["name"], f"{key}.name")
-        if "." in name:
-            raise ck.fail(f"{key}.name", "field names cannot contain '.'")
-        if any(f.name == name for f in fields):
-            raise ck.fail(f"{key}.name", f"duplicate field '{name}'")
-        start, stop = ck.slot_range(entry["slots"], f"{key}.slots", 0, shared_stop)
+    for key, raw in named_entries(entries, source, "fields"):
+        entry = parse_contract(FieldFile, raw, source, prefix=key)
+        if "." in entry.name:
+            raise SchemaError(source, f"{key}.name", "field names cannot contain '.'")
+        if any(f.name == entry.name for f in fields):
+            raise SchemaError(source, f"{key}.name", f"duplicate field '{entry.name}'")
+        start, stop = _slot_range(source, entry.slots, f"{key}.slots", 0, shared_stop)
         if start != expected_start:
-            raise ck.fail(
+            raise SchemaError(
+                source,
                 f"{key}.slots",
                 f"fields must be contiguous in slot order: expected start {expected_start}, found {start}",
             )
-        components = ck.names(entry["components"], f"{key}.components")
+        components = _distinct(source, entry.components, f"{key}.components")
         if len(components) != stop - start:
-            raise ck.fail(
-                f"{key}.components", f"{len(components)} names for the {stop - start} slots [{start}, {stop})"
+            raise SchemaError(
+                source, f"{key}.components", f"{len(components)} names for the {stop - start} slots [{start}, {stop})"
             )
-        frame = entry["frame"]
-        if frame not in FRAMES:
-            raise ck.fail(f"{key}.frame", f"expected one of {', '.join(FRAMES)}, found {frame!r}")
-        if not isinstance(entry["time_derivative"], bool):
-            raise ck.fail(f"{key}.time_derivative", "expected true or false")
+        if entry.frame not in FRAMES:
+            raise SchemaError(source, f"{key}.frame", f"expected one of {', '.join(FRAMES)}, found {entry.frame!r}")
         fields.append(
             SlotField(
-                name,
-                start,
-                stop,
-                components,
-                ck.text(entry["unit"], f"{key}.unit"),
-                frame,
-                entry["time_derivative"],
-                ck.text(entry["meaning"], f"{key}.meaning"),
+                entry.name, start, stop, components, entry.unit, entry.frame, entry.time_derivative, entry.meaning
             )
         )
         expected_start = stop
     if expected_start != shared_stop:
-        raise ck.fail("fields", f"the shared fields end at slot {expected_start}, expected {shared_stop}")
+        raise SchemaError(source, "fields", f"the shared fields end at slot {expected_start}, expected {shared_stop}")
     joints = g1_joint_names()[:LOWER_JOINT_COUNT]
     for f in fields:
         if f.frame == "joint" and f.components != joints:
-            raise ck.fail(
+            raise SchemaError(
+                source,
                 f"fields[{f.name}].components",
                 f"joint fields must list the 15 lower-body + waist joints in Unitree SDK order ({', '.join(joints)})",
             )
     return tuple(fields)
 
 
-def _parse_registry(ck: Checker, data: Any, residual_range: tuple[int, int]) -> tuple[ResidualEntry, ...]:
-    ck.header(data, REGISTRY_KIND, SCHEMA_VERSION)
-    ck.mapping(data, "", {"schema", "version", "slots", "entries"})
-    slots = ck.slot_range(data["slots"], "slots", 0, 10_000)
+def _parse_residual(source: str | Path, entry: ResidualFile, key: str) -> ResidualEntry:
+    """One registry entry: its type, codes and derivation kind agree (slot ranges and duplicates are checked by the
+    caller)."""
+    if "." in entry.name:
+        raise SchemaError(source, f"{key}.name", "residual names cannot contain '.'")
+    rtype = entry.type
+    if rtype not in RESIDUAL_TYPES:
+        raise SchemaError(source, f"{key}.type", f"expected one of {', '.join(RESIDUAL_TYPES)}, found {rtype!r}")
+    codes: dict[str, int] = {}
+    if rtype == "categorical":
+        if not entry.codes:
+            raise SchemaError(source, f"{key}.codes", "a categorical field needs a mapping label -> integer code")
+        codes = dict(entry.codes)
+        if len(set(codes.values())) != len(codes):
+            raise SchemaError(source, f"{key}.codes", "codes must be distinct")
+    elif entry.codes is not None:
+        raise SchemaError(source, f"{key}.codes", f"only categorical fields have codes (type is {rtype})")
+    deriv, dkey = entry.derivation, f"{key}.derivation"
+    if deriv.kind not in DERIVATION_KINDS:
+        raise SchemaError(
+            source, f"{dkey}.kind", f"unknown derivation kind {deriv.kind!r} (known: {', '.join(DERIVATION_KINDS)})"
+        )
+    kind = DERIVATION_KINDS[deriv.kind]
+    params = _distinct(source, deriv.parameters, f"{dkey}.parameters")
+    if set(params) != set(kind.parameters):
+        raise SchemaError(
+            source,
+            f"{dkey}.parameters",
+            f"kind '{deriv.kind}' takes exactly {list(kind.parameters)}, found {list(params)}",
+        )
+    if kind.value_type != "any" and kind.value_type != rtype:
+        raise SchemaError(
+            source,
+            f"{key}.type",
+            f"derivation kind '{deriv.kind}' produces {kind.value_type} values, the field is {rtype}",
+        )
+    if kind.code_labels and set(codes) != set(kind.code_labels):
+        raise SchemaError(
+            source,
+            f"{key}.codes",
+            f"kind '{deriv.kind}' assigns the labels {list(kind.code_labels)}, found {sorted(codes)}",
+        )
+    if deriv.parameters_location != f"derivation.{entry.name}":
+        raise SchemaError(
+            source,
+            f"{dkey}.parameters_location",
+            f"expected 'derivation.{entry.name}' (the consuming profiles' key), found {deriv.parameters_location!r}",
+        )
+    return ResidualEntry(
+        slot=entry.slot,
+        name=entry.name,
+        type=rtype,
+        codes=MappingProxyType(codes),
+        unit=entry.unit,
+        meaning=entry.meaning,
+        derivation_kind=deriv.kind,
+        parameters=params,
+        parameters_location=deriv.parameters_location,
+        consumers=_distinct(source, entry.consumers, f"{key}.consumers"),
+    )
+
+
+def _parse_registry(source: str | Path, data: Any, residual_range: tuple[int, int]) -> tuple[ResidualEntry, ...]:
+    file = parse_contract(RegistryFile, _check_header(source, data, REGISTRY_KIND), source)
+    slots = _slot_range(source, file.slots, "slots", 0, 10_000)
     if slots != residual_range:
-        raise ck.fail("slots", f"expected the slot table's residual_slots {list(residual_range)}, found {list(slots)}")
+        raise SchemaError(
+            source, "slots", f"expected the slot table's residual_slots {list(residual_range)}, found {list(slots)}"
+        )
     entries: list[ResidualEntry] = []
-    for key, entry in ck.items(data["entries"], "entries"):
-        entry = ck.mapping(
-            entry, key, {"slot", "name", "type", "unit", "meaning", "derivation", "consumers"}, {"codes"}
-        )
-        name = ck.text(entry["name"], f"{key}.name")
-        if "." in name:
-            raise ck.fail(f"{key}.name", "residual names cannot contain '.'")
-        slot = ck.integer(entry["slot"], f"{key}.slot")
-        if not residual_range[0] <= slot < residual_range[1]:
-            raise ck.fail(f"{key}.slot", f"expected a slot in [{residual_range[0]}, {residual_range[1]}), found {slot}")
+    for key, raw in named_entries(file.entries, source, "entries"):
+        entry = parse_contract(ResidualFile, raw, source, prefix=key)
+        if not residual_range[0] <= entry.slot < residual_range[1]:
+            raise SchemaError(
+                source,
+                f"{key}.slot",
+                f"expected a slot in [{residual_range[0]}, {residual_range[1]}), found {entry.slot}",
+            )
         for other in entries:
-            if other.slot == slot:
-                raise ck.fail(f"{key}.slot", f"slot {slot} is already registered to '{other.name}'")
-            if other.name == name:
-                raise ck.fail(f"{key}.name", f"duplicate residual '{name}'")
-        rtype = entry["type"]
-        if rtype not in RESIDUAL_TYPES:
-            raise ck.fail(f"{key}.type", f"expected one of {', '.join(RESIDUAL_TYPES)}, found {rtype!r}")
-        codes: dict[str, int] = {}
-        if rtype == "categorical":
-            raw = entry.get("codes")
-            if not isinstance(raw, dict) or not raw:
-                raise ck.fail(f"{key}.codes", "a categorical field needs a mapping label -> integer code")
-            codes = {ck.text(str(k), f"{key}.codes"): ck.integer(v, f"{key}.codes.{k}") for k, v in raw.items()}
-            if len(set(codes.values())) != len(codes):
-                raise ck.fail(f"{key}.codes", "codes must be distinct")
-        elif "codes" in entry:
-            raise ck.fail(f"{key}.codes", f"only categorical fields have codes (type is {rtype})")
-        deriv = ck.mapping(entry["derivation"], f"{key}.derivation", {"kind", "parameters", "parameters_location"})
-        kind_name = deriv["kind"]
-        if kind_name not in DERIVATION_KINDS:
-            raise ck.fail(
-                f"{key}.derivation.kind",
-                f"unknown derivation kind {kind_name!r} (known: {', '.join(DERIVATION_KINDS)})",
-            )
-        kind = DERIVATION_KINDS[kind_name]
-        params = ck.names(deriv["parameters"], f"{key}.derivation.parameters", allow_empty=True)
-        if set(params) != set(kind.parameters):
-            raise ck.fail(
-                f"{key}.derivation.parameters",
-                f"kind '{kind_name}' takes exactly {list(kind.parameters)}, found {list(params)}",
-            )
-        if kind.value_type != "any" and kind.value_type != rtype:
-            raise ck.fail(
-                f"{key}.type", f"derivation kind '{kind_name}' produces {kind.value_type} values, the field is {rtype}"
-            )
-        if kind.code_labels and set(codes) != set(kind.code_labels):
-            raise ck.fail(
-                f"{key}.codes", f"kind '{kind_name}' assigns the labels {list(kind.code_labels)}, found {sorted(codes)}"
-            )
-        location = ck.text(deriv["parameters_location"], f"{key}.derivation.parameters_location")
-        if location != f"derivation.{name}":
-            raise ck.fail(
-                f"{key}.derivation.parameters_location",
-                f"expected 'derivation.{name}' (the consuming profiles' key), found {location!r}",
-            )
-        entries.append(
-            ResidualEntry(
-                slot=slot,
-                name=name,
-                type=rtype,
-                codes=MappingProxyType(codes),
-                unit=ck.text(entry["unit"], f"{key}.unit"),
-                meaning=ck.text(entry["meaning"], f"{key}.meaning"),
-                derivation_kind=kind_name,
-                parameters=params,
-                parameters_location=location,
-                consumers=ck.names(entry["consumers"], f"{key}.consumers", allow_empty=True),
-            )
-        )
+            if other.slot == entry.slot:
+                raise SchemaError(source, f"{key}.slot", f"slot {entry.slot} is already registered to '{other.name}'")
+            if other.name == entry.name:
+                raise SchemaError(source, f"{key}.name", f"duplicate residual '{entry.name}'")
+        entries.append(_parse_residual(source, entry, key))
     return tuple(sorted(entries, key=lambda e: e.slot))
 
 
@@ -307,49 +391,28 @@ def parse_spec(slots_data: Any, slots_source: str | Path, registry_data: Any, re
     Raises:
         SchemaError: naming the file and the bad key.
     """
-    ck = Checker(slots_source)
-    ck.header(slots_data, SLOTS_KIND, SCHEMA_VERSION)
-    data = ck.mapping(
-        slots_data,
-        "",
-        {
-            "schema",
-            "version",
-            "name",
-            "dim",
-            "shared_slots",
-            "residual_slots",
-            "fields",
-            "residual_registry",
-            "manipulation",
-        },
-        {"conventions", "revision"},
-    )
-    revision = ck.integer(data.get("revision", 1), "revision")
-    if revision < 1:
-        raise ck.fail("revision", f"expected a positive revision, found {revision}")
-    dim = ck.integer(data["dim"], "dim")
-    if dim <= 0:
-        raise ck.fail("dim", f"expected a positive slot count, found {dim}")
-    shared = ck.slot_range(data["shared_slots"], "shared_slots", 0, dim)
+    source = slots_source
+    file = parse_contract(SlotsFile, _check_header(source, slots_data, SLOTS_KIND), source)
+    dim = file.dim
+    shared = _slot_range(source, file.shared_slots, "shared_slots", 0, dim)
     if shared[0] != 0:
-        raise ck.fail("shared_slots", f"the shared slots start at 0, found {shared[0]}")
-    residual_range = ck.slot_range(data["residual_slots"], "residual_slots", 0, dim)
+        raise SchemaError(source, "shared_slots", f"the shared slots start at 0, found {shared[0]}")
+    residual_range = _slot_range(source, file.residual_slots, "residual_slots", 0, dim)
     if residual_range != (shared[1], dim):
-        raise ck.fail(
+        raise SchemaError(
+            source,
             "residual_slots",
             f"expected [{shared[1]}, {dim}] (after the shared slots, up to dim), found {list(residual_range)}",
         )
-    fields = _parse_fields(ck, data, shared[1])
-    manip = ck.mapping(data["manipulation"], "manipulation", {"arm_joints"})
-    arm_joints = ck.names(manip["arm_joints"], "manipulation.arm_joints")
-    sdk = g1_joint_names()
-    if arm_joints != sdk[LOWER_JOINT_COUNT:]:
-        raise ck.fail("manipulation.arm_joints", "expected the 14 arm joints in Unitree SDK order (indices 15..28)")
-    ck.text(data["residual_registry"], "residual_registry")
-    residuals = _parse_registry(Checker(registry_source), registry_data, residual_range)
+    fields = _parse_fields(source, file.fields, shared[1])
+    arm_joints = _distinct(source, file.manipulation.arm_joints, "manipulation.arm_joints")
+    if arm_joints != g1_joint_names()[LOWER_JOINT_COUNT:]:
+        raise SchemaError(
+            source, "manipulation.arm_joints", "expected the 14 arm joints in Unitree SDK order (indices 15..28)"
+        )
+    residuals = _parse_registry(registry_source, registry_data, residual_range)
     return UwbcSpec(
-        name=ck.text(data["name"], "name"),
+        name=file.name,
         dim=dim,
         residual_start=residual_range[0],
         fields=fields,
@@ -358,7 +421,7 @@ def parse_spec(slots_data: Any, slots_source: str | Path, registry_data: Any, re
         slots_path=str(slots_source),
         registry_path=str(registry_source),
         content_hash=content_hash({"slots": slots_data, "registry": registry_data}),
-        revision=revision,
+        revision=file.revision,
     )
 
 
