@@ -1,5 +1,5 @@
 # Retarget config: CMU Graphics Lab mocap as converted to BVH by cgspeed (skeleton schemas/skeletons/
-# bvh_cmu_cgspeed.yaml, read into SMPL-24 canonical frames by wbdata/capture/bvh.py) -> Unitree G1 (29 DoF).
+# bvh_cmu_cgspeed.yaml, read into SMPL-24 canonical frames by wbdata/capture/bvh/) -> Unitree G1 (29 DoF).
 # Keys: see the documentation at the top of smpl24_pico.yaml (same contract, kind wbdata.retarget_config).
 #
 # Differs from smpl24_pico in the leg rotation offsets only. The CMU rig's rest pose (all channels zero, where the

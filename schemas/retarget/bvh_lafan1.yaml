@@ -1,5 +1,5 @@
 # Retarget config: Ubisoft La Forge LAFAN1 BVH (skeleton schemas/skeletons/bvh_lafan1.yaml, read into SMPL-24
-# canonical frames by wbdata/capture/bvh.py) -> Unitree G1 (29 DoF).
+# canonical frames by wbdata/capture/bvh/) -> Unitree G1 (29 DoF).
 # Keys: see the documentation at the top of smpl24_pico.yaml (same contract, kind wbdata.retarget_config).
 #
 # Differs from smpl24_pico in two places:

@@ -1,5 +1,5 @@
 # BVH skeleton map: the CMU Graphics Lab Motion Capture Database as converted to BVH by cgspeed (B. Hahne),
-# e.g. subject 01 trial 01. Read by wbdata/capture/bvh.py.
+# e.g. subject 01 trial 01. Read by wbdata/capture/bvh/skeleton_map.py.
 #
 # Rest pose (all channels zero): T-pose, Y up, the subject faces +Z, the subject's left is +X (LeftUpLeg and
 # LeftArm offsets are +X, the toe offsets +Z). Every joint's rest axes are the BVH world axes, so the canonical

@@ -1,4 +1,4 @@
-# BVH skeleton map: Ubisoft La Forge Animation dataset (LAFAN1), 22 joints. Read by wbdata/capture/bvh.py.
+# BVH skeleton map: Ubisoft La Forge Animation dataset (LAFAN1), 22 joints. Read by wbdata/capture/bvh/skeleton_map.py.
 #
 # Units centimetres, world Y up. The rest pose (all channels zero) is NOT a T-pose: every joint frame has its
 # X axis along the bone to its child (the child OFFSETs are (L, ~0, ~0)), so the folded rest pose is meaningless

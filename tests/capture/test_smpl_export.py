@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests.synthetic_smpl import write_model
-from wbdata.capture.amass import AmassReader
+from wbdata.capture.amass.reader import AmassReader
 from wbdata.capture.config import IngestConfig
 from wbdata.capture.frames import frame_convention
 from wbdata.capture.skeleton_fk import global_rotations, joint_positions

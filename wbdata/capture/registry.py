@@ -15,7 +15,7 @@ SNIFF_BYTES = 4096
 @lru_cache(maxsize=1)
 def readers() -> tuple[Reader, ...]:
     """Every reader, in detection order (most specific first)."""
-    from wbdata.capture.amass import AmassReader
+    from wbdata.capture.amass.reader import AmassReader
     from wbdata.capture.bvh.reader import BvhReader
     from wbdata.capture.pico.reader import PicoReader
     from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader

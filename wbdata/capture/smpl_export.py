@@ -1,7 +1,7 @@
 """HumanMotion -> AMASS-style SMPL motion sequence npz (the paper's "PICO -> SMPL motion sequence" export).
 
 The export writes SMPL (24-joint, 72-value) poses in the AMASS Z-up world, plus the capture's own rigid skeleton so
-that the sequence is reproduced without SMPL model files (``wbdata.capture.amass.AmassReader`` reads it back
+that the sequence is reproduced without SMPL model files (``wbdata.capture.amass.reader.AmassReader`` reads it back
 through that skeleton):
 
     poses (T, 72)              local axis-angle rotations, rad, SMPL convention; root_orient (poses[:, :3]) holds
