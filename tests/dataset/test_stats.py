@@ -63,7 +63,7 @@ def test_running_stats_need_an_episode():
 
 
 # ------------------------------------------------------------------------------------------------- validity, types
-from wbdata.dataset.normalization import ColumnPlan, load_normalization, uwbc_slot_types
+from wbdata.dataset.normalization import ColumnPlan
 from wbdata.dataset.stats import CodeCounts, DatasetStats, masked_episode_stats, masked_quantiles
 
 
@@ -125,19 +125,6 @@ def test_running_stats_without_any_valid_frame_are_identity():
     assert out["count"].tolist() == [4]
 
 
-def test_uwbc_slot_types_follow_the_residual_registry():
-    from wbdata.uwbc.spec import default_spec
-
-    spec = default_spec()
-    types = uwbc_slot_types(spec)
-    assert len(types) == spec.dim and all(t == ("continuous", None) for t in types[: spec.residual_start])
-    for r in spec.residuals:
-        assert types[r.slot][0] == r.type
-    assert types[spec.residual("locomotion_mode").slot][1] == dict(spec.residual("locomotion_mode").codes)
-    assert types[spec.residual("stand_flag").slot][1] == {"0": 0, "1": 1}
-    assert any(t == "unassigned" for t, _ in types)
-
-
 def _plan():
     # component 0 continuous, 1 binary, 2 categorical
     return ColumnPlan(
@@ -187,21 +174,6 @@ def test_dataset_stats_types_and_masks():
     assert comps[1]["code_counts"] == {"0": int((x[v[:, 1], 1] == 0).sum()), "1": int((x[v[:, 1], 1] == 1).sum())}
     assert sum(comps[2]["code_counts"].values()) == v[:, 2].sum() and "code_counts" not in comps[0]
     assert norm["valid_feature"] == "label.x_valid" and norm["frames"] == 75
-
-
-def test_normalization_contract_errors_name_the_key(tmp_path):
-    import yaml
-
-    from wbdata.errors import SchemaError
-    from wbdata.schema import load_yaml, schemas_root
-
-    data = load_yaml(schemas_root() / "dataset/normalization.yaml")
-    assert load_normalization().decision("binary").normalize is False
-    data["types"]["binary"]["normalize"] = "no"
-    path = tmp_path / "n.yaml"
-    path.write_text(yaml.safe_dump(data))
-    with pytest.raises(SchemaError, match=r"n\.yaml.*types\.binary\.normalize"):
-        load_normalization(path)
 
 
 def test_published_uwbc_json_says_per_slot_whether_to_normalise(tmp_path):

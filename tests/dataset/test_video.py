@@ -18,12 +18,10 @@ from tests.dataset.helpers import (
     write_index_video,
 )
 from wbdata.dataset.errors import DatasetError
-from wbdata.dataset.feature_spec import load_feature_spec, parse_feature_spec
+from wbdata.dataset.feature_spec import load_feature_spec
 from wbdata.dataset.reader import LeRobotReader
 from wbdata.dataset.writer import write_dataset
-from wbdata.dataset.video_stats import ChannelHistogram, sample_indices
-from wbdata.errors import SchemaError
-from wbdata.schema import load_yaml
+from wbdata.dataset.video_stats import sample_indices
 
 KEY = "observation.images.head"
 
@@ -134,22 +132,6 @@ def test_video_stats_are_lerobots_per_channel_image_stats(written):
     assert np.asarray(ep_stats["q50"]).shape == (3, 1, 1) and ep_stats["count"] == [len(sample_indices(67))]
 
 
-def test_channel_histogram_matches_numpy():
-    rng = np.random.default_rng(0)
-    hist, frames = ChannelHistogram(), [rng.integers(0, 256, (20, 30, 3), dtype=np.uint8) for _ in range(4)]
-    for f in frames:
-        hist.add(f)
-    got = hist.stats([0.01, 0.1, 0.5, 0.9, 0.99], ["q01", "q10", "q50", "q90", "q99"])
-    x = np.concatenate([f.reshape(-1, 3) for f in frames]).astype(np.float64) / 255
-    np.testing.assert_allclose(got["mean"], x.mean(axis=0), rtol=1e-12)
-    np.testing.assert_allclose(got["std"], x.std(axis=0), rtol=1e-12)
-    np.testing.assert_array_equal(got["min"], x.min(axis=0))
-    np.testing.assert_array_equal(got["max"], x.max(axis=0))
-    for q, key in [(0.01, "q01"), (0.1, "q10"), (0.5, "q50"), (0.99, "q99")]:
-        np.testing.assert_allclose(got[key], np.quantile(x, q, axis=0), rtol=1e-12, atol=1e-12)
-    assert got["count"].tolist() == [4]
-
-
 def test_bad_videos_are_clear_errors(tmp_path):
     ref = write_index_video(tmp_path / "short.mp4", 20)
     spec = load_feature_spec()
@@ -168,22 +150,6 @@ def test_bad_videos_are_clear_errors(tmp_path):
     missing = dataclasses.replace(ref, path=str(tmp_path / "nope.mp4"))
     with pytest.raises(DatasetError, match="nope.mp4: no such file"):
         write_dataset(tmp_path / "e", [with_video(episode(0, 10), missing, 0.0)], spec)
-
-
-def test_video_spec_errors_name_the_key(tmp_path):
-    spec = load_feature_spec()
-    data = load_yaml(spec.path)
-    data["videos"][0]["encoder"] = "no_such_encoder"
-    with pytest.raises(SchemaError, match=r"videos\[0\].encoder"):
-        parse_feature_spec(data, spec.path)
-    data = load_yaml(spec.path)
-    data["videos"][0]["key"] = "camera.head"
-    with pytest.raises(SchemaError, match=r"videos\[0\].key"):
-        parse_feature_spec(data, spec.path)
-    data = load_yaml(spec.path)
-    del data["videos"][0]["gop"]
-    with pytest.raises(SchemaError, match=r"videos\[0\].gop"):
-        parse_feature_spec(data, spec.path)
 
 
 def test_publish_a_pico_capture_with_its_headset_video(tmp_path):

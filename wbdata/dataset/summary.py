@@ -58,6 +58,9 @@ class DatasetSummary:
 
 
 def add_quality(quality: dict[str, Any], episode: EpisodeInput) -> None:
+    """Fold one episode's retarget quality into ``DatasetSummary.quality``: its verdict counted, every finite
+    metric summed (the writer divides by ``episodes`` at the end) and maxed; an episode without a quality record
+    counts as not retargeted."""
     if episode.quality is None:
         quality["not_retargeted"] += 1
         return

@@ -36,7 +36,6 @@ VIDEO_NAMES = ["height", "width", "channels"]
 MAX_GAP_SOURCE_FRAMES = 1.0
 
 
-# ------------------------------------------------------------------------------------------------- the dataset's videos
 @dataclass(frozen=True)
 class ResolvedVideo:
     """A video feature of a dataset: its definition and the frame size fixed by the first episode's video."""
@@ -101,7 +100,6 @@ def probe_video(path: str | Path, where: str) -> tuple[int, int]:
     return height, width
 
 
-# ------------------------------------------------------------------------------------------------- decoding
 def nearest_source_frames(path: str | Path, times_s: np.ndarray, where: str) -> Iterator[Any]:
     """For each target time (s, video time since its first frame, increasing), the nearest source frame (an
     ``av.VideoFrame``; the same object again when it is the nearest to several targets), decoding the video once,
@@ -152,7 +150,6 @@ def nearest_source_frames(path: str | Path, times_s: np.ndarray, where: str) -> 
             raise DatasetError(f"{where}: video {path}: decoding failed: {exc}") from None
 
 
-# ------------------------------------------------------------------------------------------------- writing
 @dataclass(frozen=True)
 class VideoEpisode:
     """Where an episode landed in a video file, and its statistics (stat -> (3,) / count (1,))."""

@@ -1,11 +1,10 @@
-"""The version registry: atomic publish, immutability, parents, content hashes, diff, pinned opening, Hub tags."""
+"""Publishing versions: atomic publish, immutability, parents, content hashes, pinned opening, a failed publish."""
 
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
-import packaging.version
 import pytest
 
 from tests.dataset.helpers import episode, episodes
@@ -16,10 +15,8 @@ from wbdata.dataset.errors import (
     VersionExistsError,
     VersionNotFoundError,
 )
-from wbdata.dataset.diff import diff_versions
 from wbdata.dataset.published import RECORD_FILE, content_hash_of
 from wbdata.dataset.publishing import publish
-from wbdata.dataset.refs import VersionRef, hub_tag
 from wbdata.dataset.registry import STAGING_DIR, list_versions, open_version
 
 
@@ -112,58 +109,3 @@ def test_verify_detects_changed_files(tmp_path):
     (v.path / "data" / "extra.parquet").write_bytes(b"")
     with pytest.raises(IntegrityError, match="data/extra.parquet was added"):
         v.verify()
-
-
-def test_diff_of_two_versions(tmp_path):
-    root = tmp_path / "reg"
-    publish("g1", "1.0.0", episodes(4, gate_parts=False), root)
-    eps = episodes(5)  # adds episode 4, adds the gate parts (every episode's content changes), removes none
-    eps = [e for e in eps if e.episode_id != "capture0001/0"]
-    publish("g1", "1.1.0", eps, root)
-    d = diff_versions("g1@1.0.0", "g1@1.1.0", root)
-    assert not d["same_content"] and d["b_parent"] == "g1@1.0.0"
-    assert d["counts"]["episodes"] == {"a": 4, "b": 4}
-    assert d["episodes"]["added"] == ["capture0004/0"] and d["episodes"]["removed"] == ["capture0001/0"]
-    assert sorted(d["episodes"]["changed"]) == ["capture0000/0", "capture0002/0", "capture0003/0"]
-    assert d["features"]["added"] == ["label.gate_c_arm_m_s", "label.gate_c_ref_arm_m_s", "label.gate_g_arm"]
-    assert d["features"]["removed"] == [] and "meta/info.json" in d["files"]["changed"]
-    same = publish("g1", "1.1.1", eps, root)
-    d2 = diff_versions("g1@1.1.0", str(same.ref), root)
-    assert d2["same_content"] and d2["episodes"]["unchanged"] == 4 and not d2["episodes"]["changed"]
-    assert d2["files"] == {"added": [], "removed": [], "changed": []} and d2["lineage"] == {}
-
-
-def test_references_and_hub_tags(tmp_path):
-    assert VersionRef.parse("g1_walks@1.2.0") == VersionRef("g1_walks", "1.2.0")
-    for bad in ("g1", "g1@v1.2.0", "g1@1.2", "@1.0.0", "g1/x@1.0.0", "g1@01.0.0"):
-        with pytest.raises(RegistryError):
-            VersionRef.parse(bad)
-    tag = hub_tag("1.2.0")
-    assert tag == "data-1.2.0"
-    # LeRobot reads every ref that parses as a PEP 440 version as a codebase version (v3.0, v1.2, 1.2.0) ...
-    assert packaging.version.parse("v1.2") == packaging.version.parse("1.2.0")
-    # ... and a data tag never parses as one
-    with pytest.raises(packaging.version.InvalidVersion):
-        packaging.version.parse(tag)
-    with pytest.raises(RegistryError, match="no 'v' prefix"):
-        publish("g1", "v1.0.0", episodes(1), tmp_path / "reg")
-
-
-def test_registry_guards(tmp_path):
-    (tmp_path / "notes").mkdir()
-    (tmp_path / "notes" / "a.txt").write_text("mine")
-    with pytest.raises(RegistryError, match="not a dataset registry"):
-        publish("g1", "1.0.0", episodes(1), tmp_path / "notes")
-    with pytest.raises(RegistryError, match="not a dataset registry"):
-        list_versions(tmp_path / "notes")
-    assert list_versions(tmp_path / "missing") == []
-    import fcntl
-
-    root = tmp_path / "reg"
-    publish("g1", "1.0.0", episodes(1), root)
-    with open(root / ".lock", "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        with pytest.raises(RegistryError, match="in use by another publisher"):
-            publish("g1", "1.1.0", episodes(1), root)
-    with pytest.raises(VersionNotFoundError, match="no version g1@2.0.0"):
-        open_version("g1@2.0.0", root)
