@@ -6,7 +6,6 @@ key is optional in the contract itself)."""
 
 from __future__ import annotations
 
-import math
 from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
@@ -53,65 +52,6 @@ def load_schema(relative_path: str, kind: str, *, max_version: int = 1) -> dict[
     if not isinstance(version, int) or not 1 <= version <= max_version:
         raise SchemaError(path, "version", f"expected an integer in 1..{max_version}, found {version!r}")
     return data
-
-
-def require(data: dict[str, Any], key: str, typ: type | tuple[type, ...], source: str | Path) -> Any:
-    """Return ``data[key]`` checked against ``typ``; raises SchemaError naming the key."""
-    if key not in data:
-        raise SchemaError(source, key, "missing")
-    value = data[key]
-    if not isinstance(value, typ):
-        names = typ.__name__ if isinstance(typ, type) else "/".join(t.__name__ for t in typ)
-        raise SchemaError(source, key, f"expected {names}, found {type(value).__name__}")
-    return value
-
-
-class SchemaChecker:
-    """Validation helpers bound to one source file; every failure is a SchemaError naming the file and the dotted
-    key. Contract loaders subclass it with the value checks they need."""
-
-    def __init__(self, source: str | Path):
-        self.source = str(source)
-
-    def fail(self, key: str, reason: str) -> SchemaError:
-        return SchemaError(self.source, key or "<root>", reason)
-
-    def mapping(self, value: Any, key: str, required: set[str], optional: set[str] = frozenset()) -> dict[str, Any]:
-        """``value`` as a mapping with every ``required`` key and otherwise only ``optional`` ones."""
-        if not isinstance(value, dict):
-            raise self.fail(key, f"expected a mapping, found {type(value).__name__}")
-        prefix = f"{key}." if key else ""
-        missing = sorted(required - value.keys())
-        if missing:
-            raise self.fail(prefix + missing[0], "missing")
-        unknown = sorted((str(k) for k in value.keys() - required - set(optional)))
-        if unknown:
-            known = ", ".join(sorted(required | set(optional)))
-            raise self.fail(prefix + unknown[0], f"unknown key (known: {known})")
-        return value
-
-    def items(self, entries: Any, key: str) -> list[tuple[str, Any]]:
-        """(error key, entry) per list entry: ``key[name]`` where the entry has a string name, else ``key[index]``."""
-        if not isinstance(entries, list):
-            raise self.fail(key, f"expected a list, found {type(entries).__name__}")
-        out = []
-        for i, entry in enumerate(entries):
-            name = entry.get("name") if isinstance(entry, dict) else None
-            out.append((f"{key}[{name}]" if isinstance(name, str) and name else f"{key}[{i}]", entry))
-        return out
-
-    def number(self, value: Any, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-        """A finite number (not a bool), optionally > 0 or >= 0."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"expected a number, found {type(value).__name__} {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(key, f"expected a finite number, found {value}")
-        if positive and value <= 0:
-            raise self.fail(key, f"expected > 0, found {value}")
-        if nonnegative and value < 0:
-            raise self.fail(key, f"expected >= 0, found {value}")
-        return value
 
 
 class Contract(pydantic.BaseModel):

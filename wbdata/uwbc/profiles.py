@@ -14,14 +14,15 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Annotated, Any, Mapping
 
 import numpy as np
+import pydantic
+from pydantic import Field, PositiveFloat
 
 from wbdata.errors import SchemaError
-from wbdata.schema import load_yaml, schemas_root
-from wbdata.uwbc._checks import Checker, content_hash
-from wbdata.uwbc.spec import UwbcSpec, default_spec
+from wbdata.schema import Contract, load_yaml, named_entries, parse_contract, schemas_root
+from wbdata.uwbc.spec import UwbcSpec, content_hash, default_spec
 
 PROFILE_KIND = "wbdata.controller_profile"
 PROFILE_VERSION = 1
@@ -161,22 +162,124 @@ class Profile:
         return len(self.native)
 
 
+Name = Annotated[str, Field(min_length=1)]
+SlotIndex = int
+
+
+class _OpFile(Contract):
+    op: str
+
+
+class _OneSlotFile(_OpFile):
+    slot: SlotIndex
+
+
+class AffineFile(_OneSlotFile):
+    scale: float
+    offset: float
+
+
+class CodeMapFile(_OneSlotFile):
+    map: Annotated[dict[int, int], Field(min_length=1)]
+
+
+class _SlotsFile(_OpFile):
+    slots: list[SlotIndex]
+
+
+class ComposingFile(_SlotsFile):
+    tilt: list[SlotIndex]
+    component: str
+
+
+#: The file model of each native op (the keys it takes besides ``op``).
+OP_FILES: Mapping[str, type[_OpFile]] = MappingProxyType(
+    {
+        "copy": _OneSlotFile,
+        "affine": AffineFile,
+        "code_map": CodeMapFile,
+        "angle_of_sin_cos": _SlotsFile,
+        "sin_cos": _SlotsFile,
+        **{op: ComposingFile for op in ("heading_to_body", "body_to_heading", "rpy_compose_tilt", "rpy_remove_tilt")},
+    }
+)
+
+
+class NativeComponentFile(Contract):
+    name: Name
+    unit: Name
+    frame: str
+    from_uwbc: Any
+    to_uwbc: Any
+
+
+class NativeFile(Contract):
+    components: list[Any]
+
+
+class RobotRangeFile(Contract):
+    from_robot: str
+
+
+class ProfileFile(Contract):
+    """A ``wbdata.controller_profile`` file without its envelope; native components are validated one by one
+    (errors name them: ``native.components[vx].frame``)."""
+
+    name: Name
+    title: Name
+    sources: list[Name] = []
+    control_rate_hz: PositiveFloat
+    consumes: list[Name]
+    residuals: list[Name]
+    valid_ranges: dict[str, Any]
+    derivation: dict[str, dict[str, Any]]
+    native: NativeFile
+    derived_by_controller: dict[str, Name] = {}
+
+
+class _Source:
+    """The file being validated: every failure is a SchemaError naming it and the dotted key."""
+
+    def __init__(self, source: str | Path):
+        self.source = str(source)
+
+    def fail(self, key: str, reason: str) -> SchemaError:
+        return SchemaError(self.source, key or "<root>", reason)
+
+    def names(self, names: list[str], key: str) -> tuple[str, ...]:
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise self.fail(key, f"duplicate name '{dup[0]}'")
+        return tuple(names)
+
+    def interval(self, value: Any, key: str) -> tuple[float, float]:
+        """``[lower, upper]`` with lower < upper."""
+        lo, hi = parse_contract(_Interval, {"v": value}, self.source, prefix=key).v
+        if not lo < hi:
+            raise self.fail(key, f"expected lower < upper, found [{lo}, {hi}]")
+        return lo, hi
+
+
+class _Interval(Contract):
+    v: Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
 def _frozen(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
 
 
-def _slot_list(ck: Checker, raw: Any, key: str, width: int, spec: UwbcSpec) -> tuple[int, ...]:
-    if not isinstance(raw, list) or len(raw) != width:
+def _slot_list(ck: _Source, raw: list[int], key: str, width: int, spec: UwbcSpec) -> tuple[int, ...]:
+    if len(raw) != width:
         raise ck.fail(key, f"expected a list of {width} slots, found {raw!r}")
-    slots = tuple(ck.integer(s, f"{key}[{i}]") for i, s in enumerate(raw))
+    slots = tuple(raw)
     for s in slots:
         if not 0 <= s < spec.dim:
             raise ck.fail(key, f"slot {s} is outside [0, {spec.dim})")
     return slots
 
 
-def _native_op(ck: Checker, value: Any, key: str, direction: str, spec: UwbcSpec) -> NativeOp:
+def _native_op(ck: _Source, value: Any, key: str, direction: str, spec: UwbcSpec) -> NativeOp:
     if not isinstance(value, dict) or value.get("op") not in NATIVE_OPS:
         found = value.get("op") if isinstance(value, dict) else value
         raise ck.fail(f"{key}.op", f"expected one of {', '.join(NATIVE_OPS)}, found {found!r}")
@@ -184,39 +287,30 @@ def _native_op(ck: Checker, value: Any, key: str, direction: str, spec: UwbcSpec
     width, directions = NATIVE_OPS[op]
     if direction not in directions:
         raise ck.fail(f"{key}.op", f"op '{op}' cannot be used in {direction}")
-    extra = {"affine": {"scale", "offset"}, "code_map": {"map"}}.get(op, set())
-    if op in COMPONENTS:
-        extra = {"tilt", "component"}
-    slot_key = "slot" if width == 1 else "slots"
-    value = ck.mapping(value, key, {"op", slot_key} | extra)
-    if width == 1:
-        slots = (ck.integer(value["slot"], f"{key}.slot"),)
+    file = parse_contract(OP_FILES[op], value, ck.source, prefix=key)
+    if isinstance(file, _OneSlotFile):
+        slots = (file.slot,)
         if not 0 <= slots[0] < spec.dim:
             raise ck.fail(f"{key}.slot", f"slot {slots[0]} is outside [0, {spec.dim})")
     else:
-        slots = _slot_list(ck, value["slots"], f"{key}.slots", width, spec)
+        assert isinstance(file, _SlotsFile)
+        slots = _slot_list(ck, file.slots, f"{key}.slots", width, spec)
     fields: dict[str, Any] = {}
-    if op == "affine":
-        fields["scale"] = ck.number(value["scale"], f"{key}.scale")
-        fields["offset"] = ck.number(value["offset"], f"{key}.offset")
-        if fields["scale"] == 0:
+    if isinstance(file, AffineFile):
+        fields["scale"], fields["offset"] = file.scale, file.offset
+        if file.scale == 0:
             raise ck.fail(f"{key}.scale", "an affine map needs a non-zero scale")
-    if op == "code_map":
-        raw = value["map"]
-        if not isinstance(raw, dict) or not raw:
-            raise ck.fail(f"{key}.map", "expected a mapping code -> code")
-        fields["code_map"] = MappingProxyType(
-            {ck.integer(k, f"{key}.map"): ck.integer(v, f"{key}.map.{k}") for k, v in raw.items()}
-        )
-    if op in COMPONENTS:
-        tilt = _slot_list(ck, value["tilt"], f"{key}.tilt", 2, spec)
+    if isinstance(file, CodeMapFile):
+        fields["code_map"] = MappingProxyType(dict(file.map))
+    if isinstance(file, ComposingFile):
+        tilt = _slot_list(ck, file.tilt, f"{key}.tilt", 2, spec)
         expected_tilt = spec.resolve("pelvis_tilt")
         if tilt != expected_tilt:
             raise ck.fail(f"{key}.tilt", f"expected the pelvis_tilt slots {list(expected_tilt)}, found {list(tilt)}")
         names = COMPONENTS[op]
-        if value["component"] not in names:
-            raise ck.fail(f"{key}.component", f"expected one of {', '.join(names)}, found {value['component']!r}")
-        fields["tilt"], fields["component"] = tilt, names.index(value["component"])
+        if file.component not in names:
+            raise ck.fail(f"{key}.component", f"expected one of {', '.join(names)}, found {file.component!r}")
+        fields["tilt"], fields["component"] = tilt, names.index(file.component)
         fields_of = {spec.slot_names[s].partition(".")[0] for s in slots}
         if len(fields_of) != 1:
             raise ck.fail(f"{key}.slots", f"the three slots must be one UWBC field, found {sorted(fields_of)}")
@@ -236,7 +330,7 @@ def _native_op(ck: Checker, value: Any, key: str, direction: str, spec: UwbcSpec
     return NativeOp(op, slots, **fields)
 
 
-def _check_inverse(ck: Checker, key: str, fwd: NativeOp, inv: NativeOp, spec: UwbcSpec) -> None:
+def _check_inverse(ck: _Source, key: str, fwd: NativeOp, inv: NativeOp, spec: UwbcSpec) -> None:
     """to_uwbc must undo from_uwbc on the same slots."""
     if inv.op != INVERSE_OP[fwd.op]:
         raise ck.fail(
@@ -283,7 +377,7 @@ def _expected_frame(op: NativeOp, spec: UwbcSpec) -> str:
     return spec.field(spec.slot_names[slot].partition(".")[0]).frame
 
 
-def _resolve(ck: Checker, spec: UwbcSpec, ref: Any, key: str) -> tuple[int, ...]:
+def _resolve(ck: _Source, spec: UwbcSpec, ref: Any, key: str) -> tuple[int, ...]:
     """The slots of a field reference (``FIELD`` or ``FIELD.COMPONENT``); SchemaError naming ``key`` if unknown."""
     try:
         return spec.resolve(str(ref))
@@ -291,10 +385,8 @@ def _resolve(ck: Checker, spec: UwbcSpec, ref: Any, key: str) -> tuple[int, ...]
         raise ck.fail(key, str(exc.args[0])) from None
 
 
-def _derived_by_controller(ck: Checker, raw: Any, consumed: np.ndarray, spec: UwbcSpec) -> dict[str, str]:
+def _derived_by_controller(ck: _Source, raw: dict[str, str], consumed: np.ndarray, spec: UwbcSpec) -> dict[str, str]:
     """``derived_by_controller``: field -> reason; the fields must exist and must not be consumed."""
-    if not isinstance(raw, dict):
-        raise ck.fail("derived_by_controller", "expected a mapping field -> reason")
     out: dict[str, str] = {}
     for ref, reason in raw.items():
         key = f"derived_by_controller.{ref}"
@@ -303,18 +395,17 @@ def _derived_by_controller(ck: Checker, raw: Any, consumed: np.ndarray, spec: Uw
             raise ck.fail(
                 key, f"{ref!r} is consumed (consumes/residuals); a field the controller derives itself is not consumed"
             )
-        out[str(ref)] = ck.text(reason, key)
+        out[str(ref)] = reason
     return out
 
 
-def _native_components(ck: Checker, raw: Any, consumed: np.ndarray, spec: UwbcSpec) -> list[NativeComponent]:
+def _native_components(ck: _Source, raw: NativeFile, consumed: np.ndarray, spec: UwbcSpec) -> list[NativeComponent]:
     """Parse ``native.components``: ops, their frames, what they read (consumed only) and write (each slot once)."""
-    native_raw = ck.mapping(raw, "native", {"components"})
     components: list[NativeComponent] = []
     written = np.zeros(spec.dim, bool)
-    for key, comp in ck.items(native_raw["components"], "native.components"):
-        comp = ck.mapping(comp, key, {"name", "unit", "frame", "from_uwbc", "to_uwbc"})
-        cname = ck.text(comp["name"], f"{key}.name")
+    for key, raw_comp in named_entries(raw.components, ck.source, "native.components"):
+        comp = parse_contract(NativeComponentFile, raw_comp, ck.source, prefix=key).model_dump()
+        cname = comp["name"]
         if any(c.name == cname for c in components):
             raise ck.fail(f"{key}.name", f"duplicate native component '{cname}'")
         fwd = _native_op(ck, comp["from_uwbc"], f"{key}.from_uwbc", "from_uwbc", spec)
@@ -341,7 +432,7 @@ def _native_components(ck: Checker, raw: Any, consumed: np.ndarray, spec: UwbcSp
                     f"{key}.to_uwbc", f"slot {s} ({spec.slot_names[s]}) is already written by another component"
                 )
             written[s] = True
-        components.append(NativeComponent(cname, ck.text(comp["unit"], f"{key}.unit"), frame, fwd, inv))
+        components.append(NativeComponent(cname, comp["unit"], frame, fwd, inv))
     for c in components:
         if c.from_uwbc.op == "rpy_compose_tilt":
             group = {
@@ -374,7 +465,7 @@ def _round_trip_sample(spec: UwbcSpec, num_frames: int = 64) -> np.ndarray:
     return u
 
 
-def _check_round_trip(ck: Checker, components: list[NativeComponent], context: tuple[int, ...], spec: UwbcSpec) -> None:
+def _check_round_trip(ck: _Source, components: list[NativeComponent], context: tuple[int, ...], spec: UwbcSpec) -> None:
     """to_uwbc must undo from_uwbc numerically, on random frames with a random pelvis tilt."""
     from wbdata.uwbc.native import components_from_uwbc, components_to_uwbc
 
@@ -413,34 +504,23 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
         SchemaError: naming ``source`` and the bad key.
     """
     spec = spec or default_spec()
-    ck = Checker(source)
-    ck.header(data, PROFILE_KIND, PROFILE_VERSION)
-    data = ck.mapping(
-        data,
-        "",
-        {
-            "schema",
-            "version",
-            "name",
-            "title",
-            "control_rate_hz",
-            "consumes",
-            "residuals",
-            "valid_ranges",
-            "derivation",
-            "native",
-        },
-        {"sources", "derived_by_controller"},
-    )
-    name = ck.text(data["name"], "name")
+    ck = _Source(source)
+    if not isinstance(data, dict):
+        raise ck.fail("<root>", "expected a mapping at the top level")
+    if data.get("schema") != PROFILE_KIND:
+        raise ck.fail("schema", f"expected '{PROFILE_KIND}', found {data.get('schema')!r}")
+    if isinstance(data.get("version"), bool) or data.get("version") != PROFILE_VERSION:
+        raise ck.fail("version", f"expected {PROFILE_VERSION}, found {data.get('version')!r}")
+    file = parse_contract(ProfileFile, {k: v for k, v in data.items() if k not in ("schema", "version")}, source)
+    name = file.name
     stem = Path(str(source)).stem
     if stem != name and Path(str(source)).suffix in (".yaml", ".yml"):
         raise ck.fail("name", f"must equal the file name stem '{stem}', found '{name}'")
-    sources = ck.names(data.get("sources", []), "sources", allow_empty=True)
-    rate = ck.number(data["control_rate_hz"], "control_rate_hz", positive=True)
+    sources = ck.names(file.sources, "sources")
+    rate = file.control_rate_hz
 
     consumed = np.zeros(spec.dim, bool)
-    consumes = ck.names(data["consumes"], "consumes", allow_empty=True)
+    consumes = ck.names(file.consumes, "consumes")
     shared_names = {f.name for f in spec.fields}
     for i, ref in enumerate(consumes):
         if ref.partition(".")[0] not in shared_names:
@@ -450,7 +530,7 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
             raise ck.fail(f"consumes[{i}]", f"{ref!r} overlaps an earlier entry")
         consumed[list(slots)] = True
 
-    residuals = ck.names(data["residuals"], "residuals", allow_empty=True)
+    residuals = ck.names(file.residuals, "residuals")
     for i, rname in enumerate(residuals):
         try:
             entry = spec.residual(rname)
@@ -472,17 +552,13 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
 
     lower = np.full(spec.dim, np.nan)
     upper = np.full(spec.dim, np.nan)
-    ranges = data["valid_ranges"]
-    if not isinstance(ranges, dict):
-        raise ck.fail("valid_ranges", "expected a mapping field -> [lower, upper]")
-    for ref, value in ranges.items():
+    for ref, value in file.valid_ranges.items():
         key = f"valid_ranges.{ref}"
         slots = _resolve(ck, spec, ref, key)
         if not consumed[list(slots)].all():
             raise ck.fail(key, f"{ref!r} is not consumed by this profile")
         if isinstance(value, dict):
-            value = ck.mapping(value, key, {"from_robot"})
-            which = value["from_robot"]
+            which = parse_contract(RobotRangeFile, value, source, prefix=key).from_robot
             if which not in ROBOT_RANGES:
                 raise ck.fail(f"{key}.from_robot", f"expected one of {', '.join(ROBOT_RANGES)}, found {which!r}")
             slot_field = spec.field(str(ref).partition(".")[0])
@@ -494,17 +570,16 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
         for s, (lo, hi) in zip(slots, per_slot):
             lower[s], upper[s] = lo, hi
 
-    derivation_raw = data["derivation"]
-    if not isinstance(derivation_raw, dict):
-        raise ck.fail("derivation", "expected a mapping residual -> parameters")
+    derivation_raw = file.derivation
     derivation: dict[str, Mapping[str, float]] = {}
     for rname in residuals:
         entry = spec.residual(rname)
         key = f"derivation.{rname}"
         if rname not in derivation_raw:
             raise ck.fail(key, f"missing (the parameters {list(entry.parameters)} of '{entry.derivation_kind}')")
-        params = ck.mapping(derivation_raw[rname], key, set(entry.parameters))
-        values = {p: ck.number(params[p], f"{key}.{p}") for p in entry.parameters}
+        values = parse_contract(
+            _parameters_model(entry.parameters), derivation_raw[rname], source, prefix=key
+        ).model_dump()
         if entry.derivation_kind == "constant":
             allowed = {"binary": {0.0, 1.0}, "categorical": {float(c) for c in entry.codes.values()}}.get(entry.type)
             if allowed is not None and values["value"] not in allowed:
@@ -518,8 +593,8 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
     if extra:
         raise ck.fail(f"derivation.{extra[0]}", "parameters for a residual the profile does not consume")
 
-    derived = _derived_by_controller(ck, data.get("derived_by_controller", {}), consumed, spec)
-    components = _native_components(ck, data["native"], consumed, spec)
+    derived = _derived_by_controller(ck, file.derived_by_controller, consumed, spec)
+    components = _native_components(ck, file.native, consumed, spec)
     reads = np.zeros(spec.dim, bool)
     writes = np.zeros(spec.dim, bool)
     for c in components:
@@ -538,7 +613,7 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
 
     return Profile(
         name=name,
-        title=ck.text(data["title"], "title"),
+        title=file.title,
         sources=sources,
         control_rate_hz=rate,
         consumes=consumes,
@@ -553,6 +628,12 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
         path=str(source),
         content_hash=content_hash(data),
     )
+
+
+@lru_cache(maxsize=None)
+def _parameters_model(names: tuple[str, ...]) -> type[Contract]:
+    """The contract of one residual's derivation parameters: exactly ``names``, each a number."""
+    return pydantic.create_model("DerivationParameters", __base__=Contract, **{n: (float, ...) for n in names})
 
 
 def profiles_dir() -> Path:

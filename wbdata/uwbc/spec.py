@@ -11,6 +11,8 @@ References to slots (used by controller profiles): ``FIELD`` (all its slots), ``
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -22,7 +24,6 @@ from pydantic import Field, PositiveInt
 from wbdata.errors import SchemaError
 from wbdata.schema import Contract, load_yaml, named_entries, parse_contract, schemas_root
 from wbdata.skeleton import g1_joint_names
-from wbdata.uwbc._checks import content_hash
 from wbdata.uwbc.residuals import DERIVATION_KINDS
 
 SLOTS_KIND = "wbdata.uwbc_slots"
@@ -228,6 +229,12 @@ class RegistryFile(Contract):
 
     slots: SlotRange
     entries: list[Any]
+
+
+def content_hash(data: Any) -> str:
+    """sha256 (hex) of a parsed YAML mapping as canonical JSON: independent of formatting, comments and key order."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _check_header(source: str | Path, data: Any, kind: str) -> dict[str, Any]:
