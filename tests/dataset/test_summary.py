@@ -18,7 +18,8 @@ def test_quality_is_counted_summed_and_maxed():
     add_quality(quality, dataclasses.replace(episode(4), quality={"verdict": "suspect", "metrics": {"flag": True}}))
     add_quality(quality, dataclasses.replace(episode(5), quality=None))
     assert quality["verdicts"] == {"ok": 3, "suspect": 1} and quality["not_retargeted"] == 1
-    assert quality["metrics"] == {metric: {"sum": pytest.approx(0.07), "max": 0.05, "episodes": 2}}  # non-numbers and bools skipped
+    # the string and the bool are skipped
+    assert quality["metrics"] == {metric: {"sum": pytest.approx(0.07), "max": 0.05, "episodes": 2}}
 
 
 def test_duration_and_dict():

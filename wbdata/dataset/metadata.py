@@ -23,8 +23,6 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 import pandas as pd
 import pyarrow as pa
 
-from wbdata.dataset.stats import STAT_KEYS
-
 if TYPE_CHECKING:
     from wbdata.dataset.columns import DatasetSchema
     from wbdata.dataset.feature_spec import FeatureSpec
@@ -69,6 +67,8 @@ DEFAULT_FEATURES: dict[str, dict[str, Any]] = {
     "index": {"dtype": "int64", "shape": [1], "names": None},
     "task_index": {"dtype": "int64", "shape": [1], "names": None},
 }
+#: The statistics of every column besides its quantiles (stats.json and the episodes parquet's stats/<key>/<stat>).
+STAT_KEYS = ("min", "max", "mean", "std", "count")
 
 FileCallback = Callable[[Path], None]
 

@@ -32,8 +32,6 @@ import numpy as np
 
 from wbdata.dataset.normalization import ColumnPlan, Normalization, load_normalization
 
-STAT_KEYS = ("min", "max", "mean", "std", "count")
-
 
 def episode_stats(
     values: np.ndarray, quantiles: Sequence[float], quantile_keys: Sequence[str]
