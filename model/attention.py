@@ -158,7 +158,20 @@ def _flex_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, ctx: Atte
             return native[q_idx, kv_idx]
 
         block_mask = create_block_mask(mask_mod, None, None, length, length, device=q.device)
-    return flex_attention(q, k, v, score_mod=score_mod, block_mask=block_mask)
+    return _flex_kernel(q.device)(q, k, v, score_mod=score_mod, block_mask=block_mask)
+
+
+_COMPILED_FLEX = []
+
+
+def _flex_kernel(device: torch.device):
+    """flex_attention, compiled on CUDA (the eager version materialises the full score matrix). The CUDA path
+    has not been run in this repository's tests (no GPU in CI); the CPU path is tested against SDPA."""
+    if device.type != "cuda":
+        return flex_attention
+    if not _COMPILED_FLEX:
+        _COMPILED_FLEX.append(torch.compile(flex_attention, dynamic=False))
+    return _COMPILED_FLEX[0]
 
 
 class SelfAttention(nn.Module):

@@ -60,7 +60,7 @@ class DiTBlock(nn.Module):
         self,
         x: torch.Tensor,
         e_slots: torch.Tensor,
-        slot: torch.Tensor,
+        runs: tuple[tuple[int, int, int], ...],
         cos: torch.Tensor,
         sin: torch.Tensor,
         ctx: AttentionContext,
@@ -68,14 +68,25 @@ class DiTBlock(nn.Module):
         context_mask: torch.Tensor | None = None,
         image_context: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """x (B, L, dim); e_slots (B, K+1, 6, dim) time modulation per time slot; slot (L,) each token's slot."""
-        e = (self.modulation[:, None] + e_slots.float())[:, slot]
-        shift1, scale1, gate1, shift2, scale2, gate2 = e.unbind(dim=2)
-        h = (self.norm1(x).float() * (1 + scale1) + shift1).to(x.dtype)
-        x = x + (self.self_attn(h, cos, sin, ctx).float() * gate1).to(x.dtype)
+        """x (B, L, dim); e_slots (B, K+1, 6, dim) time modulation per time slot; runs: the layout's
+        ``slot_runs`` (which tokens read which slot)."""
+        e = (self.modulation[:, None] + e_slots.float()).unbind(dim=2)  # 6 x (B, K+1, dim)
+        h = modulate(self.norm1(x), e[0], e[1], runs)
+        x = x + gated(self.self_attn(h, cos, sin, ctx), e[2], runs)
         x = x + self.cross_attn(self.norm3(x), context, context_mask, image_context)
-        h = (self.norm2(x).float() * (1 + scale2) + shift2).to(x.dtype)
-        return x + (self.ffn(h).float() * gate2).to(x.dtype)
+        return x + gated(self.ffn(modulate(self.norm2(x), e[3], e[4], runs)), e[5], runs)
+
+
+def modulate(x: torch.Tensor, shift: torch.Tensor, scale: torch.Tensor, runs) -> torch.Tensor:
+    """AdaLN ``x * (1 + scale) + shift`` with per-slot ``shift``/``scale`` (B, K+1, dim) broadcast over each run
+    of ``x`` (B, L, dim) (float32 arithmetic, result in x's dtype)."""
+    parts = [x[:, a:b].float() * (1 + scale[:, s, None]) + shift[:, s, None] for a, b, s in runs]
+    return torch.cat(parts, dim=1).to(x.dtype)
+
+
+def gated(y: torch.Tensor, gate: torch.Tensor, runs) -> torch.Tensor:
+    """``y * gate`` with the per-slot gate (B, K+1, dim) broadcast over each run of ``y`` (B, L, dim)."""
+    return torch.cat([y[:, a:b].float() * gate[:, s, None] for a, b, s in runs], dim=1).to(y.dtype)
 
 
 class Head(nn.Module):
@@ -87,10 +98,10 @@ class Head(nn.Module):
         self.head = nn.Linear(dim, math.prod(patch) * out_dim)
         self.modulation = nn.Parameter(torch.randn(1, 2, dim) / dim**0.5)
 
-    def forward(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
-        """x (B, L, dim); e (B, L, dim) per-token time embedding."""
-        shift, scale = (self.modulation[:, None] + e.float()[:, :, None]).unbind(dim=2)
-        return self.head((self.norm(x).float() * (1 + scale) + shift).to(x.dtype))
+    def forward(self, x: torch.Tensor, e_slots: torch.Tensor, runs) -> torch.Tensor:
+        """x (B, L, dim) video tokens; e_slots (B, K+1, dim) time embedding per slot; runs over x's tokens."""
+        shift, scale = (self.modulation[:, None] + e_slots.float()[:, :, None]).unbind(dim=2)
+        return self.head(modulate(self.norm(x), shift, scale, runs))
 
 
 class MLPProj(nn.Module):

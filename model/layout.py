@@ -137,6 +137,18 @@ class TokenLayout:
         return slot
 
     @cached_property
+    def slot_runs(self) -> tuple[tuple[int, int, int], ...]:
+        """Maximal runs ``(start, stop, slot)`` of consecutive tokens with the same time slot (2 + 3K runs with
+        video): AdaLN modulation is applied per run by broadcasting, never materialised per token."""
+        slots = self.time_slot.tolist()
+        runs, start = [], 0
+        for i in range(1, len(slots) + 1):
+            if i == len(slots) or slots[i] != slots[start]:
+                runs.append((start, i, slots[start]))
+                start = i
+        return tuple(runs)
+
+    @cached_property
     def rope_family(self) -> torch.Tensor:
         """(L,) int64: ROPE_VIDEO for CTX/V, ROPE_ACTION for M/U, ROPE_STATE for S."""
         fam = torch.full((self.length,), ROPE_ACTION, dtype=torch.long)

@@ -221,7 +221,6 @@ class WholeBodyWAM(nn.Module):
         t_slots = torch.cat([torch.zeros_like(sigma[:, :1]), sigma], dim=1) * self.config.flow.num_train_timesteps
         e_time = self.time_embedding(sinusoidal_embedding_1d(c.freq_dim, t_slots).to(dtype))
         e_mod = self.time_projection(e_time).unflatten(-1, (6, c.dim))
-        slot = layout.time_slot.to(device)
 
         # token embeddings in layout order
         t_steps = fm.per_step(sigma, a) * self.config.flow.num_train_timesteps
@@ -256,7 +255,7 @@ class WholeBodyWAM(nn.Module):
             self.blocks,
             x,
             e_mod,
-            slot,
+            layout.slot_runs,
             cos,
             sin,
             attn,
@@ -270,7 +269,8 @@ class WholeBodyWAM(nn.Module):
         video = None
         if has_video:
             vs = layout.slice(V)
-            tokens = self.head(x[:, vs], e_time[:, slot[vs]]).float()
+            runs = tuple((a - vs.start, b - vs.start, t) for a, b, t in layout.slot_runs if vs.start <= a < vs.stop)
+            tokens = self.head(x[:, vs], e_time, runs).float()
             grid = (noisy.video.shape[2] // c.patch[0], layout.video.h, layout.video.w)
             video = unpatchify(tokens, grid, c.out_dim, c.patch)
         if self.structured:

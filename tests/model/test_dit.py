@@ -5,8 +5,8 @@ from __future__ import annotations
 import torch
 
 from model.attention import AttentionContext
-from model.dit import DiTBlock, Head, patchify, run_blocks, sinusoidal_embedding_1d, unpatchify
-from model.layout import TokenLayout
+from model.dit import DiTBlock, Head, gated, modulate, patchify, run_blocks, sinusoidal_embedding_1d, unpatchify
+from model.layout import TokenLayout, VideoGrid
 from model.rope import rope_cos_sin, token_angles
 
 WAN_BLOCK_NAMES = {
@@ -29,7 +29,7 @@ def _inputs(layout, dim=16, heads=2, batch=2, seed=0):
     cos, sin = rope_cos_sin(token_angles(layout.rope_family, layout.rope_pos, dim // heads))
     ctx = AttentionContext.build(layout, torch.tensor([0.5] * batch), 1.0)
     text = torch.randn(batch, 3, dim, generator=g)
-    return x, e_slots, layout.time_slot, cos, sin, ctx, text
+    return x, e_slots, layout.slot_runs, cos, sin, ctx, text
 
 
 def test_block_has_wan_state_dict_names():
@@ -68,6 +68,18 @@ def test_gradient_checkpointing_gives_the_same_values_and_gradients():
     torch.testing.assert_close(outs[0], outs[1], rtol=0, atol=0)
     for a, b in zip(*grads):
         torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+
+
+def test_run_modulation_equals_per_token_modulation():
+    layout = TokenLayout(num_blocks=3, steps_per_block=2, video=VideoGrid(1, 2), frames_per_block=2)
+    assert len(layout.slot_runs) == 2 + 3 * 3
+    g = torch.Generator().manual_seed(3)
+    x = torch.randn(2, layout.length, 8, generator=g)
+    shift, scale = torch.randn(2, 4, 8, generator=g), torch.randn(2, 4, 8, generator=g)
+    slot = layout.time_slot
+    expected = x * (1 + scale[:, slot]) + shift[:, slot]
+    torch.testing.assert_close(modulate(x, shift, scale, layout.slot_runs), expected)
+    torch.testing.assert_close(gated(x, scale, layout.slot_runs), x * scale[:, slot])
 
 
 def test_sinusoidal_embedding_known_answer():

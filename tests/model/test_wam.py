@@ -87,6 +87,32 @@ def test_blocks_do_not_see_each_other_and_casa_moves_only_with_gate_when_beta_is
     assert torch.equal(v0.uwbc, v0g.uwbc) and torch.equal(v0.manipulation, v0g.manipulation)
 
 
+def test_noisy_block_sees_only_earlier_clean_context():
+    """With video (K = 2, one latent frame per block; clean frames 0 = observation, 1, 2): changing clean frame 1
+    changes block 2's V/M/U velocities, not block 1's; changing clean frame 2 (block 2's own) changes none."""
+    model = tiny_model().eval()
+    a = model.config.action_steps_per_block
+    batch = make_batch(model.config, 2, images=True)
+    noisy, sigma, cond = _velocity_inputs(model, batch)
+    latents = model.encode_video(batch["images"])
+    noisy.video = torch.randn(latents[:, :, 1:].shape, generator=_gen(5))
+    cond.context_latents = latents
+    base = model.velocity(noisy, sigma, cond)
+    outs = []
+    for frame in (1, 2):
+        changed = latents.clone()
+        changed[:, :, frame] += 1.0
+        cond.context_latents = changed
+        outs.append(model.velocity(noisy, sigma, cond))
+    first = outs[0]
+    assert torch.equal(first.manipulation[:, :a], base.manipulation[:, :a])
+    assert torch.equal(first.uwbc[:, :a], base.uwbc[:, :a]) and torch.equal(first.video[:, :, :1], base.video[:, :, :1])
+    assert not torch.allclose(first.manipulation[:, a:], base.manipulation[:, a:])
+    assert not torch.allclose(first.video[:, :, 1:], base.video[:, :, 1:])
+    for name in ("manipulation", "uwbc", "video"):
+        assert torch.equal(getattr(outs[1], name), getattr(base, name))
+
+
 def test_sample_respects_the_mask_and_the_generator():
     model = tiny_model().eval()
     for images in (False, True):
