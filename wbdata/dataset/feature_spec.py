@@ -40,9 +40,9 @@ Fraction = Annotated[float, pydantic.Field(gt=0, lt=1)]
 Range = Annotated[tuple[Annotated[int, pydantic.Field(ge=0)], int], pydantic.Strict(False)]
 
 
-def _tuple(item: Any) -> Any:
-    """A YAML list read as a tuple of ``item`` (the items stay strict)."""
-    return Annotated[tuple[item, ...], pydantic.Strict(False), pydantic.Field(min_length=1)]
+#: A YAML list read as a non-empty tuple (only the container is lax: the items stay strict).
+LIST = (pydantic.Strict(False), pydantic.Field(min_length=1))
+Names = Annotated[tuple[Text, ...], *LIST]
 
 
 class PartDef(Contract):
@@ -50,7 +50,7 @@ class PartDef(Contract):
     naming rule of ``sources.NAME_RULES`` or an explicit list)."""
 
     source: str
-    names: Text | _tuple(Text)
+    names: Text | Names
     optional: bool = False
 
     @pydantic.field_validator("source")
@@ -75,7 +75,7 @@ class FeatureDef(Contract):
 
     key: Text
     dtype: Literal["float32", "bool"]
-    parts: _tuple(PartDef)
+    parts: Annotated[tuple[PartDef, ...], *LIST]
     optional: bool = False
     scalar: bool = False
     fill_nonfinite: float | None = None
@@ -169,7 +169,7 @@ class ModalityBlock(Contract):
 
 class Modality(Contract):
     state: ModalityBlock
-    action: _tuple(ModalityBlock)
+    action: Annotated[tuple[ModalityBlock, ...], *LIST]
 
 
 class FeatureSpec(Contract):
@@ -196,9 +196,9 @@ class FeatureSpec(Contract):
     robot_type: RobotType
     layout: Layout
     default_task: Text
-    quantiles: _tuple(Fraction)
-    joint_sdk_names: _tuple(Annotated[tuple[Text, Text], pydantic.Strict(False)])
-    features: _tuple(FeatureDef)
+    quantiles: Annotated[tuple[Fraction, ...], *LIST]
+    joint_sdk_names: Annotated[tuple[Annotated[tuple[Text, Text], pydantic.Strict(False)], ...], *LIST]
+    features: Annotated[tuple[FeatureDef, ...], *LIST]
     modality: Modality
     videos: Annotated[tuple[VideoDef, ...], pydantic.Strict(False)] = ()
     _path: str = pydantic.PrivateAttr("")
