@@ -1,4 +1,5 @@
-"""Quality report: each metric on a constructed robot motion with a known answer, and the verdict thresholds."""
+"""Quality measurements (wbdata/retarget/quality/measures.py): each metric on a constructed robot motion with a
+known answer; the verdict of a whole clip."""
 
 from __future__ import annotations
 
@@ -8,15 +9,10 @@ import numpy as np
 import pytest
 
 from tests.shared_data import official_g1
-from wbdata.errors import MotionValidationError, SchemaError
+from wbdata.errors import MotionValidationError
 from wbdata.motion import RobotMotion
 from wbdata.retarget.quality import (
-    QualityParams,
-    Threshold,
-    judge,
     mean_abs_jerk_rad_s3,
-    metric_names,
-    quality_params,
     quality_report,
     sole_spheres_world_m,
 )
@@ -181,34 +177,6 @@ def test_jitter_is_the_mean_absolute_jerk():
     noisy = q + np.random.default_rng(0).normal(scale=0.01, size=q.shape)
     assert mean_abs_jerk_rad_s3(noisy, FPS, np.ones(60, bool)) > 1000.0
     assert mean_abs_jerk_rad_s3(q[:3], FPS, np.ones(3, bool)) is None
-
-
-def test_judge_thresholds():
-    thresholds = {"a": Threshold(suspect=1.0, reject=2.0), "b": Threshold(suspect=0.0, reject=0.5)}
-    assert judge({"a": 0.5, "b": 0.0}, thresholds) == ("ok", [])
-    verdict, reasons = judge({"a": 1.5, "b": None}, thresholds)  # unmeasured metrics flag nothing
-    assert verdict == "suspect" and reasons == ["suspect: a = 1.5 > 1"]
-    verdict, reasons = judge({"a": 1.5, "b": 0.7}, thresholds)
-    assert verdict == "reject" and len(reasons) == 2 and reasons[1].startswith("reject: b = 0.7")
-    assert judge({"a": 2.0}, thresholds)[0] == "suspect"  # strictly above: equal to reject is not a rejection
-
-
-def test_quality_params_validation():
-    base = quality_params()
-    assert isinstance(base, QualityParams) and set(base.thresholds) <= set(metric_names())
-    custom = quality_params(
-        {"thresholds": {"jitter_mean_abs_jerk_rad_s3": None, "keypoint_pos_err_m.p95": {"suspect": 0.1, "reject": 0.2}}}
-    )
-    assert "jitter_mean_abs_jerk_rad_s3" not in custom.thresholds
-    assert custom.thresholds["keypoint_pos_err_m.p95"] == Threshold(suspect=0.1, reject=0.2)
-    with pytest.raises(SchemaError, match=r"thresholds\.bogus.*unknown metric"):
-        quality_params({"thresholds": {"bogus": {"suspect": 1.0, "reject": 2.0}}})
-    with pytest.raises(SchemaError, match=r"thresholds\.ground_float_m\.p95\.reject"):
-        quality_params({"thresholds": {"ground_float_m.p95": {"suspect": 0.1, "reject": 0.05}}})
-    with pytest.raises(SchemaError, match=r"measure\.self_collision_unchecked_verdict"):
-        quality_params({"measure": {"self_collision_unchecked_verdict": "maybe"}})
-    with pytest.raises(SchemaError, match="unknown key"):
-        quality_params({"measures": {}})
 
 
 def test_a_clip_without_valid_frames_is_rejected():
