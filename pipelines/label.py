@@ -71,48 +71,46 @@ def _compact_ranges(report: dict[str, Any]) -> dict[str, float]:
 
 
 def label_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> dict[str, Any]:
-    """Stage function: label ``inputs["motion"]`` (a RobotMotion npz) at the config's rate into
+    """Stage function: :func:`wbdata.api.label` of ``inputs["motion"]`` (a RobotMotion npz) at the config's rate into
     ``out_dir/labels.npz`` (and the resampled motion into ``out_dir/robot.npz`` when the rate differs)."""
+    from wbdata import api
     from wbdata.errors import WbdataError
     from wbdata.motion import RobotMotion
-    from wbdata.uwbc.rate import at_label_rate
-    from wbdata.uwbc.io import save_labels
-    from wbdata.uwbc.labels import label_motion
+    from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
     from wbdata.uwbc.profiles import load_profiles
-    from wbdata.uwbc.ranges import range_report
-    from wbdata.uwbc.spec import default_spec
 
-    spec = default_spec()
     profiles = load_profiles(config["profiles"])
     for p in profiles:
         if p.content_hash != config["profile_hashes"][p.name]:
             raise WbdataError(f"profile '{p.name}' changed while labelling ({p.path}); run again")
-    gate_map = gate_params = None
+    gate_map = None
     if config.get("gate"):
-        from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
-
-        gate_params = GateParams.from_mapping(config["gate"]["params"], "label stage config")
-        gate_map = load_or_build_gate_map(gate_params, inputs.get("gate_cache"))
+        params = GateParams.from_mapping(config["gate"]["params"], "label stage config")
+        gate_map = (load_or_build_gate_map(params, inputs.get("gate_cache")), params)
     source, motion_sha = load_hashed(inputs["motion"], RobotMotion.load)  # the sha256 of the bytes labelled
-    motion = at_label_rate(source, config.get("fps", "source"))
+    motion, labels = api.label(
+        source,
+        profiles,
+        gate=gate_map is not None,
+        gate_map=gate_map,
+        fps=config.get("fps", "source"),
+        hand_model=config.get("hand_model"),
+    )
     motion_file = None
     if motion is not source:
         motion_file = LABELLED_MOTION_FILE
         motion.save(out_dir / motion_file)
-    labels = label_motion(
-        motion, profiles, gate_map=gate_map, gate_params=gate_params, hand_model=config.get("hand_model")
-    )
-    ranges = {p.name: range_report(*labels.uwbc_for(p.name), p, spec) for p in profiles}
-    save_labels(out_dir / LABEL_FILE, labels, spec.slot_names, {"ranges": ranges})
+    labels.save(out_dir / LABEL_FILE)
+    slots = labels.slot_names
     return {
         "file": LABEL_FILE,
         "motion_file": motion_file,
         "source_fps": source.fps,
         "frames": labels.num_frames,
         "fps": labels.fps,
-        "gate": labels.gate is not None,
-        "masks": {name: [spec.slot_names[i] for i, on in enumerate(mask) if on] for name, mask in labels.masks.items()},
-        "ranges": {name: _compact_ranges(r) for name, r in ranges.items()},
+        "gate": labels.has_gate,
+        "masks": {name: [slots[i] for i, on in enumerate(mask) if on] for name, mask in labels.masks.items()},
+        "ranges": {name: _compact_ranges(r) for name, r in labels.meta["ranges"].items()},
         INPUT_SHA_KEY: {"motion": motion_sha},
     }
 
@@ -144,12 +142,12 @@ def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[Any, dict[str,
         if capture.kind == "robot":
             yield from ((capture, segment) for segment in segments)
             continue
-        retargets = [catalog.segment_artifact(capture.capture_id, s["segment_index"], "retarget") for s in segments]
+        retargets = [catalog.segment_artifact(capture.capture_id, s.segment_index, "retarget") for s in segments]
         if any(r is None for r in retargets):
             yield capture, None
             continue
         for segment, retarget in zip(segments, retargets):
-            yield capture, dict(segment, relpath=retarget["relpath"])
+            yield capture, dataclasses.replace(segment, relpath=retarget.relpath)
 
 
 def label_workspace(
@@ -191,7 +189,7 @@ def label_workspace(
                     reason=f"a {capture.kind} capture: retarget it to a robot motion first",
                 )
                 continue
-            path = ws.resolve(segment["relpath"])
+            path = ws.resolve(segment.relpath)
             captures[capture.capture_id] = capture
             pending.setdefault(capture.capture_id, [])
             sha = sha256_file(path)
@@ -204,7 +202,7 @@ def label_workspace(
                     config=config,
                     final_dir=ws.artifact_dir(LABEL_STAGE.name, key),
                     staging_root=ws.staging_dir,
-                    tag={"capture_id": capture.capture_id, "segment_index": segment["segment_index"], "sha256": sha},
+                    tag={"capture_id": capture.capture_id, "segment_index": segment.segment_index, "sha256": sha},
                     input_sha256={"motion": sha},
                     root=ws.root,
                 )

@@ -51,6 +51,11 @@ class MotionValidationError(WbdataError):
     """A HumanMotion / RobotMotion was constructed with arrays that break its contract (shape, dtype, NaN, units)."""
 
 
+class LabelValidationError(WbdataError):
+    """UWBC labels (wbdata.labels.Labels) were constructed with arrays that break their contract, or a label file
+    cannot be read as one: names the file (or source) and the key."""
+
+
 class WorkspaceError(WbdataError):
     """The workspace is missing, not initialised, or its catalog is inconsistent."""
 

@@ -1,5 +1,5 @@
-"""Episode inputs: the label-file contract (read from a file the real labeller wrote), explicit episode directories,
-and errors that name the file and key."""
+"""Episode inputs: from objects in memory (``(motion, labels)``), from the files the real labeller wrote, explicit
+episode directories, and errors that name the file and key."""
 
 from __future__ import annotations
 
@@ -9,20 +9,18 @@ import numpy as np
 import pytest
 
 from tests.dataset.helpers import labels_for, robot_motion
-from wbdata.dataset.episode import EpisodeInput, episode_files, episodes_from_dir, load_episode, read_label_file
+from wbdata.dataset.episode import EpisodeInput, episode_files, episode_inputs, episodes_from_dir, load_episode
 from wbdata.dataset.errors import EpisodeInputError
 from wbdata.io import save_npz_atomic, sha256_file
 
 
 def _real_label_file(path, motion):
     """A label file written by the UWBC labeller itself (wbdata.uwbc), no gate."""
-    from wbdata.uwbc.io import save_labels
     from wbdata.uwbc.labels import label_motion
     from wbdata.uwbc.profiles import load_profiles
-    from wbdata.uwbc.spec import default_spec
 
     labels = label_motion(motion, load_profiles(["sonic", "amo"]))
-    save_labels(path, labels, default_spec().slot_names)
+    labels.save(path)
     return labels
 
 
@@ -97,6 +95,7 @@ def _arrays(labels):
 
 def test_label_file_errors_name_file_and_key(tmp_path):
     motion = robot_motion(30, seed=3)
+    motion.save(tmp_path / "x.npz")
     arrays = _arrays(labels_for(motion, 3))
     for key, value, message in [
         ("uwbc", None, "key 'uwbc': missing"),
@@ -112,10 +111,10 @@ def test_label_file_errors_name_file_and_key(tmp_path):
             bad[key] = value
         save_npz_atomic(tmp_path / "x.labels.npz", bad, {})
         with pytest.raises(EpisodeInputError, match=f"x.labels.npz: {message}"):
-            read_label_file(tmp_path / "x.labels.npz")
+            load_episode(tmp_path / "x.npz", tmp_path / "x.labels.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(EpisodeInputError, match="junk.npz: cannot read as a label npz"):
-        read_label_file(tmp_path / "junk.npz")
+        load_episode(tmp_path / "x.npz", tmp_path / "junk.npz")
     with pytest.raises(EpisodeInputError, match="junk.npz: cannot read as a RobotMotion"):
         load_episode(tmp_path / "junk.npz", tmp_path / "x.labels.npz")
 
@@ -161,12 +160,24 @@ def test_lineage_hashes_exactly_the_bytes_parsed_even_if_the_files_are_rewritten
     np.testing.assert_array_equal(ep.labels.uwbc, first_labels.uwbc)
 
 
-def test_label_file_reads_from_bytes_like_from_the_path(tmp_path):
-    motion = robot_motion(40, seed=3)
-    _real_label_file(tmp_path / "x.labels.npz", motion)
-    from_path = read_label_file(tmp_path / "x.labels.npz")
-    from_bytes = read_label_file(tmp_path / "x.labels.npz", (tmp_path / "x.labels.npz").read_bytes())
-    np.testing.assert_array_equal(from_path.uwbc, from_bytes.uwbc)
-    assert from_bytes.source == str(tmp_path / "x.labels.npz")
-    with pytest.raises(EpisodeInputError, match=r"x\.labels\.npz: cannot read as a label npz"):
-        read_label_file(tmp_path / "x.labels.npz", b"not a zip")
+def test_publishes_motion_and_labels_from_memory(tmp_path):
+    """(RobotMotion, Labels) pairs publish as they are, no file on disk: the LabelResult of wbdata.api.label is one;
+    a task may come third."""
+    from wbdata import api
+
+    first = api.label(robot_motion(60, seed=5, fps=50.0), "sonic,amo", gate=False)
+    second = robot_motion(70, seed=6)
+    v = api.publish(
+        [first, (second, labels_for(second, 6, gate_parts=False), "wave")],
+        name="mem",
+        version="1.0.0",
+        root=tmp_path / "reg",
+    )
+    reader = v.reader()
+    assert reader.num_frames == 130 and reader.tasks[-1] == "wave"
+    lineage = reader.meta_json("meta/lineage.json")
+    assert [e["episode_id"] for e in lineage["episodes"]] == ["episode-000000", "episode-000001"]
+    with pytest.raises(EpisodeInputError, match="episode 0: expected an EpisodeInput or a .RobotMotion, Labels"):
+        list(episode_inputs([first.labels]))
+    with pytest.raises(EpisodeInputError, match="labelled at 50 fps, not --fps 25"):
+        api.publish([first], name="mem", version="1.0.1", root=tmp_path / "reg", fps=25.0)

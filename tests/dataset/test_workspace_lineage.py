@@ -97,7 +97,7 @@ def test_an_absolute_file_name_in_a_label_summary_is_refused(labelled_ws, tmp_pa
 
     art = _label_artifact(labelled_ws)
     elsewhere = tmp_path / "labels.npz"
-    shutil.copy(labelled_ws.resolve(f"{art['relpath']}/labels.npz"), elsewhere)
+    shutil.copy(labelled_ws.resolve(f"{art.relpath}/labels.npz"), elsewhere)
     summary = art.summary | {"file": str(elsewhere)}
     with sqlite3.connect(labelled_ws.catalog_path) as conn:
         conn.execute("UPDATE artifacts SET summary_json = ? WHERE key = ?", (json.dumps(summary), art.key))
@@ -107,7 +107,7 @@ def test_an_absolute_file_name_in_a_label_summary_is_refused(labelled_ws, tmp_pa
 
 def test_a_symlinked_labels_file_is_refused_at_publish(labelled_ws, tmp_path):
     art = _label_artifact(labelled_ws)
-    labels = labelled_ws.resolve(f"{art['relpath']}/labels.npz")
+    labels = labelled_ws.resolve(f"{art.relpath}/labels.npz")
     outside = tmp_path / "elsewhere.npz"
     shutil.copy(labels, outside)
     labels.unlink()
@@ -214,9 +214,7 @@ def test_a_retarget_of_an_earlier_ingest_is_not_published(tmp_path):
     from wbdata.io import sha256_file
 
     # the retarget records the sha256 of the exact segment bytes it read
-    assert retarget.summary["input_sha256"] == {
-        "human": sha256_file(ws.resolve(segment.relpath))
-    }
+    assert retarget.summary["input_sha256"] == {"human": sha256_file(ws.resolve(segment.relpath))}
 
     at_30 = IngestConfig.defaults().with_overrides(target_fps=30.0)
     assert [r.status for r in ingest_paths(ws, [sample_capture_path()], at_30, jobs=1)] == ["accepted"]

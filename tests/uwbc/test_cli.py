@@ -4,7 +4,6 @@ codes, the workspace stage."""
 from __future__ import annotations
 
 import json
-import sys
 
 import numpy as np
 import pytest
@@ -146,12 +145,24 @@ def test_unknown_profile_is_bad_input(tmp_path):
     assert result.exit_code == 1 and "no such controller profile" in result.stderr
 
 
-def test_human_capture_without_retargeting(tmp_path, monkeypatch):
-    from wbdata.sample_data import sample_capture_path
+def test_file_mode_is_the_api_on_one_input(tmp_path):
+    """label-uwbc FILE writes what wbdata.api.label makes of the file's motion (plus the file's provenance)."""
+    from wbdata import api
+    from wbdata.capture.config import IngestConfig
+    from wbdata.labels import Labels
 
-    monkeypatch.setitem(sys.modules, "wbdata.retarget.retarget", None)
-    result = CliRunner().invoke(label_uwbc, [str(sample_capture_path()), "-o", str(tmp_path / "o.npz"), "--no-gate"])
-    assert result.exit_code == 1 and "retargeting is not available" in result.stderr
+    csv = robot_csv(tmp_path / "walk.csv")
+    assert invoke(label_uwbc, csv, "-o", tmp_path / "cli.npz", "--no-gate", "--csv-fps", CSV_FPS).exit_code == 0
+    (motion,) = api.read_capture(csv, IngestConfig.defaults().with_overrides(robot_csv_fps=CSV_FPS)).segments
+    expected = api.label(motion, gate=False).labels
+    got = Labels.load(tmp_path / "cli.npz")
+    expected_arrays, expected_meta = expected.to_arrays()
+    got_arrays, got_meta = got.to_arrays()
+    assert list(got_arrays) == list(expected_arrays)
+    for key, value in expected_arrays.items():
+        np.testing.assert_array_equal(got_arrays[key], value, err_msg=key)
+    assert got_meta["source"] == {"path": str(csv), "format": "robot_csv", "segment_index": 0}
+    assert {k: v for k, v in got_meta.items() if k != "source"} == json.loads(json.dumps(expected_meta))
 
 
 def test_export_native_from_labels_and_from_a_motion(tmp_path):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wbdata.rotations import matrix_to_quat_wxyz, quat_multiply_wxyz
-from wbdata.uwbc.errors import GateUnavailableError, LabelError
+from wbdata.uwbc.errors import LabelError
 from wbdata.uwbc.labels import label_motion
 from wbdata.uwbc.profiles import load_profiles
 from wbdata.uwbc.spec import default_spec
@@ -202,7 +202,7 @@ def test_validity_near_gaps_and_unassigned_slots():
         np.testing.assert_array_equal(labels.uwbc_valid[:, slot(name)], valid, err_msg=name)
     assert not labels.uwbc_valid[:, 50:].any()
     # E is taken at the first valid frame
-    assert labels.episode.frame == 1
+    assert labels.meta["episode_frame"]["frame"] == 1
 
 
 def test_mask_is_consumed_and_available():
@@ -240,14 +240,6 @@ def test_bad_requests_raise_label_errors():
         label_motion(walk(num_frames=5), amo + amo)
 
 
-def test_gate_hook_reports_unavailable_gate(monkeypatch):
-    import sys
-
-    monkeypatch.setitem(sys.modules, "wbdata.uwbc.gate", None)  # import of the gate module fails
-    with pytest.raises(GateUnavailableError, match="gate unavailable"):
-        label_motion(walk(num_frames=5), load_profiles("amo"), gate_map=object())
-
-
 def test_gate_parts_come_from_compute_gate():
     from wbdata.uwbc.gate import compute_gate
     from wbdata.uwbc.gate_map import GateParams, build_gate_map
@@ -257,7 +249,11 @@ def test_gate_parts_come_from_compute_gate():
     m = random_joint_motion(num_frames=50, seed=4)
     labels = label_motion(m, load_profiles("amo"), gate_map=gate_map, gate_params=params)
     expected = compute_gate(m, gate_map, params)
-    np.testing.assert_array_equal(labels.gate.gate, expected.gate)
-    np.testing.assert_array_equal(labels.gate.c_ref_arm, expected.c_ref_arm)
-    assert labels.gate.direction_torso.shape == (50, 2, 3) and labels.gate.g_arm.shape == (50, 2)
+    # stored as the label file stores them: float32
+    np.testing.assert_array_equal(labels.gate, expected.gate.astype(np.float32))
+    np.testing.assert_array_equal(labels.gate_parts["c_ref_arm"], expected.c_ref_arm.astype(np.float32))
+    np.testing.assert_array_equal(labels.gate_parts["direction_valid"], expected.direction_valid)
+    np.testing.assert_array_equal(labels.gate_valid, m.frame_valid & np.isfinite(expected.gate))
+    assert labels.gate_parts["direction_torso"].shape == (50, 2, 3) and labels.gate_parts["g_arm"].shape == (50, 2)
+    assert labels.has_gate
     assert labels.meta["gate"]["params"]["map"]["num_samples"] == 3000

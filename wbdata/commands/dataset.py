@@ -41,19 +41,6 @@ def _split(values: tuple[str, ...]) -> list[str]:
     return [v.strip() for value in values for v in value.split(",") if v.strip()]
 
 
-def _at_rate(episodes: Iterator[Any], fps: float) -> Iterator[Any]:
-    """The episodes, refusing one whose labels are not at ``fps`` Hz (naming it)."""
-    from wbdata.dataset.errors import EpisodeInputError
-
-    for episode in episodes:
-        if abs(episode.labels.fps - fps) > 1e-9 * fps:
-            raise EpisodeInputError(
-                f"episode '{episode.episode_id}': labelled at {episode.labels.fps:g} fps, not "
-                f"--fps {fps:g} (label it with `wbdata label-uwbc --fps {fps:g}`)"
-            )
-        yield episode
-
-
 @click.command("publish")
 @click.option(
     "--ws",
@@ -129,10 +116,10 @@ def publish(
     as_json: bool,
 ) -> None:
     """Publish labelled episodes as an immutable LeRobot v3.0 dataset version NAME@X.Y.Z under --root."""
+    from wbdata import api
     from wbdata.dataset.episode import episodes_from_dir
-    from wbdata.dataset.versions import LATEST
-    from wbdata.dataset.versions import publish as publish_version
-    from wbdata.dataset.versions import publisher_lock
+    from wbdata.dataset.refs import LATEST
+    from wbdata.dataset.registry import publisher_lock
 
     if (ws_dir is None) == (episodes_dir is None):
         fail("give exactly one of --ws WS or --episodes DIR", 2)
@@ -153,25 +140,22 @@ def publish(
                     reasons = "; ".join(f"{s['episode_id']}: {s['reason']}" for s in skipped[:3])
                     fail(f"{ws_dir}: no labelled episode to publish" + (f" ({reasons})" if reasons else ""))
 
-                def episodes() -> Iterator[Any]:
-                    for source in sources:
-                        yield source.load()
-
-                episode_iter, selection = (
-                    episodes(),
-                    {"workspace": str(Path(ws_dir).absolute()), "select": _split(select), "skipped": len(skipped)},
-                )
+                episode_iter: Iterator[Any] = (source.load() for source in sources)  # one in memory at a time
+                selection = {
+                    "workspace": str(Path(ws_dir).absolute()),
+                    "select": _split(select),
+                    "skipped": len(skipped),
+                }
             else:
                 episode_iter = episodes_from_dir(episodes_dir, task=task)
-                if fps is not None:
-                    episode_iter = _at_rate(episode_iter, fps)
                 selection = {"episodes_dir": str(Path(episodes_dir).absolute())}
             parent_arg = LATEST if parent is None else (None if parent.lower() == "none" else parent)
-            published = publish_version(
-                name,
-                version,
+            published = api.publish(
                 episode_iter,
-                root,
+                name=name,
+                version=version,
+                root=root,
+                fps=fps,
                 parent=parent_arg,
                 profiles=profile_list,
                 target_profile=target_profile,
@@ -207,7 +191,7 @@ def datasets() -> None:
 @handle_errors
 def datasets_list(root: Path, name: str | None, as_json: bool) -> None:
     """List published versions (oldest first per name)."""
-    from wbdata.dataset.versions import list_versions
+    from wbdata.dataset.registry import list_versions
 
     try:
         versions = list_versions(root, name)
@@ -248,7 +232,7 @@ def _flag_problems(versions: list) -> None:
 @handle_errors
 def datasets_show(ref: str, root: Path, verify: bool, as_json: bool) -> None:
     """Show one version NAME@X.Y.Z: record, counts, tasks, profiles, lineage summary."""
-    from wbdata.dataset.versions import open_version
+    from wbdata.dataset.registry import open_version
 
     try:
         version = open_version(ref, root, verify=verify)
@@ -279,7 +263,7 @@ def datasets_show(ref: str, root: Path, verify: bool, as_json: bool) -> None:
 @handle_errors
 def datasets_diff(ref_a: str, ref_b: str, root: Path, as_json: bool) -> None:
     """What changed from version REF_A to REF_B (episodes, features, tasks, stats, files, lineage)."""
-    from wbdata.dataset.versions import diff_versions
+    from wbdata.dataset.diff import diff_versions
 
     try:
         d = diff_versions(ref_a, ref_b, root)
@@ -314,7 +298,7 @@ def datasets_diff(ref_a: str, ref_b: str, root: Path, as_json: bool) -> None:
 @handle_errors
 def datasets_push(ref: str, root: Path, repo_id: str, private: bool | None) -> None:
     """Upload version REF to the Hub and tag it data-X.Y.Z (needs huggingface_hub and a login)."""
-    from wbdata.dataset.versions import push_to_hub
+    from wbdata.dataset.hub import push_to_hub
 
     try:
         out = push_to_hub(ref, root, repo_id, private=private)

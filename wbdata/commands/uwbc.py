@@ -9,63 +9,31 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from wbdata.commands._errors import OutputPath, check_output_path, handle_errors
+from wbdata.commands._options import hand_model_option, profiles_option
 
-DEFAULT_PROFILES = "sonic,amo,gear_wbc"
+if TYPE_CHECKING:
+    from wbdata.labels import Labels
+    from wbdata.motion import RobotMotion
 
 
 def _read_robot_motions(
     path: Path, trust_pickle: bool, csv_fps: float | None, hand_model: str | None = None
-) -> tuple[list[Any], str]:
+) -> tuple[list[RobotMotion], str]:
     """The RobotMotion segments of a motion file (robot files as they are; human captures retargeted with the
     packaged retarget config chosen by their format, fingers to ``hand_model`` when given)."""
+    from wbdata import api
     from wbdata.capture.config import IngestConfig
-    from wbdata.capture.registry import read_capture
-    from wbdata.motion import RobotMotion
-    from wbdata.uwbc.errors import LabelError
 
     config = IngestConfig.defaults().with_overrides(trust_pickle=trust_pickle or None, robot_csv_fps=csv_fps)
-    result = read_capture(path, config)
+    result = api.read_capture(path, config)
     if result.kind == "robot":
         return list(result.segments), result.format
-    try:
-        from wbdata.retarget import retarget_motion
-    except ImportError:
-        raise LabelError(
-            f"{path}: a human capture ({result.format}); retargeting is not available in this "
-            "installation, so it cannot be labelled (label a robot-motion file instead)"
-        ) from None
-    motions = []
-    for human in result.segments:
-        out = retarget_motion(human, hand_model=hand_model)  # -> (RobotMotion, QualityReport)
-        motion = out[0] if isinstance(out, tuple) else out
-        if not isinstance(motion, RobotMotion):
-            raise LabelError(f"{path}: retargeting returned {type(out).__name__}, not a RobotMotion")
-        motions.append(motion)
-    return motions, result.format
-
-
-def _segment_output(output: Path, index: int, count: int) -> Path:
-    """OUT itself for a single segment; OUT's stem + ``.segNNN`` for several."""
-    return output if count == 1 else output.with_name(f"{output.stem}.seg{index:03d}{output.suffix or '.npz'}")
-
-
-def _gate_map(gate: bool, cache_dir: Path | None):
-    if not gate:
-        return None, None
-    from wbdata.uwbc.errors import GateUnavailableError
-
-    try:
-        import wbdata.uwbc.gate  # noqa: F401  (the gate itself must be importable too)
-        from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
-    except ImportError as exc:
-        raise GateUnavailableError(f"gate unavailable: {exc} (pass --no-gate to label without it)") from None
-    params = GateParams.defaults()
-    return load_or_build_gate_map(params, cache_dir), params
+    return [api.retarget(human, hand_model=hand_model).motion for human in result.segments], result.format
 
 
 def _print_file_summary(summary: dict[str, Any]) -> None:
@@ -96,13 +64,13 @@ def labelled_motion_path(labels_path: Path) -> Path:
     return labels_path.with_name(f"{stem}.robot.npz")
 
 
-def _gate_distribution(labels: Any) -> dict[str, Any] | None:
+def _gate_distribution(labels: Labels) -> dict[str, Any] | None:
     """The gate's distribution over the frames with a task direction (None without a gate)."""
-    if labels.gate is None:
+    if not labels.has_gate:
         return None
     from wbdata.uwbc.gate import gate_distribution
 
-    return gate_distribution(labels.gate.gate, labels.gate.direction_valid.any(axis=1))
+    return gate_distribution(labels.gate, labels.gate_parts["direction_valid"].any(axis=1))
 
 
 def _label_file(
@@ -116,34 +84,26 @@ def _label_file(
     gate_cache: Path | None,
     fps: float | str | None = None,
 ) -> list[dict[str, Any]]:
-    from wbdata.uwbc.io import save_labels
-    from wbdata.uwbc.labels import label_motion
+    """File mode of ``label-uwbc``: :func:`wbdata.api.label` of every segment of ``path``, each into
+    :func:`wbdata.api.segment_output` of ``output``; one summary per segment."""
+    from wbdata import api
+    from wbdata.uwbc.gate_map import default_gate_map
     from wbdata.uwbc.profiles import load_profiles
-    from wbdata.uwbc.rate import at_label_rate, label_rate
-    from wbdata.uwbc.ranges import range_report
-    from wbdata.uwbc.spec import default_spec
 
-    spec = default_spec()
     profiles = load_profiles(profiles_text)
-    rate = label_rate(profiles, fps)
-    gate_map, gate_params = _gate_map(gate, gate_cache)
+    gate_map = default_gate_map(gate_cache) if gate else None
     motions, fmt = _read_robot_motions(path, trust_pickle, csv_fps, hand_model)
     summaries = []
     for index, source in enumerate(motions):
-        out = _segment_output(output, index, len(motions))
-        motion = at_label_rate(source, rate)
+        out = api.segment_output(output, index, len(motions))
+        motion, labels = api.label(source, profiles, gate=gate, gate_map=gate_map, fps=fps, hand_model=hand_model)
         motion_out = None
         if motion is not source:
             motion_out = labelled_motion_path(out)
             motion.save(motion_out)
-        labels = label_motion(motion, profiles, gate_map=gate_map, gate_params=gate_params, hand_model=hand_model)
-        ranges = {p.name: range_report(*labels.uwbc_for(p.name), p, spec) for p in profiles}
-        save_labels(
-            out,
-            labels,
-            spec.slot_names,
-            {"ranges": ranges, "source": {"path": str(path), "format": fmt, "segment_index": index}},
-        )
+        labels = labels.with_meta(source={"path": str(path), "format": fmt, "segment_index": index})
+        labels.save(out)
+        slots = labels.slot_names
         summaries.append(
             {
                 "path": str(path),
@@ -154,12 +114,12 @@ def _label_file(
                 "source_fps": source.fps,
                 "frames": labels.num_frames,
                 "fps": labels.fps,
-                "gate": labels.gate is not None,
+                "gate": labels.has_gate,
                 "gate_distribution": _gate_distribution(labels),
                 "profiles": list(labels.profiles),
-                "masks": {n: [spec.slot_names[i] for i, on in enumerate(m) if on] for n, m in labels.masks.items()},
+                "masks": {n: [slots[i] for i, on in enumerate(m) if on] for n, m in labels.masks.items()},
                 "manipulation_names": list(labels.manipulation_names),
-                "ranges": ranges,
+                "ranges": labels.meta["ranges"],
             }
         )
     return summaries
@@ -175,13 +135,7 @@ def _label_file(
     default=None,
     help="Label every robot-motion segment of this workspace instead of FILE.",
 )
-@click.option(
-    "--profiles",
-    "profiles_text",
-    default=DEFAULT_PROFILES,
-    show_default=True,
-    help="Comma-separated controller profiles (schemas/controllers/).",
-)
+@profiles_option()
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary (one line per capture with --ws).")
 @click.option(
     "--gate/--no-gate",
@@ -190,7 +144,7 @@ def _label_file(
     help="Compute the coordination gate (builds/loads the cached manipulability map).",
 )
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws.")
-@click.option("--hand", "hand_model", default=None, help="Hand model of the manipulation stream (schemas/hands/).")
+@hand_model_option("Hand model of the manipulation stream (schemas/hands/).")
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
 @click.option(
     "--csv-fps",
@@ -276,35 +230,21 @@ def label_uwbc(
     sys.exit(1 if failed else 0)
 
 
-def _labels_for_export(path: Path, profile_name: str, trust_pickle: bool, csv_fps: float | None):
-    """(uwbc, valid, fps, source) for one profile from a label file, or from a motion file labelled on the fly."""
-    from wbdata.io import load_npz_meta
-    from wbdata.uwbc.io import load_labels
-    from wbdata.uwbc.labels import READABLE_LABELS_FORMATS, label_motion
-    from wbdata.uwbc.profiles import load_profile
+def _labels_for_export(
+    path: Path, profile_name: str, trust_pickle: bool, csv_fps: float | None
+) -> list[tuple[Labels, dict[str, Any]]]:
+    """(labels, source) per segment for one profile: a label file read back, or a motion file labelled on the fly
+    as label-uwbc labels it (at the profile's control rate; no gate)."""
+    from wbdata import api
+    from wbdata.labels import Labels, is_label_file
 
-    is_label_file = False
-    if path.suffix == ".npz":
-        try:
-            is_label_file = load_npz_meta(path).get("format") in READABLE_LABELS_FORMATS  # nothing else decoded
-        except (OSError, ValueError):
-            is_label_file = False
-    if is_label_file:
-        labels = load_labels(path)
-        values, valid = labels.uwbc_for(profile_name)
-        return [(values, valid, labels.fps, {"labels": str(path)})]
-    from wbdata.uwbc.rate import at_label_rate, label_rate
-
-    profile = load_profile(profile_name)
+    if path.suffix == ".npz" and is_label_file(path):
+        return [(Labels.load(path), {"labels": str(path)})]
     motions, fmt = _read_robot_motions(path, trust_pickle, csv_fps)
-    out = []
-    for index, source in enumerate(motions):
-        # labelled as label-uwbc labels it: at the profile's control rate
-        motion = at_label_rate(source, label_rate([profile]))
-        labels = label_motion(motion, [profile])
-        values, valid = labels.uwbc_for(profile.name)
-        out.append((values, valid, labels.fps, {"path": str(path), "format": fmt, "segment_index": index}))
-    return out
+    return [
+        (api.label(motion, [profile_name], gate=False).labels, {"path": str(path), "format": fmt, "segment_index": i})
+        for i, motion in enumerate(motions)
+    ]
 
 
 @click.command("export-native")
@@ -374,12 +314,14 @@ def export_native(
         )
 
     if file is not None:
+        from wbdata.api import segment_output
+
         items = _labels_for_export(file, profile.name, trust_pickle, csv_fps)
-        for index, (values, valid, fps, source) in enumerate(items):
-            emit(_segment_output(output, index, len(items)), values, valid, fps, source)
+        for index, (labels, source) in enumerate(items):
+            emit(segment_output(output, index, len(items)), *labels.uwbc_for(profile.name), labels.fps, source)
         return
     from pipelines.label import label_workspace
-    from wbdata.uwbc.io import load_labels
+    from wbdata.labels import Labels
     from wbdata.workspace import Workspace
 
     ws = Workspace.open(ws_dir)
@@ -392,7 +334,7 @@ def export_native(
             click.echo(f"error: {report.capture_id} {report.path}: {report.reason}", err=True)
             continue
         for seg in report.segments:
-            labels = load_labels(seg["labels"])
+            labels = Labels.load(seg["labels"])
             values, valid = labels.uwbc_for(profile.name)
             out = output / f"{report.capture_id}-seg{seg['segment_index']:03d}.{profile.name}.npz"
             emit(out, values, valid, labels.fps, {"capture_id": report.capture_id, "labels": seg["labels"]})
