@@ -23,10 +23,8 @@ from wbdata.retarget.retarget import retarget_targets
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.sample_data import sample_capture_path
 from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
-from wbdata.uwbc.io import label_arrays
 from wbdata.uwbc.labels import label_motion
 from wbdata.uwbc.profiles import load_profiles
-from wbdata.uwbc.spec import default_spec
 
 
 def tile(arr: np.ndarray, num: int) -> np.ndarray:
@@ -85,7 +83,7 @@ def main() -> None:
     labels = label_motion(
         robot, load_profiles("sonic,amo,gear_wbc"), gate_map=load_or_build_gate_map(params), gate_params=params
     )
-    arrays = label_arrays(labels, default_spec().slot_names)
+    arrays = labels.to_arrays()[0]
     with tempfile.TemporaryDirectory() as tmp:
         for num in args.frames:
             h, r, t, lab = tiled_inputs(human, robot, targets, arrays, num)

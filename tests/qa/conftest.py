@@ -42,17 +42,15 @@ def sample_qa(tmp_path_factory) -> SampleQa:
     from wbdata.qa.recording import write_qa_recording
     from wbdata.sample_data import sample_capture_path
     from wbdata.uwbc.gate_map import GateParams, build_gate_map
-    from wbdata.uwbc.io import label_arrays
     from wbdata.uwbc.labels import label_motion
     from wbdata.uwbc.profiles import load_profiles
-    from wbdata.uwbc.spec import default_spec
 
     human = slice_human(read_capture(sample_capture_path()).segments[0], *SAMPLE_FRAMES)
     robot, report = retarget_motion(human, hand_model="dex3")
     targets = retarget_targets(human)[0]
     params = GateParams.defaults().with_overrides(num_samples=GATE_MAP_SAMPLES)
     labels = label_motion(robot, load_profiles(PROFILES), gate_map=build_gate_map(params), gate_params=params)
-    arrays = label_arrays(labels, default_spec().slot_names)
+    arrays = labels.to_arrays()[0]
     path = write_qa_recording(
         tmp_path_factory.mktemp("qa") / "sample.rrd", robot, human=human, labels=arrays, quality=report, targets=targets
     )
