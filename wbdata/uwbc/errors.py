@@ -8,7 +8,3 @@ from wbdata.errors import WbdataError
 
 class LabelError(WbdataError):
     """A motion cannot be labelled as asked: missing hand data, a hand model that does not match, bad arrays."""
-
-
-class GateUnavailableError(LabelError):
-    """The coordination gate was asked for but its implementation (wbdata/uwbc/gate.py) cannot be imported."""
