@@ -8,7 +8,9 @@ index of samples is the cumulative episode lengths (O(episodes)), not a list of 
 
 Order: :class:`ResumableSampler` is an endless stream of epochs, each a permutation drawn from
 ``numpy.random.default_rng([seed, epoch])``; the stream position is global (all ranks), rank r of w taking
-positions r, r + w, ... (DDP). :class:`BatchStream` counts the samples its consumer has actually taken (a
+positions r, r + w, ... (DDP). By default (:class:`BatchStream`) the permutation is grouped: episodes are permuted
+and their frames shuffled within groups of 16 episodes, so each episode is read once per group rather than once
+per sample (a uniform permutation of 100K frames over 200 episodes read a row group per sample: ~40 samples/s). :class:`BatchStream` counts the samples its consumer has actually taken (a
 ``DataLoader``'s sampler runs ahead of it by the prefetched batches), so ``BatchStream.state_dict()`` saved in a
 checkpoint resumes with exactly the next batch.
 """
@@ -39,6 +41,8 @@ from model.data.source import DatasetError, DatasetSource, column_to_numpy
 
 #: Episodes whose arrays a dataset (one per worker) keeps in memory.
 DEFAULT_CACHE_EPISODES = 8
+#: BatchStream's default shuffle group (episodes whose frames are shuffled together, see epoch_order).
+DEFAULT_EPISODES_PER_GROUP = 16
 IMAGES_KEY = "images"
 TENSOR_KEYS = (
     "state",
@@ -208,6 +212,11 @@ class WamDataset(Dataset):
         return int(self._starts[-1])
 
     @property
+    def episode_starts(self) -> np.ndarray:
+        """(E + 1,) int64: the first sample of each episode, then len(self)."""
+        return self._starts
+
+    @property
     def has_images(self) -> bool:
         return bool(self.source.video_keys)
 
@@ -268,15 +277,40 @@ def collate(samples: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------------------------- the order
-def epoch_order(num_items: int, seed: int, epoch: int, shuffle: bool = True) -> np.ndarray:
-    """(num_items,) int64: the sample order of ``epoch`` (a permutation from ``default_rng([seed, epoch])``)."""
+def epoch_order(
+    num_items: int,
+    seed: int,
+    epoch: int,
+    shuffle: bool = True,
+    group_starts: np.ndarray | None = None,
+    episodes_per_group: int | None = None,
+) -> np.ndarray:
+    """(num_items,) int64: the sample order of ``epoch``, drawn from ``default_rng([seed, epoch])``.
+
+    Without groups: a uniform permutation. With ``group_starts`` ((E + 1,) first sample of each episode, then
+    num_items) and ``episodes_per_group`` G: the episodes are permuted and taken G at a time; the frames of each
+    group of G episodes are permuted among themselves. Every frame still comes once per epoch, but the loader reads
+    each episode once per group instead of once per sample (a cache of G episodes suffices).
+    """
     if not shuffle:
         return np.arange(num_items, dtype=np.int64)
-    return np.random.default_rng([int(seed), int(epoch)]).permutation(num_items).astype(np.int64)
+    rng = np.random.default_rng([int(seed), int(epoch)])
+    if group_starts is None or episodes_per_group is None:
+        return rng.permutation(num_items).astype(np.int64)
+    starts = np.asarray(group_starts, dtype=np.int64)
+    if starts[0] != 0 or starts[-1] != num_items or (np.diff(starts) < 0).any():
+        raise ValueError(f"group_starts must rise from 0 to num_items ({num_items})")
+    episodes = rng.permutation(len(starts) - 1)
+    parts = []
+    for g in range(0, len(episodes), int(episodes_per_group)):
+        frames = np.concatenate([np.arange(starts[e], starts[e + 1]) for e in episodes[g : g + episodes_per_group]])
+        parts.append(rng.permutation(frames))
+    return np.concatenate(parts).astype(np.int64)
 
 
 class ResumableSampler(Sampler[int]):
-    """An endless, seeded stream of epochs; rank ``rank`` of ``world_size`` takes every ``world_size``-th position.
+    """An endless, seeded stream of epochs (:func:`epoch_order`); rank ``rank`` of ``world_size`` takes every
+    ``world_size``-th position of the global stream (DDP).
 
     State: ``epoch`` and ``position`` (global, in [0, num_items)) of the next sample the stream yields.
     """
@@ -291,14 +325,19 @@ class ResumableSampler(Sampler[int]):
         world_size: int = 1,
         epoch: int = 0,
         position: int = 0,
+        group_starts: np.ndarray | None = None,
+        episodes_per_group: int | None = None,
     ):
         if num_items < 1:
             raise ValueError("a sampler needs at least one item")
         if not 0 <= rank < world_size:
             raise ValueError(f"rank {rank} outside world size {world_size}")
+        if episodes_per_group is not None and episodes_per_group < 1:
+            raise ValueError(f"episodes_per_group must be >= 1, found {episodes_per_group}")
         self.num_items, self.seed, self.shuffle = int(num_items), int(seed), bool(shuffle)
         self.rank, self.world_size = int(rank), int(world_size)
         self.epoch, self.position = int(epoch), int(position)
+        self.group_starts, self.episodes_per_group = group_starts, episodes_per_group
 
     def state_dict(self) -> dict[str, int]:
         return {"seed": self.seed, "epoch": self.epoch, "position": self.position, "num_items": self.num_items}
@@ -311,9 +350,12 @@ class ResumableSampler(Sampler[int]):
             )
         self.epoch, self.position = int(state["epoch"]), int(state["position"])
 
+    def order(self, epoch: int) -> np.ndarray:
+        return epoch_order(self.num_items, self.seed, epoch, self.shuffle, self.group_starts, self.episodes_per_group)
+
     def __iter__(self) -> Iterator[int]:
         while True:
-            order = epoch_order(self.num_items, self.seed, self.epoch, self.shuffle)
+            order = self.order(self.epoch)
             while self.position < self.num_items:
                 global_pos = self.epoch * self.num_items + self.position
                 self.position += 1
@@ -332,6 +374,9 @@ class BatchStream:
         num_workers: DataLoader worker processes (0: in this process). Samples are deterministic, so the batches do
             not depend on it.
         state: a :meth:`state_dict` to resume from (``epoch``, ``position``: the next global sample to consume).
+        episodes_per_group: shuffle within groups of this many episodes (:func:`epoch_order`; the dataset's
+            episode cache is raised to twice that, per worker); None: a uniform permutation of all frames (each
+            sample then reads its episode's row group unless cached: slow on large versions).
     """
 
     def __init__(
@@ -346,23 +391,37 @@ class BatchStream:
         world_size: int = 1,
         state: Mapping[str, int] | None = None,
         prefetch_factor: int = 2,
+        episodes_per_group: int | None = DEFAULT_EPISODES_PER_GROUP,
     ):
         self.dataset, self.batch_size, self.seed = dataset, int(batch_size), int(seed)
         self.num_workers, self.shuffle, self.prefetch_factor = int(num_workers), bool(shuffle), int(prefetch_factor)
         self.rank, self.world_size = int(rank), int(world_size)
-        self._sampler = ResumableSampler(len(dataset), seed, shuffle=shuffle, rank=rank, world_size=world_size)
+        self.episodes_per_group = episodes_per_group
+        if episodes_per_group is not None:
+            dataset.cache_episodes = max(dataset.cache_episodes, 2 * int(episodes_per_group))
+        self._consumed = self._sampler().state_dict()
         if state is not None:
-            self._sampler.load_state_dict(state)
-        self._consumed = self._sampler.state_dict()
+            sampler = self._sampler()
+            sampler.load_state_dict(state)
+            self._consumed = sampler.state_dict()
+
+    def _sampler(self) -> ResumableSampler:
+        return ResumableSampler(
+            len(self.dataset),
+            self.seed,
+            shuffle=self.shuffle,
+            rank=self.rank,
+            world_size=self.world_size,
+            group_starts=self.dataset.episode_starts,
+            episodes_per_group=self.episodes_per_group,
+        )
 
     def state_dict(self) -> dict[str, int]:
         """Where the next batch starts (only batches already handed out count)."""
         return dict(self._consumed)
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
-        sampler = ResumableSampler(
-            len(self.dataset), self.seed, shuffle=self.shuffle, rank=self.rank, world_size=self.world_size
-        )
+        sampler = self._sampler()
         sampler.load_state_dict(self._consumed)
         loader = DataLoader(
             self.dataset,

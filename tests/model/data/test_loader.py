@@ -128,3 +128,37 @@ def test_the_batch_has_the_contract_shapes(dataset):
     assert batch["episode_index"].dtype == torch.int64 and batch["frame_index"].tolist() == [0, 10, 13]
     assert batch["instruction"] == [dataset[0]["instruction"], dataset[50]["instruction"], dataset[100]["instruction"]]
     assert "images" not in batch  # this version has no cameras
+
+
+def test_a_grouped_epoch_shuffles_frames_within_groups_of_episodes():
+    starts = np.array([0, 5, 12, 20, 21, 30, 42])  # six episodes
+    order = epoch_order(42, 1, 0, group_starts=starts, episodes_per_group=2)
+    assert sorted(order) == list(range(42))
+    np.testing.assert_array_equal(order, epoch_order(42, 1, 0, group_starts=starts, episodes_per_group=2))
+    episode_of = np.searchsorted(starts, order, side="right") - 1
+    by_first_appearance = list(dict.fromkeys(episode_of.tolist()))
+    pos = 0
+    for g in range(3):  # each group is exactly the frames of two episodes, then the next group starts
+        members = by_first_appearance[2 * g : 2 * g + 2]
+        size = sum(int(starts[e + 1] - starts[e]) for e in members)
+        assert set(episode_of[pos : pos + size].tolist()) == set(members)
+        pos += size
+    assert pos == 42
+    assert not np.array_equal(order, np.sort(order))  # frames are shuffled inside a group
+
+
+def test_the_stream_reads_each_episode_about_once_per_group(published):
+    ds = WamDataset(open_pinned(published.ref, published.root, verify=False), "amo", 8, cache_episodes=1)
+    stream = BatchStream(ds, 10, seed=4, episodes_per_group=2)
+    assert ds.cache_episodes == 4
+    reads = []
+    original = ds.episode_arrays
+
+    def counting(k):
+        if int(ds.episodes[k]["episode_index"]) not in ds._cache:
+            reads.append(k)
+        return original(k)
+
+    ds.episode_arrays = counting
+    _take(stream, 19)  # one epoch: 190 frames
+    assert len(reads) == len(TINY_LENGTHS)
