@@ -25,6 +25,19 @@ from functools import cached_property
 
 import torch
 
+
+def _on_cpu(fn):
+    """A cached property computed on the CPU even inside a ``torch.device(...)`` context (e.g. meta): layout ids
+    are small index tensors that callers move to their device."""
+
+    def wrapper(self):
+        with torch.device("cpu"):
+            return fn(self)
+
+    wrapper.__name__, wrapper.__doc__ = fn.__name__, fn.__doc__
+    return cached_property(wrapper)
+
+
 CTX, V, M, U, S = 0, 1, 2, 3, 4
 KIND_NAMES = ("CTX", "V", "M", "U", "S")
 
@@ -102,13 +115,13 @@ class TokenLayout:
         return slice(start, start + sizes[kind])
 
     # ---- per-token ids (L,) --------------------------------------------------------------------------------
-    @cached_property
+    @_on_cpu
     def kind(self) -> torch.Tensor:
         """(L,) int64 token kind."""
         sizes = (self.num_ctx, self.num_video, self.num_m, self.num_u, self.num_s)
         return torch.cat([torch.full((n,), k, dtype=torch.long) for k, n in enumerate(sizes)])
 
-    @cached_property
+    @_on_cpu
     def block(self) -> torch.Tensor:
         """(L,) int64 block id (CTX first frame 0, clean block i -> i; prediction blocks 1..K)."""
         parts = []
@@ -128,7 +141,7 @@ class TokenLayout:
         """Block id (1..K) of each latent frame after the first."""
         return torch.arange(1, self.num_blocks + 1).repeat_interleave(self.frames_per_block)
 
-    @cached_property
+    @_on_cpu
     def time_slot(self) -> torch.Tensor:
         """(L,) int64 index into the per-sample flow times ``[0, sigma_1, ..., sigma_K]``: CTX reads slot 0 (clean,
         tau = 0), V/M/U of block b read slot b, S reads slot 0 (the state is an observation)."""
@@ -136,7 +149,7 @@ class TokenLayout:
         slot[(self.kind == CTX) | (self.kind == S)] = 0
         return slot
 
-    @cached_property
+    @_on_cpu
     def slot_runs(self) -> tuple[tuple[int, int, int], ...]:
         """Maximal runs ``(start, stop, slot)`` of consecutive tokens with the same time slot (2 + 3K runs with
         video): AdaLN modulation is applied per run by broadcasting, never materialised per token."""
@@ -148,7 +161,7 @@ class TokenLayout:
                 start = i
         return tuple(runs)
 
-    @cached_property
+    @_on_cpu
     def rope_family(self) -> torch.Tensor:
         """(L,) int64: ROPE_VIDEO for CTX/V, ROPE_ACTION for M/U, ROPE_STATE for S."""
         fam = torch.full((self.length,), ROPE_ACTION, dtype=torch.long)
@@ -156,7 +169,7 @@ class TokenLayout:
         fam[self.kind == S] = ROPE_STATE
         return fam
 
-    @cached_property
+    @_on_cpu
     def rope_pos(self) -> torch.Tensor:
         """(L, 3) int64 RoPE positions: video (frame, row, col); M and U (step, 0, 0) with U sharing M's step
         index (same time step, same phase); S (block - 1, 0, 0). Noisy frames take the positions of their clean
@@ -185,22 +198,22 @@ class TokenLayout:
         return torch.cat(parts)
 
     # ---- masks ---------------------------------------------------------------------------------------------
-    @cached_property
+    @_on_cpu
     def native_mask(self) -> torch.Tensor:
         """(L, L) bool, True where query row may attend key column (rules in the module docstring)."""
         return native_mask(self.kind, self.block)
 
-    @cached_property
+    @_on_cpu
     def casa_selector(self) -> torch.Tensor:
         """(L, L) bool CASA selector S^{M->U}: U query, M key, same block."""
         return casa_selector(self.kind, self.block)
 
-    @cached_property
+    @_on_cpu
     def u_rows(self) -> slice:
         """The U query rows (the only rows that carry the per-sample CASA bias)."""
         return self.slice(U)
 
-    @cached_property
+    @_on_cpu
     def other_rows(self) -> torch.Tensor:
         """(L - num_u,) int64 indices of every row that is not a U query."""
         return torch.nonzero(self.kind != U).flatten()

@@ -244,7 +244,8 @@ class WholeBodyWAM(nn.Module):
         x = torch.cat(parts, dim=1)
         assert x.shape[1] == layout.length
 
-        cos, sin = rope_cos_sin(token_angles(layout.rope_family, layout.rope_pos, c.head_dim, c.rope_theta))
+        with torch.device("cpu"):  # index math on the CPU, also when built under a meta/cuda device context
+            cos, sin = rope_cos_sin(token_angles(layout.rope_family, layout.rope_pos, c.head_dim, c.rope_theta))
         cos, sin = cos.to(device), sin.to(device)
         attn = AttentionContext.build(
             layout, cond.gate, c.casa_beta, backend=c.attention_backend, mask_fill=c.mask_fill

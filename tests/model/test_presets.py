@@ -82,3 +82,26 @@ def test_backbone_count_matches_diffusers_wan_transformer():
             qk_norm="rms_norm_across_heads", eps=1e-6, image_dim=1280, added_kv_proj_dim=5120,
         )  # fmt: skip
     assert sum(p.numel() for p in wan.parameters()) == 16_394_878_784
+
+
+@pytest.mark.slow  # ~30 s of meta-kernel dispatch for 40 layers
+def test_dreamzero_14b_forward_shapes_on_the_meta_device():
+    from model.wam import Conditioning, Streams
+
+    c = load_preset("dreamzero-14b")
+    b, k, h = 1, c.num_blocks, c.horizon
+    frames = 1 + k * c.latent_frames_per_block
+    with torch.device("meta"):
+        model = WholeBodyWAM(c)
+        latents = torch.randn(b, c.latent_channels, frames, 4, 6)
+        noisy = Streams(
+            manipulation=torch.randn(b, h, 28), uwbc=torch.randn(b, h, c.uwbc_dim), video=latents[:, :, 1:].clone()
+        )
+        cond = Conditioning(
+            state=torch.randn(b, 82), gate=torch.rand(b), uwbc_mask=torch.ones(b, h, c.uwbc_dim, dtype=torch.bool),
+            text=torch.randn(b, c.text_len, c.text_dim), context_latents=latents,
+            image_embeds=torch.randn(b, 257, c.image_dim),
+        )  # fmt: skip
+        out = model.velocity(noisy, torch.rand(b, k), cond)
+    assert out.video.shape == noisy.video.shape
+    assert out.manipulation.shape == (b, h, 28) and out.uwbc.shape == (b, h, c.uwbc_dim)
