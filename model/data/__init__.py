@@ -6,9 +6,24 @@
 ``loader``     the torch Dataset (memory-mapped parquet, column projection), resumable sampler, collate, batches
 """
 
-from model.data.loader import BatchStream, ResumableSampler, WamDataset, collate, epoch_order
+from model.data.loader import (
+    BatchStream,
+    ResumableSampler,
+    WamDataset,
+    check_data_record,
+    collate,
+    data_record,
+    epoch_order,
+)
 from model.data.normalize import Normalizer
-from model.data.samples import BatchSpec, delta_timestamps, horizon_offsets, load_batch_spec, window
+from model.data.samples import (
+    BatchSpec,
+    delta_timestamps,
+    horizon_offsets,
+    load_batch_spec,
+    video_frame_offsets,
+    window,
+)
 from model.data.source import DatasetSource, open_pinned, parse_pinned
 
 __all__ = [
@@ -18,12 +33,15 @@ __all__ = [
     "Normalizer",
     "ResumableSampler",
     "WamDataset",
+    "check_data_record",
     "collate",
+    "data_record",
     "delta_timestamps",
     "epoch_order",
     "horizon_offsets",
     "load_batch_spec",
     "open_pinned",
     "parse_pinned",
+    "video_frame_offsets",
     "window",
 ]

@@ -267,6 +267,57 @@ class WamDataset(Dataset):
         return np.stack(views)
 
 
+def data_record(dataset: WamDataset) -> dict[str, Any]:
+    """JSON-able description of the data a run trains on, for every checkpoint: the pinned version and its content
+    hash, the target profile and its mask, the horizon, the episodes, the camera offsets, the state and
+    manipulation component names and the normalisation mode (the normaliser's tensors go beside it:
+    ``dataset.normalizer.state_dict()``)."""
+    chosen = [int(e["episode_index"]) for e in dataset.episodes]
+    every = [int(e["episode_index"]) for e in dataset.source.episodes]
+    return {
+        "dataset": dataset.source.ref,
+        "dataset_content_hash": dataset.source.content_hash,
+        "dataset_verified": dataset.source.verified,
+        "profile": dataset.profile,
+        "uwbc_mask": [bool(x) for x in dataset.profile_mask],
+        "horizon": int(dataset.offsets.shape[0]),
+        "action_start_offset": int(dataset.offsets[0]),
+        "episodes": "all" if chosen == every else chosen,
+        "normalize": dataset.normalize,
+        "normalization_mode": dataset.spec.normalization.mode,
+        "image_offsets": [int(o) for o in dataset.image_offsets] if dataset.has_images else [],
+        "state_names": list(dataset.state_names),
+        "manipulation_names": list(dataset.manipulation_names),
+    }
+
+
+def check_data_record(record: Mapping[str, Any], dataset: WamDataset) -> None:
+    """Refuse to resume a run on other data than its checkpoint's.
+
+    Raises:
+        DatasetError: naming the first entry of :func:`data_record` that differs (a changed version shows as
+            ``dataset_content_hash``).
+    """
+    current = data_record(dataset)
+    for key in (
+        "dataset",
+        "dataset_content_hash",
+        *[k for k in current if k not in ("dataset", "dataset_content_hash")],
+    ):
+        if key == "dataset_verified":
+            continue
+        if record.get(key) != current[key]:
+            raise DatasetError(
+                f"the checkpoint was trained on other data: {key} is {_short(record.get(key))} in the checkpoint, "
+                f"{_short(current[key])} now ({dataset.source.ref})"
+            )
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def collate(samples: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Stack samples into the batch contract: tensors for the arrays (B leading), ``instruction`` a list."""
     batch: dict[str, Any] = {key: torch.from_numpy(np.stack([s[key] for s in samples])) for key in TENSOR_KEYS}

@@ -129,6 +129,16 @@ class Normalizer:
         s = self.scales[key]
         return _apply(y, s.offset, s.scale, s.normalize, inverse=True)
 
+    def to_physical(self, key: str, y: Any, mask: Any = None) -> Any:
+        """A prediction of ``key`` in physical units: :meth:`denormalize`, then exactly 0 where ``mask`` (same
+        shape, bool) is False (a UWBC prediction then carries only the target controller's active fields)."""
+        x = self.denormalize(key, y)
+        if mask is None:
+            return x
+        if isinstance(x, torch.Tensor):
+            return torch.where(torch.as_tensor(mask, device=x.device), x, torch.zeros((), dtype=x.dtype))
+        return np.where(np.asarray(mask, dtype=bool), x, np.zeros((), dtype=x.dtype))
+
     # ------------------------------------------------------------------ the state vector
     def _state_scale(self) -> FeatureScale:
         parts = [self.scales[k] for k in self.state_features]

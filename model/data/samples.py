@@ -200,3 +200,20 @@ def sample_at(
         "episode_index": np.int64(arrays.episode_index),
         "frame_index": np.int64(arrays.frame_index[t]),
     }
+
+
+def video_frame_offsets(horizon: int, num_frames: int) -> np.ndarray:
+    """(num_frames,) int64 frame offsets of the camera frames of a sample: the frame at t, then ``num_frames - 1``
+    frames evenly over the horizon, ending at ``t + horizon`` (DreamZero: 33 frames over 96 actions, every 3rd).
+    For a Wan-VAE model ``num_frames = 1 + 4 * K * latent_frames_per_block``.
+
+    Raises:
+        ValueError: fewer than one frame, or more future frames than horizon steps.
+    """
+    if num_frames < 1:
+        raise ValueError(f"num_frames must be >= 1, found {num_frames}")
+    if num_frames == 1:
+        return np.zeros(1, dtype=np.int64)
+    if num_frames - 1 > horizon:
+        raise ValueError(f"{num_frames - 1} future camera frames over a horizon of {horizon} steps")
+    return np.rint(np.linspace(0, horizon, num_frames)).astype(np.int64)

@@ -110,3 +110,14 @@ def test_bad_statistics_name_the_feature():
         feature_scale({"mean": [0, 0, 0], "std": [1, 1]}, np.ones(3, bool), "mean_std", 1e-6, "action.uwbc")
     with pytest.raises(ValueError, match="non-finite statistics at component 1"):
         feature_scale({"mean": [0, float("nan")], "std": [1, 1]}, np.ones(2, bool), "mean_std", 1e-6, "x")
+
+
+def test_a_prediction_comes_out_in_physical_units_with_masked_fields_zero(published, source):
+    ds = WamDataset(source, "amo", 8)
+    raw = WamDataset(source, "amo", 8, normalize=False)
+    s, r = ds[20], raw[20]
+    for y in (s["uwbc"], torch.from_numpy(s["uwbc"])):
+        x = ds.normalizer.to_physical("action.uwbc", y, s["uwbc_mask"])
+        x = x.numpy() if isinstance(x, torch.Tensor) else x
+        np.testing.assert_allclose(x, r["uwbc"], rtol=1e-5, atol=1e-5)
+        assert (x[~s["uwbc_mask"]] == 0).all()

@@ -107,3 +107,13 @@ def test_a_bad_batch_contract_names_the_file_and_key(tmp_path):
     bad.write_text(text)
     with pytest.raises(SchemaError, match=r"batch.yaml: key 'normalization.mode'"):
         load_batch_spec(bad)
+
+
+def test_camera_frames_span_the_horizon_like_dreamzero():
+    from model.data.samples import video_frame_offsets
+
+    np.testing.assert_array_equal(video_frame_offsets(96, 33), np.arange(0, 97, 3))  # DZ: 33 frames, 96 actions
+    np.testing.assert_array_equal(video_frame_offsets(8, 9), np.arange(9))  # tiny-cpu: K=2, A=4, 1 latent/block
+    np.testing.assert_array_equal(video_frame_offsets(8, 1), [0])
+    with pytest.raises(ValueError, match="9 future camera frames over a horizon of 8"):
+        video_frame_offsets(8, 10)

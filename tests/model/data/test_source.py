@@ -75,3 +75,28 @@ def test_a_profile_that_is_not_in_the_version_is_refused(published):
     source = open_pinned(published.ref, published.root)
     with pytest.raises(DatasetError, match="no profile 'gear_wbc' \\(profiles: amo, sonic\\)"):
         source.profile_mask("gear_wbc")
+
+
+def test_a_checkpoint_records_the_data_and_refuses_other_data(published, tmp_path):
+    from model.data.loader import WamDataset, check_data_record, data_record
+    from model.data.source import DatasetError
+    from wbdata.dataset.publishing import publish
+    from tests.dataset.helpers import episode
+
+    source = open_pinned(published.ref, published.root)
+    ds = WamDataset(source, "amo", 8)
+    record = data_record(ds)
+    assert json.loads(json.dumps(record)) == record  # JSON-able, for the checkpoint's metadata
+    assert record["dataset"] == published.ref and record["dataset_content_hash"] == source.content_hash
+    assert record["profile"] == "amo" and record["horizon"] == 8 and record["episodes"] == "all"
+    assert len(record["state_names"]) == 82 and record["state_names"][0] == "kLeftHipPitch.q"
+    check_data_record(record, ds)  # the same data: resumes
+    with pytest.raises(DatasetError, match="profile is 'amo' in the checkpoint, 'sonic' now"):
+        check_data_record(record, WamDataset(source, "sonic", 8))
+    with pytest.raises(DatasetError, match="episodes is 'all' in the checkpoint, \\[0, 1\\] now"):
+        check_data_record(record, WamDataset(source, "amo", 8, episodes=[0, 1]))
+    other_root = tmp_path / "reg"
+    publish(TINY_NAME, "1.0.0", [episode(7, 30)], other_root, parent=None)  # same name and version, other data
+    other = WamDataset(open_pinned(published.ref, other_root), "amo", 8)
+    with pytest.raises(DatasetError, match="dataset_content_hash is '[0-9a-f]{64}' in the checkpoint"):
+        check_data_record(record, other)
