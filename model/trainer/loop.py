@@ -1,0 +1,247 @@
+"""The training loop: AdamW with warmup + cosine, gradient clipping, bf16 autocast on GPU, atomic checkpoints every
+N steps and exact resume, metrics as JSON lines.
+
+Exact resume: everything random in a step comes from a generator seeded by (seed, step) (flow times and noise,
+through ``model.loss(batch, generator)``), the data order is the loader's resumable state, the learning rate is a
+function of the step, and the weights and AdamW moments are saved bit for bit; so a run resumed from a checkpoint
+at step k computes the same steps k+1, ... as the uninterrupted run (same device and thread count). On resume the
+metrics file is cut back to the checkpoint's step, so it holds one record per step either way.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping
+from contextlib import closing, nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import torch
+from torch import Tensor, nn
+
+from model.lora import apply_lora, load_partial_state_dict, trainable_state_dict
+from model.trainer import checkpoint as ckpt
+from model.trainer.optim import build_optimizer, lr_factor, set_lr
+
+METRICS_FILE = "metrics.jsonl"
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What a run produced: the last checkpoint, the step reached, the first and last logged loss of this run's
+    whole history (resumed runs read the earlier records from the metrics file)."""
+
+    checkpoint: Path
+    steps: int
+    loss_first: float
+    loss_last: float
+    dataset_content_hash: str | None
+    metrics: Path
+
+
+def step_generator(seed: int, step: int, device: torch.device | str = "cpu") -> torch.Generator:
+    """The generator of optimizer step ``step`` (1-based): seeded by (seed, step), independent of history."""
+    g = torch.Generator(device=device)
+    g.manual_seed((int(seed) * 1_000_003 + int(step)) % (2**63 - 1))
+    return g
+
+
+def _has_lora(model: nn.Module) -> bool:
+    return any(".lora_A." in name for name, _ in model.named_parameters())
+
+
+def _model_state(model: nn.Module, lora: bool) -> dict[str, Tensor]:
+    """LoRA runs: the trained parameters only (adapters + new heads); full runs: every parameter."""
+    if lora:
+        return trainable_state_dict(model)
+    return {name: p.detach() for name, p in model.named_parameters()}
+
+
+def _read_metrics(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    records = []
+    for line in path.read_text().splitlines():
+        if line.strip():
+            try:
+                records.append(json.loads(line))
+            except json.JSONDecodeError:  # a line cut by a kill
+                break
+    return records
+
+
+def _rewrite_metrics(path: Path, records: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(path.name + f".tmp-{os.getpid()}")
+    with open(tmp, "w") as f:
+        for r in records:
+            f.write(json.dumps(r) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class _Batches:
+    """The run's batch source: model-data's :class:`~model.data.loader.BatchStream` over a map-style dataset of
+    batch-contract samples, resumable at the batch (its ``state_dict`` is saved in every checkpoint)."""
+
+    def __init__(self, dataset, batch_size: int, seed: int, num_workers: int, state: Mapping[str, int] | None):
+        from model.data.loader import BatchStream
+
+        self.stream = BatchStream(dataset, batch_size, seed, num_workers=num_workers, state=state)
+        self._it: Iterator[dict[str, Any]] | None = None
+
+    def next(self) -> dict[str, Any]:
+        if self._it is None:
+            self._it = iter(self.stream)
+        return next(self._it)
+
+    def state_dict(self) -> dict[str, int]:
+        return self.stream.state_dict()
+
+
+def train(
+    config,
+    dataset,
+    model: nn.Module,
+    out_dir: str | Path,
+    steps: int,
+    *,
+    num_workers: int = 0,
+    dataset_content_hash: str | None = None,
+    extras: Mapping[str, Tensor] | None = None,
+    resume: bool = True,
+    progress: bool = False,
+    on_step: Callable[[dict[str, Any]], None] | None = None,
+) -> TrainResult:
+    """Train ``model`` (a WholeBodyWAM: ``model.loss(batch, generator) -> LossOutput``) for ``steps`` optimizer
+    steps in total on ``dataset``, writing checkpoints and ``metrics.jsonl`` under ``out_dir``.
+
+    Args:
+        config: the model's ``WamConfig``; its ``train`` section gives lr, warmup, schedule, weight decay, betas,
+            clipping, batch size, checkpoint/log cadence, seed and whether to train LoRA adapters (applied here
+            when the model has none yet: r, alpha from the config) or every weight.
+        dataset: a map-style dataset of batch-contract samples (model.data.loader.WamDataset, or any dataset
+            whose items collate with model.data.loader.collate).
+        out_dir: the run directory; when it holds a checkpoint and ``resume``, the run continues from the latest.
+        steps: total optimizer steps of the run (the lr schedule spans them); a resumed run at or past ``steps``
+            does nothing but report.
+        dataset_content_hash: recorded in every checkpoint (model.data: the version's content hash).
+        extras: tensors stored beside every checkpoint (e.g. the normaliser's statistics).
+        on_step: called with each step's metrics record after the step (tests use it to interrupt a run).
+    """
+    tc = config.train
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt.remove_partial(out)
+    metrics_path = out / METRICS_FILE
+    device = next(model.parameters()).device
+    if tc.lora and not _has_lora(model):
+        apply_lora(model, rank=tc.lora_rank, alpha=tc.lora_alpha)
+    model.train()
+    optimizer = build_optimizer(model, tc)
+    trained = [p for g in optimizer.param_groups for p in g["params"]]
+
+    start, data_state, history = 0, None, []
+    latest = ckpt.latest_checkpoint(out)
+    if latest is not None and not resume:
+        raise ValueError(f"{out}: holds checkpoints up to step {latest.step}; resume it or use a new directory")
+    if latest is not None:
+        state = latest.model_state()
+        if tc.lora:
+            load_partial_state_dict(model, state)
+        else:
+            missing = sorted(set(dict(model.named_parameters())) - set(state))
+            if missing:
+                raise ValueError(f"{latest.path}: checkpoint lacks parameters {missing[:3]}...")
+            load_partial_state_dict(model, state)
+        ckpt.restore_optimizer_and_rng(latest, optimizer)
+        start, data_state = latest.step, latest.record["data"]
+        old_hash = latest.record.get("dataset_content_hash")
+        if dataset_content_hash is not None and old_hash is not None and old_hash != dataset_content_hash:
+            raise ValueError(
+                f"{latest.path}: the run trained on dataset content {old_hash[:12]}, this one is "
+                f"{dataset_content_hash[:12]} (another version or changed files)"
+            )
+        history = [r for r in _read_metrics(metrics_path) if r.get("step", 0) <= start]
+        _rewrite_metrics(metrics_path, history)
+    elif metrics_path.exists():
+        _rewrite_metrics(metrics_path, [])
+
+    batches = _Batches(dataset, tc.batch_size, tc.seed, num_workers, data_state)
+    autocast = torch.autocast(device_type="cuda", dtype=torch.bfloat16) if device.type == "cuda" else nullcontext()
+    bar = None
+    if progress and start < steps:
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, initial=start, unit="step", dynamic_ncols=True)
+
+    last_ckpt = latest.path if latest is not None else None
+    losses = [r["loss"] for r in history]
+    t0 = time.perf_counter()
+    with open(metrics_path, "a") as metrics, closing(bar) if bar is not None else nullcontext():
+        for step in range(start + 1, steps + 1):
+            lr = set_lr(optimizer, tc.lr, lr_factor(step - 1, steps, tc.warmup_ratio, tc.lr_schedule))
+            batch = batches.next()
+            optimizer.zero_grad(set_to_none=True)
+            with autocast:
+                out_loss = model.loss(batch, generator=step_generator(tc.seed, step))
+            loss = out_loss.loss
+            if not torch.isfinite(loss):
+                raise FloatingPointError(f"step {step}: loss is {loss.item()} (terms {out_loss.terms})")
+            loss.backward()
+            if tc.grad_clip_norm > 0:
+                grad_norm = float(torch.nn.utils.clip_grad_norm_(trained, tc.grad_clip_norm))
+            else:
+                norms = [p.grad.norm() for p in trained if p.grad is not None]
+                grad_norm = float(torch.linalg.vector_norm(torch.stack(norms))) if norms else 0.0
+            optimizer.step()
+            record = {
+                "step": step,
+                "loss": float(loss.detach()),
+                **{f"loss_{k}": float(v) for k, v in out_loss.terms.items()},
+                "lr": lr,
+                "grad_norm": grad_norm,
+                "samples": step * tc.batch_size,
+                "time_s": round(time.perf_counter() - t0, 4),
+            }
+            losses.append(record["loss"])
+            if step % tc.log_every == 0 or step == steps:
+                metrics.write(json.dumps(record) + "\n")
+                metrics.flush()
+            if step % tc.checkpoint_every == 0 or step == steps:
+                last_ckpt = ckpt.save_checkpoint(
+                    out,
+                    step,
+                    model_state=_model_state(model, tc.lora),
+                    optimizer=optimizer,
+                    lora=tc.lora,
+                    extras=extras,
+                    record={
+                        "total_steps": steps,
+                        "data": batches.state_dict(),
+                        "dataset_content_hash": dataset_content_hash,
+                        "loss": record["loss"],
+                        "config": config.model_dump(mode="json"),
+                    },
+                )
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{record['loss']:.4f}")
+            if on_step is not None:
+                on_step(record)
+    if last_ckpt is None:
+        raise ValueError(f"{out}: nothing trained (steps={steps}) and no checkpoint to report")
+    if not losses:
+        losses = [math.nan]
+    return TrainResult(
+        checkpoint=last_ckpt,
+        steps=max(start, steps),
+        loss_first=losses[0],
+        loss_last=losses[-1],
+        dataset_content_hash=dataset_content_hash,
+        metrics=metrics_path,
+    )
