@@ -28,7 +28,9 @@ def test_g1_joint_order_is_the_sdk_order():
 
 def test_a_bad_skeleton_file_names_the_key(tmp_path):
     path = tmp_path / "bad.yaml"
-    path.write_text("schema: wbdata.skeleton\nversion: 1\nname: bad\njoints:\n  - {name: a, parent: null}\n  - {name: 3}\n")
+    path.write_text(
+        "schema: wbdata.skeleton\nversion: 1\nname: bad\njoints:\n  - {name: a, parent: null}\n  - {name: 3}\n"
+    )
     with pytest.raises(SchemaError) as info:
         load_contract(SkeletonFile, path, kind="wbdata.skeleton")
     assert info.value.key == "joints[1].name" and str(path) in str(info.value)
