@@ -129,11 +129,12 @@ def masked_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, ctx: Att
         return _flex_attention(q, k, v, ctx)
     if not ctx.casa_active:
         return F.scaled_dot_product_attention(q, k, v, attn_mask=ctx.native)
-    rows = ctx.layout.u_rows
-    out = torch.empty_like(q)
-    other = ctx.other_rows
-    out[:, :, other] = F.scaled_dot_product_attention(q[:, :, other], k, v, attn_mask=ctx.native[other])
-    out[:, :, rows] = F.scaled_dot_product_attention(q[:, :, rows], k, v, attn_mask=casa_float_mask(ctx, q.dtype))
+    rows, other = ctx.layout.u_rows, ctx.other_rows
+    y_other = F.scaled_dot_product_attention(q[:, :, other], k, v, attn_mask=ctx.native[other])
+    y_u = F.scaled_dot_product_attention(q[:, :, rows], k, v, attn_mask=casa_float_mask(ctx, q.dtype))
+    out = y_other.new_empty((*q.shape[:-1], v.shape[-1]))  # the dtype SDPA chose (autocast may differ from q's)
+    out[:, :, other] = y_other
+    out[:, :, rows] = y_u.to(y_other.dtype)
     return out
 
 

@@ -185,3 +185,18 @@ def test_layout_slices_in_the_model_match_the_streams():
     assert layout.slice(M).stop - layout.slice(M).start == model.config.horizon
     assert layout.slice(U).stop - layout.slice(U).start == model.config.horizon
     assert layout.video.tokens_per_frame == 4
+
+
+def test_bf16_autocast_and_bf16_weights_give_finite_losses_close_to_float32():
+    model = tiny_model()
+    batch = make_batch(model.config, 2, images=True)
+    ref = model.loss(batch, generator=_gen()).loss.item()
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        auto = model.loss(batch, generator=_gen()).loss
+    auto.backward()
+    assert all(torch.isfinite(p.grad).all() for p in model.parameters() if p.grad is not None)
+    half = tiny_model().to(torch.bfloat16)
+    pred = half.sample(batch, steps=2)
+    assert torch.all(pred.uwbc[~batch["uwbc_mask"]] == 0)
+    for value in (auto.item(), half.loss(batch, generator=_gen()).loss.item()):
+        assert abs(value - ref) < 0.05 * ref
