@@ -1,4 +1,5 @@
-"""Fixtures shared by the capture tests: synthetic SMPL-family model files (tests/synthetic_smpl.py)."""
+"""Fixtures shared by the capture tests: synthetic SMPL-family model files (tests/synthetic_smpl.py), written once
+per session (read-only for the tests, as when they shared one module)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from tests.synthetic_smpl import SyntheticModel, write_model
 from tests.capture.amass_helpers import FAMILIES
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def models(tmp_path_factory) -> tuple[Path, dict[tuple[str, str], SyntheticModel]]:
     root = tmp_path_factory.mktemp("smpl_models")
     written = {(fam, "neutral"): write_model(root, fam, "neutral") for fam in FAMILIES}
