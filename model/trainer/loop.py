@@ -129,11 +129,23 @@ def train(
         out_dir: the run directory; when it holds a checkpoint and ``resume``, the run continues from the latest.
         steps: total optimizer steps of the run (the lr schedule spans them); a resumed run at or past ``steps``
             does nothing but report.
-        dataset_content_hash: recorded in every checkpoint (model.data: the version's content hash).
-        extras: tensors stored beside every checkpoint (e.g. the normaliser's statistics).
+        dataset_content_hash: recorded in every checkpoint; a resume on another content is refused. For a
+            WamDataset it is the version's own, and its ``data_record`` (checked on resume with
+            ``check_data_record``) and normaliser tensors (``normalizer.*`` in extras.safetensors) are stored too.
+        extras: further tensors stored beside every checkpoint.
         on_step: called with each step's metrics record after the step (tests use it to interrupt a run).
     """
     tc = config.train
+    data_rec = None
+    if hasattr(dataset, "source"):  # a model.data WamDataset: record what it is, keep its normaliser beside
+        from model.data.loader import data_record
+
+        data_rec = data_record(dataset)
+        dataset_content_hash = dataset_content_hash or data_rec["dataset_content_hash"]
+        if dataset_content_hash != data_rec["dataset_content_hash"]:
+            raise ValueError("dataset_content_hash differs from the dataset's own content hash")
+        norm = {f"normalizer.{k}": v for k, v in dataset.normalizer.state_dict().items()}
+        extras = {**norm, **(extras or {})}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt.remove_partial(out)
@@ -166,6 +178,10 @@ def train(
                 f"{latest.path}: the run trained on dataset content {old_hash[:12]}, this one is "
                 f"{dataset_content_hash[:12]} (another version or changed files)"
             )
+        if data_rec is not None and latest.record.get("data_record") is not None:
+            from model.data.loader import check_data_record
+
+            check_data_record(latest.record["data_record"], dataset)
         history = [r for r in _read_metrics(metrics_path) if r.get("step", 0) <= start]
         _rewrite_metrics(metrics_path, history)
     elif metrics_path.exists():
@@ -224,6 +240,7 @@ def train(
                         "total_steps": steps,
                         "data": batches.state_dict(),
                         "dataset_content_hash": dataset_content_hash,
+                        "data_record": data_rec,
                         "loss": record["loss"],
                         "config": config.model_dump(mode="json"),
                     },

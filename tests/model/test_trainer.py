@@ -211,3 +211,26 @@ def test_resume_after_sigkill_gives_the_uninterrupted_loss_curve(tmp_path):
     reference = tiny_model(seed=0, train={"batch_size": 2, "checkpoint_every": 3})
     train(reference.config, data, reference, tmp_path / "reference", 7)
     assert _losses(run / "metrics.jsonl") == _losses(tmp_path / "reference" / "metrics.jsonl")
+
+
+def test_a_run_on_a_published_version_records_its_data(tmp_path, published):
+    """The real loader (model/data WamDataset over a published version) drives the trainer: the checkpoint holds
+    the version's content hash, its data record and the normaliser's tensors; resuming checks the record."""
+    from model.data.loader import WamDataset
+    from model.data.source import open_pinned
+
+    model = _model(checkpoint_every=2)
+    source = open_pinned(published.ref, published.root, verify=True)
+    dataset = WamDataset(source, "amo", model.config.horizon)
+    result = train(model.config, dataset, model, tmp_path, 2)
+    last = latest_checkpoint(tmp_path)
+    assert result.dataset_content_hash == source.content_hash == last.record["dataset_content_hash"]
+    assert last.record["data_record"]["dataset"] == published.ref
+    assert last.record["data_record"]["profile"] == "amo"
+    extras = last.extras()
+    assert extras and all(k.startswith("normalizer.") for k in extras)
+    for key, value in dataset.normalizer.state_dict().items():
+        assert torch.equal(extras[f"normalizer.{key}"], value), key
+    other = WamDataset(source, "sonic", model.config.horizon)
+    with pytest.raises(Exception, match="profile"):
+        train(model.config, other, _model(checkpoint_every=2), tmp_path, 3)
