@@ -1,7 +1,8 @@
 """The label stage: one RobotMotion segment -> one artifact holding its UWBC label file (``labels.npz``).
 
-Orchestration (``label_workspace``) finds the robot-motion segments of a workspace (captures of kind "robot";
-retargeted segments join here once the retarget stage records them), hashes each segment file, runs the stage on
+The stage function is :func:`wbdata.api.label` on one segment (file mode of ``wbdata label-uwbc`` is the same call).
+Orchestration (``label_workspace``) finds the robot-motion segments of a workspace (captures of kind "robot", and
+the current retarget of each segment of a human capture), hashes each segment file, runs the stage on
 an executor (content-addressed: the artifact key is a hash of the segment content, the profiles' and slot table's
 content hashes, the robot model hash, the gate parameters and the stage version, so a re-run is a no-op and an
 interrupted run resumes), records every artifact in the catalog, and yields one report per capture. The gate map,
@@ -11,14 +12,16 @@ when asked for, is built once before the tasks start (cached under ``WS/cache``)
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 from pipelines.executor import LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
 from wbdata.io import sha256_file
 from wbdata.workspace import Workspace
+from wbdata.workspace.catalog import CaptureRow, SegmentRow
 
 LABEL_STAGE_VERSION = 2
 LABEL_FILE = "labels.npz"
@@ -133,7 +136,7 @@ class LabelReport:
         return dataclasses.asdict(self)
 
 
-def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[Any, dict[str, Any] | None]]:
+def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[CaptureRow, SegmentRow | None]]:
     """(capture, segment) for every robot motion to label: the segments of robot-kind captures, and the current
     retarget of each segment of a human capture (its ``relpath`` points at the retargeted robot motion);
     (capture, None) for a human capture with a segment not retargeted yet."""

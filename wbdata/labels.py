@@ -20,11 +20,12 @@ import dataclasses
 import json
 import math
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, Mapping, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -324,7 +325,7 @@ class Labels:
             "manipulation_names": np.array(self.manipulation_names, dtype=np.str_),
             "fps": np.array(self.fps, dtype=np.float64),
             "gate": self.gate,
-            "gate_valid": self.gate_valid,
+            "gate_valid": np.asarray(self.gate_valid),  # never None once constructed
         }
         if self.manipulation_valid is not None:
             arrays["manipulation_valid"] = self.manipulation_valid

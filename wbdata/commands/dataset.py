@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import click
 
@@ -147,6 +148,7 @@ def publish(
                     "skipped": len(skipped),
                 }
             else:
+                assert episodes_dir is not None  # exactly one of the two, checked above
                 episode_iter = episodes_from_dir(episodes_dir, task=task)
                 selection = {"episodes_dir": str(Path(episodes_dir).absolute())}
             parent_arg = LATEST if parent is None else (None if parent.lower() == "none" else parent)

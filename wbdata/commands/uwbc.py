@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
+import numpy as np
 
 from wbdata.commands._errors import OutputPath, check_output_path, handle_errors
 from wbdata.commands._options import hand_model_option, profiles_option
@@ -28,12 +29,15 @@ def _read_robot_motions(
     packaged retarget config chosen by their format, fingers to ``hand_model`` when given)."""
     from wbdata import api
     from wbdata.capture.config import IngestConfig
+    from wbdata.motion import RobotMotion
 
     config = IngestConfig.defaults().with_overrides(trust_pickle=trust_pickle or None, robot_csv_fps=csv_fps)
     result = api.read_capture(path, config)
-    if result.kind == "robot":
-        return list(result.segments), result.format
-    return [api.retarget(human, hand_model=hand_model).motion for human in result.segments], result.format
+    motions = [
+        segment if isinstance(segment, RobotMotion) else api.retarget(segment, hand_model=hand_model).motion
+        for segment in result.segments
+    ]
+    return motions, result.format
 
 
 def _print_file_summary(summary: dict[str, Any]) -> None:
@@ -70,7 +74,7 @@ def _gate_distribution(labels: Labels) -> dict[str, Any] | None:
         return None
     from wbdata.uwbc.gate import gate_distribution
 
-    return gate_distribution(labels.gate, labels.gate_parts["direction_valid"].any(axis=1))
+    return gate_distribution(labels.gate, np.asarray(labels.gate_parts["direction_valid"].any(axis=1)))
 
 
 def _label_file(
@@ -210,6 +214,7 @@ def label_uwbc(
     from wbdata.uwbc.profiles import load_profiles
     from wbdata.workspace import Workspace
 
+    assert ws_dir is not None  # exactly one of FILE and --ws, checked above
     ws = Workspace.open(ws_dir)
     names = [p.name for p in load_profiles(profiles_text)]
     failed = 0
@@ -324,6 +329,7 @@ def export_native(
     from wbdata.labels import Labels
     from wbdata.workspace import Workspace
 
+    assert ws_dir is not None  # exactly one of FILE and --ws, checked above
     ws = Workspace.open(ws_dir)
     failed = 0
     for report in label_workspace(ws, [profile.name], jobs=jobs, gate=False):

@@ -14,10 +14,11 @@ from __future__ import annotations
 import json
 import math
 import zipfile
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any
 
 from wbdata.dataset.errors import EpisodeInputError
 from wbdata.errors import WbdataError

@@ -25,15 +25,17 @@ from __future__ import annotations
 
 import fnmatch
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import Any, Sequence
+from typing import Any
 
 from wbdata.dataset.episode import EpisodeInput, load_episode
 from wbdata.dataset.errors import EpisodeInputError
 from wbdata.io import load_npz_meta, sha256_file
 from wbdata.motion import VideoRef
 from wbdata.workspace import Workspace
+from wbdata.workspace.catalog import ArtifactRow, SegmentArtifactRow
 
 INGEST_STAGE = "ingest"
 LABEL_STAGE = "label"
@@ -123,7 +125,7 @@ def _matches(patterns: Sequence[str], capture: Any, episode_id: str) -> bool:
     )
 
 
-def _qualifies(artifact: dict[str, Any], profiles: Sequence[str] | None, fps: float | None) -> bool:
+def _qualifies(artifact: ArtifactRow, profiles: Sequence[str] | None, fps: float | None) -> bool:
     """The label artifact was made with at least ``profiles`` and at ``fps`` Hz (None = any)."""
     if profiles and not set(profiles) <= set(artifact.config.get("profiles", [])):
         return False
@@ -132,12 +134,12 @@ def _qualifies(artifact: dict[str, Any], profiles: Sequence[str] | None, fps: fl
 
 def _labels_of(
     catalog: Any,
-    current: dict[str, Any] | None,
+    current: SegmentArtifactRow | None,
     motion_sha: str,
     profiles: Sequence[str] | None,
     fps: float | None,
-    labels_by_input: dict[str, list[dict[str, Any]]],
-) -> tuple[dict[str, Any] | None, str]:
+    labels_by_input: dict[str, list[ArtifactRow]],
+) -> tuple[ArtifactRow | None, str]:
     """The label artifact to publish for a motion, or (None, why not)."""
     if current is not None:
         art = catalog.artifact(current.artifact_key)
@@ -150,7 +152,7 @@ def _labels_of(
         return None, "not labelled (run `wbdata label-uwbc --ws WS`)"
     if (profiles or fps) and labels_by_input.get(motion_sha):
         wanted = " ".join(
-            filter(None, [profiles and f"with profiles {', '.join(profiles)}", fps and f"at {fps:g} fps"])
+            ([f"with profiles {', '.join(profiles)}"] if profiles else []) + ([f"at {fps:g} fps"] if fps else [])
         )
         return None, (
             f"no labels {wanted} (run `wbdata label-uwbc --ws WS"
@@ -159,7 +161,7 @@ def _labels_of(
     return None, "its labels are of another motion (retargeted since labelling: run `wbdata label-uwbc --ws WS`)"
 
 
-def retarget_staleness(retarget: Any, ingest_key: str, segment_index: int, segment_path: Path) -> str:
+def retarget_staleness(retarget: ArtifactRow, ingest_key: str, segment_index: int, segment_path: Path) -> str:
     """Why a retarget artifact is not of the segment's current ingest ("" when it is).
 
     Its recorded input must be the current ingest artifact's segment (a re-ingest with another config makes a new
@@ -196,7 +198,7 @@ def plan_workspace_episodes(
     sources: list[EpisodeSource] = []
     skipped: list[dict[str, Any]] = []
     with ws.catalog() as catalog:
-        labels_by_input: dict[str, list[dict[str, Any]]] = {}
+        labels_by_input: dict[str, list[ArtifactRow]] = {}
         for art in catalog.artifacts(LABEL_STAGE):
             for inp in art.inputs:
                 labels_by_input.setdefault(inp, []).append(art)

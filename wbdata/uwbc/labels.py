@@ -28,9 +28,10 @@ it (valid on at least one frame). Values are never clipped; :mod:`wbdata.uwbc.ra
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -87,7 +88,7 @@ def _reference(motion: RobotMotion) -> _Reference:
         rot,
         psi,
         tilt,
-        episode_frame(motion.root_pos_world_m, psi, motion.frame_valid),
+        episode_frame(motion.root_pos_world_m, psi, np.asarray(motion.frame_valid, bool)),
         rotate_into_heading(lin_world, psi),
         ang_heading,
     )
@@ -150,12 +151,14 @@ def _residual_inputs(motion: RobotMotion, ref: _Reference) -> ResidualInputs:
         heading_rate_rad_s=heading_rate_rad_s(ref.ang_vel_heading, ref.tilt),
         pelvis_height_m=motion.root_pos_world_m[:, 2],
         pelvis_pitch_rad=np.arcsin(np.clip(-ref.tilt[:, 2, 0], -1.0, 1.0)),
-        velocity_valid=derivative_valid(motion.frame_valid),
+        velocity_valid=derivative_valid(np.asarray(motion.frame_valid, bool)),
         pose_valid=np.asarray(motion.frame_valid, bool),
     )
 
 
-def _gate(motion: RobotMotion, gate_map: GateMap, gate_params: GateParams | None) -> tuple[np.ndarray, dict]:
+def _gate(
+    motion: RobotMotion, gate_map: GateMap, gate_params: GateParams | None
+) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]:
     """The coordination gate (:func:`wbdata.uwbc.gate.compute_gate`) as the (T,) gate and its parts (arm 0 = left),
     float32 as stored, and the parameters it ran with (the map's record; ``build`` does not change results)."""
     params = gate_params if gate_params is not None else GateParams.defaults()
@@ -172,7 +175,8 @@ def _gate(motion: RobotMotion, gate_map: GateMap, gate_params: GateParams | None
         "params": {k: v for k, v in params.as_dict().items() if k != "build"},
     }
     gate = np.asarray(result.gate, np.float32)
-    return gate, {k: v.astype(np.float32) if v.dtype != bool else v for k, v in parts.items()}, parameters
+    stored = {k: v if v.dtype == bool else np.asarray(v, np.float32) for k, v in parts.items()}
+    return gate, stored, parameters
 
 
 @lru_cache(maxsize=1)
