@@ -24,7 +24,7 @@ from model import sampler as samplers
 from model.attention import AttentionContext
 from model.config import WamConfig
 from model.dit import DiTBlock, Head, MLPProj, run_blocks, sinusoidal_embedding_1d, unpatchify
-from model.layout import M, U, V, TokenLayout, VideoGrid
+from model.layout import M, TokenLayout, U, V, VideoGrid
 from model.rope import rope_cos_sin, token_angles
 from model.streams import ActionEncoder, CategoryMLP, UwbcEncoder, pad_last
 
@@ -214,7 +214,7 @@ class WholeBodyWAM(nn.Module):
         if has_video != (noisy.video is not None):
             raise ValueError("noisy video and context latents must be given together")
         layout = self.layout(tuple(cond.context_latents.shape[-2:]) if has_video else None)
-        dtype = self.time_embedding[0].weight.dtype
+        dtype = self.param_dtype
         device = sigma.device
 
         # per-slot time embeddings: slot 0 = clean (tau 0), slot b = sigma_b; Wan timestep units (x 1000)
@@ -350,7 +350,7 @@ class WholeBodyWAM(nn.Module):
         """Joint flow-matching loss (paper Eq. 3) of one batch: one flow time per block shared by the streams,
         UWBC averaged over active fields only, manipulation over real dims, video only with cameras."""
         c = self.config
-        device = self.time_embedding[0].weight.device
+        device = self.param_device
         m0, m_mask, u0, u_mask = (t.to(device) for t in self._targets(batch))
         cond, latents = self._conditioning(batch, u_mask, device)
         b = m0.shape[0]
@@ -402,7 +402,7 @@ class WholeBodyWAM(nn.Module):
         c = self.config
         sampler = sampler or c.sampler.name
         steps = steps or c.sampler.steps
-        device = self.time_embedding[0].weight.device
+        device = self.param_device
         _, m_mask, _, u_mask = (t.to(device) for t in self._targets(batch))
         cond, latents = self._conditioning(batch, u_mask, device)
         b = m_mask.shape[0]
@@ -424,49 +424,69 @@ class WholeBodyWAM(nn.Module):
             out = samplers.sample(velocity, noise, sampler=sampler, steps=steps, shift=c.sampler.shift, project=project)
             return Prediction(out["manipulation"], out["uwbc"], u_mask)
 
-        fb, a = c.latent_frames_per_block, c.action_steps_per_block
-        video = fm.randn_like(latents[:, :, 1:].float(), generator)
+        blocks = _BlockSlices(c.latent_frames_per_block, c.action_steps_per_block)
+        fb = c.latent_frames_per_block
         context = latents.clone()
         context[:, :, 1:] = 0  # future clean frames are unknown: filled block by block
-        result = {"video": video, **noise}
+        cond.context_latents = context
+        result = {"video": fm.randn_like(latents[:, :, 1:].float(), generator), **noise}
         for blk in range(c.num_blocks):
-            fsl, asl = slice(blk * fb, (blk + 1) * fb), slice(blk * a, (blk + 1) * a)
-            cond.context_latents = context
-            start = {
-                "video": result["video"][:, :, fsl],
-                "manipulation": result["manipulation"][:, asl],
-                "uwbc": result["uwbc"][:, asl],
-            }
-
-            def velocity(x, s, fsl=fsl, asl=asl, blk=blk):
-                full = {k: v.clone() for k, v in result.items()}
-                full["video"][:, :, fsl] = x["video"]
-                full["manipulation"][:, asl] = x["manipulation"]
-                full["uwbc"][:, asl] = x["uwbc"]
-                sig = torch.ones((b, c.num_blocks), device=device)
-                sig[:, blk] = s
-                v = self.velocity(Streams.from_dict(full), sig, cond).as_dict()
-                return {
-                    "video": v["video"][:, :, fsl],
-                    "manipulation": v["manipulation"][:, asl],
-                    "uwbc": v["uwbc"][:, asl],
-                }
-
-            def project_block(x, asl=asl):
-                return {
-                    "video": x["video"],
-                    "manipulation": fm.apply_mask(x["manipulation"], m_mask[:, asl]),
-                    "uwbc": fm.apply_mask(x["uwbc"], u_mask[:, asl]),
-                }
-
             out = samplers.sample(
-                velocity, start, sampler=sampler, steps=steps, shift=c.sampler.shift, project=project_block
+                self._block_velocity(result, blk, cond, blocks),
+                blocks.take(result, blk),
+                sampler=sampler,
+                steps=steps,
+                shift=c.sampler.shift,
+                project=lambda x, blk=blk: {k: fm.apply_mask(v, blocks.take(masks, blk).get(k)) for k, v in x.items()},
             )
-            result["video"][:, :, fsl] = out["video"]
-            result["manipulation"][:, asl] = out["manipulation"]
-            result["uwbc"][:, asl] = out["uwbc"]
+            blocks.put(result, out, blk)
             context[:, :, 1 + blk * fb : 1 + (blk + 1) * fb] = out["video"]
         return Prediction(result["manipulation"], result["uwbc"], u_mask, video=result["video"])
+
+    def _block_velocity(self, full: dict[str, Tensor], blk: int, cond: Conditioning, blocks: _BlockSlices):
+        """The sampler's velocity for prediction block ``blk`` alone: its state is written into a copy of the full
+        streams (the other blocks' noisy tokens are invisible to it), the other blocks get sigma = 1."""
+        b, k = full["manipulation"].shape[0], self.config.num_blocks
+
+        def velocity(x: Mapping[str, Tensor], s: float) -> dict[str, Tensor]:
+            streams = {name: t.clone() for name, t in full.items()}
+            blocks.put(streams, x, blk)
+            sigma = torch.ones((b, k), device=self.param_device)
+            sigma[:, blk] = s
+            return blocks.take(self.velocity(Streams.from_dict(streams), sigma, cond).as_dict(), blk)
+
+        return velocity
+
+    @property
+    def param_device(self) -> torch.device:
+        return self.patch_embedding.weight.device
+
+    @property
+    def param_dtype(self) -> torch.dtype:
+        return self.patch_embedding.weight.dtype
+
+
+@dataclass(frozen=True)
+class _BlockSlices:
+    """The part of each stream that belongs to one prediction block: latent frames (dim 2) or action steps
+    (dim 1)."""
+
+    frames_per_block: int
+    steps_per_block: int
+
+    def _index(self, name: str, blk: int) -> tuple[slice, ...]:
+        if name == "video":
+            f = self.frames_per_block
+            return (slice(None), slice(None), slice(blk * f, (blk + 1) * f))
+        a = self.steps_per_block
+        return (slice(None), slice(blk * a, (blk + 1) * a))
+
+    def take(self, streams: Mapping[str, Tensor], blk: int) -> dict[str, Tensor]:
+        return {name: t[self._index(name, blk)] for name, t in streams.items()}
+
+    def put(self, streams: dict[str, Tensor], part: Mapping[str, Tensor], blk: int) -> None:
+        for name, t in part.items():
+            streams[name][self._index(name, blk)] = t
 
 
 class _Frozen:

@@ -20,7 +20,7 @@ from model.attention import (
     full_mask_attention,
     masked_attention,
 )
-from model.layout import M, U, TokenLayout, VideoGrid
+from model.layout import M, TokenLayout, U, VideoGrid
 from model.rope import apply_rope, rope_cos_sin, token_angles, video_split
 
 LAYOUT = TokenLayout(num_blocks=2, steps_per_block=3, video=VideoGrid(1, 2), frames_per_block=1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from model.layout import CTX, M, S, U, V, TokenLayout, VideoGrid
+from model.layout import CTX, M, S, TokenLayout, U, V, VideoGrid
 
 # K = 2 blocks, A = 2 steps per block, 1 latent frame per block, 1 x 2 video tokens per frame:
 # [CTX f0 (2) | CTX b1 (2) | CTX b2 (2) | V b1 (2) | V b2 (2) | M b1 (2) | M b2 (2) | U b1 (2) | U b2 (2) | S b1 | S b2]
