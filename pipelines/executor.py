@@ -19,8 +19,8 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Iterable, Iterator
 
 from pipelines.stage import StageResult, StageTask, run_task
 

@@ -14,15 +14,16 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any
 
 from pipelines.executor import LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, is_environment_failure, load_hashed
+from wbdata import api
 from wbdata.capture.config import IngestConfig
 from wbdata.capture.instructions import Annotation, resolve_annotation
-from wbdata import api
 from wbdata.capture.registry import detect_format, reader_for
 from wbdata.errors import CaptureError
 from wbdata.io import sha256_file

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
 from pipelines.executor import LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
@@ -250,7 +251,7 @@ def retarget_workspace(
                 report, task = _plan(ws, capture, segment, fixed, hand_model)
                 if report is not None:
                     settled.append(report)
-                else:
+                elif task is not None:
                     tasks.append(task)
         if on_total is not None:
             on_total(len(settled) + len(tasks))

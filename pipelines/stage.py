@@ -7,9 +7,10 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, TypeVar
+from typing import Any, TypeVar
 
 from wbdata.errors import WbdataError
 from wbdata.safefs import UnsafePathError, check_dir, ensure_dir, safe_rmtree

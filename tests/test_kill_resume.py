@@ -112,7 +112,7 @@ def snapshot(ws: Path) -> dict:
         for table in tables:
             cols = [r[1] for r in conn.execute(f"PRAGMA table_info({table})") if r[1] not in TIME_COLUMNS]
             rows = conn.execute(f"SELECT {', '.join(cols)} FROM {table}").fetchall()
-            out[f"catalog:{table}"] = sorted((json.dumps([_untimed(v) for v in row], sort_keys=True) for row in rows))
+            out[f"catalog:{table}"] = sorted(json.dumps([_untimed(v) for v in row], sort_keys=True) for row in rows)
     root = ws / "artifacts"
     for path in sorted(root.rglob("*")):
         rel = path.relative_to(root).as_posix()

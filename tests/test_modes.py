@@ -1,6 +1,6 @@
 """File mode and workspace mode are one implementation: on the bundled sample, ``wbdata retarget FILE``,
-``wbdata label-uwbc FILE`` (retarget + label) and ``wbdata qa FILE`` give exactly what ``pipelines/`` records for the same capture
-(ingest, retarget, label and QA stages), array for array."""
+``wbdata label-uwbc FILE`` (retarget + label) and ``wbdata qa FILE`` give exactly what ``pipelines/`` records for
+the same capture (ingest, retarget, label and QA stages), array for array."""
 
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from wbdata.retarget.result import RetargetResult
 
@@ -139,10 +139,13 @@ def label(
     from wbdata.uwbc.spec import default_spec
 
     given = DEFAULT_PROFILES if profiles is None else profiles
+    loaded: list[Profile]
     if not isinstance(given, str) and given and all(isinstance(p, Profile) for p in given):
-        loaded = sorted(given, key=lambda p: p.name)
+        loaded = sorted(cast("Sequence[Profile]", given), key=lambda p: p.name)
     else:
-        loaded = sorted(load_profiles(given if isinstance(given, str) else [str(p) for p in given]), key=lambda p: p.name)
+        loaded = sorted(
+            load_profiles(given if isinstance(given, str) else [str(p) for p in given]), key=lambda p: p.name
+        )
     if gate and gate_map is None:
         gate_map = default_gate_map(gate_cache)
     at_rate = at_label_rate(motion, label_rate(loaded, fps))

@@ -228,7 +228,7 @@ class HumanMotion:
     def has_hands(self) -> bool:
         return self.hand_joint_pos_world_m is not None
 
-    def replace(self, **changes: Any) -> "HumanMotion":
+    def replace(self, **changes: Any) -> HumanMotion:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
@@ -241,10 +241,9 @@ class HumanMotion:
             "timestamps_s": self.timestamps_s,
             "frame_valid": self.frame_valid,
         }
-        if self.has_hands:
-            arrays["hand_joint_pos_world_m"] = self.hand_joint_pos_world_m
-            arrays["hand_joint_quat_world_wxyz"] = self.hand_joint_quat_world_wxyz
-            arrays["hand_active"] = self.hand_active
+        pos, quat, active = self.hand_joint_pos_world_m, self.hand_joint_quat_world_wxyz, self.hand_active
+        if pos is not None and quat is not None and active is not None:  # has_hands (all three or none)
+            arrays.update(hand_joint_pos_world_m=pos, hand_joint_quat_world_wxyz=quat, hand_active=active)
         for name, track in self.devices.items():
             arrays[f"device/{name}/pos_world_m"] = track.pos_world_m
             arrays[f"device/{name}/quat_world_wxyz"] = track.quat_world_wxyz
@@ -268,7 +267,7 @@ class HumanMotion:
         save_npz_atomic(path, arrays, meta)
 
     @classmethod
-    def load(cls, path: str | Path) -> "HumanMotion":
+    def load(cls, path: str | Path) -> HumanMotion:
         """Read a file written by :meth:`save` (never unpickles)."""
         arrays, meta = load_npz_safe(path)
         if meta.get("format") != HUMAN_MOTION_FORMAT:
@@ -379,18 +378,18 @@ class RobotMotion:
     def timestamps_s(self) -> np.ndarray:
         return np.arange(self.num_frames) / self.fps
 
-    def replace(self, **changes: Any) -> "RobotMotion":
+    def replace(self, **changes: Any) -> RobotMotion:
         return dataclasses.replace(self, **changes)
 
     def save(self, path: str | Path) -> None:
         """Write as a pickle-free npz, atomically (the retarget CLI's OUT.npz layout)."""
-        arrays = {
+        arrays: dict[str, np.ndarray] = {
             "root_pos": self.root_pos_world_m,
             "root_quat_wxyz": self.root_quat_world_wxyz,
             "q": self.joint_pos_rad,
             "joint_names": np.array(self.joint_names),
             "fps": np.array(self.fps),
-            "frame_valid": self.frame_valid,
+            "frame_valid": np.asarray(self.frame_valid),  # never None after __post_init__
         }
         if self.hand_joint_pos is not None:
             arrays["hand_q"] = self.hand_joint_pos
@@ -400,7 +399,7 @@ class RobotMotion:
         save_npz_atomic(path, arrays, meta)
 
     @classmethod
-    def load(cls, path: str | Path, data: bytes | None = None) -> "RobotMotion":
+    def load(cls, path: str | Path, data: bytes | None = None) -> RobotMotion:
         """Read a file written by :meth:`save` (never unpickles); from ``data``, the file's bytes already read,
         when given (``path`` then only names the file in errors)."""
         arrays, meta = load_npz_safe(path if data is None else data)

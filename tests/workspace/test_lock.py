@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from wbdata.dataset.registry import publisher_lock
 from wbdata.dataset.errors import RegistryError
+from wbdata.dataset.registry import publisher_lock
 from wbdata.errors import WorkspaceError
 from wbdata.workspace import Workspace
 from wbdata.workspace.lock import holder_gone, holder_record, process_start_ticks

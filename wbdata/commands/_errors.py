@@ -21,8 +21,9 @@ import json
 import os
 import sqlite3
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Callable, Iterator, NoReturn
+from typing import Any, NoReturn
 
 import click
 
@@ -146,8 +147,8 @@ class OutputPath(click.Path):
         super().__init__(dir_okay=False, path_type=Path, **kwargs)
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
-        path = super().convert(value, param, ctx)
-        problem = output_path_problem(Path(path))
+        path = Path(os.fsdecode(super().convert(value, param, ctx)))  # path_type=Path: a Path already
+        problem = output_path_problem(path)
         if problem is not None:
             self.fail(f"cannot write {path}: {problem}", param, ctx)
         return path

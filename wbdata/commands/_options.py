@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 
 DEFAULT_WS = "wbdata-ws"
+#: What ``click.option(...)`` returns: a decorator of a command function.
+Decorator = Callable[[Callable[..., Any]], Callable[..., Any]]
 
 #: ``--ws WS`` where a workspace is required (default ``$WBDATA_WS`` or ``./wbdata-ws``).
 ws_option = click.option(
@@ -20,7 +24,7 @@ ws_option = click.option(
 )
 
 
-def hand_model_option(help_text: str = "Hand model of the fingers (schemas/hands/).") -> click.Option:
+def hand_model_option(help_text: str = "Hand model of the fingers (schemas/hands/).") -> Decorator:
     """``--hand-model NAME`` (the one spelling in every command)."""
     return click.option("--hand-model", "hand_model", default=None, help=help_text)
 
@@ -31,7 +35,7 @@ def _default_profiles() -> str:
     return ",".join(DEFAULT_PROFILES)
 
 
-def profiles_option(help_text: str = "Comma-separated controller profiles (schemas/controllers/).") -> click.Option:
+def profiles_option(help_text: str = "Comma-separated controller profiles (schemas/controllers/).") -> Decorator:
     """``--profiles P,..`` defaulting to the one default list, ``wbdata.uwbc.profiles.DEFAULT_PROFILES``."""
     return click.option(
         "--profiles",

@@ -43,13 +43,15 @@ def _retarget_file(
     """``wbdata.api.retarget`` on every segment of one capture file; 1 when a motion was rejected, else 0."""
     from wbdata import api
     from wbdata.errors import CaptureError
+    from wbdata.motion import HumanMotion
     from wbdata.retarget.config import resolve_config, with_self_collision
 
     capture = api.read_capture(path)
-    if capture.kind != "human":
+    humans = [s for s in capture.segments if isinstance(s, HumanMotion)]
+    if len(humans) != len(capture.segments):
         raise CaptureError(path, f"already a robot motion ({capture.format}): nothing to retarget")
     status = 0
-    for index, human in enumerate(capture.segments):
+    for index, human in enumerate(humans):
         out_path = api.segment_output(output, index, len(capture.segments))
         config = resolve_config(config_ref, human.source)
         if self_collision:
@@ -186,8 +188,8 @@ def retarget(
             "is true (and $WBDATA_ROBOTS)",
             2,
         )
-    if file is not None:
+    if file is not None and output is not None:
         status = _retarget_file(file, output, config_ref, hand_model, as_json, self_collision, robots_dir)
-    else:
+    elif ws_dir is not None:
         status = _retarget_workspace(ws_dir, config_ref, hand_model, jobs, as_json)
     sys.exit(status)

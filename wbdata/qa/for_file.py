@@ -13,8 +13,9 @@ the file mode of ``wbdata qa``: the API stages on one input.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from wbdata.motion import HumanMotion, RobotMotion
 from wbdata.qa.config import default_qa_config

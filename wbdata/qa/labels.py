@@ -1,6 +1,6 @@
 """UWBC labels in a QA recording: the shared fields, residuals, masks, the gate and the manipulation stream.
 
-Input: the label npz contract of ``wbdata.uwbc.io`` as a mapping of arrays (``label_arrays(labels, slot_names)``
+Input: the label file contract (``schemas/labels/uwbc_labels.yaml``) as a mapping of arrays (``Labels.to_arrays()[0]``
 or the arrays of a label file): ``uwbc`` (T, 56), ``uwbc_valid`` (T, 56), ``mask_<profile>`` (56,),
 ``residuals_<profile>`` / ``residuals_valid_<profile>`` (T, 10), ``gate`` / ``gate_valid`` (T,), the gate parts
 ``gate_g_arm`` / ``gate_c_arm`` / ``gate_c_ref_arm`` (T, 2), ``manipulation`` / ``manipulation_valid`` (T, M) with

@@ -118,8 +118,8 @@ def write_qa_recording(
     Args:
         robot: the (retargeted) robot motion.
         human: the human motion it was retargeted from, overlaid as a skeleton (None: robot only).
-        labels: the label npz contract (``wbdata.uwbc.io.label_arrays(labels, spec.slot_names)`` or a label file's
-            arrays) of ``robot``: UWBC fields, residuals, masks, gate, manipulation stream (None: no labels).
+        labels: the label file's arrays (``wbdata.labels.Labels.to_arrays()[0]``, or those of a label file read with
+            ``wbdata.io.load_npz_safe``) of ``robot``: UWBC fields, residuals, masks, gate, manipulation stream (None: no labels).
         quality: the retarget's ``QualityReport`` or its ``as_dict()`` (None: the text panel says there is none).
         targets: the ``RetargetTargets`` the IK tracked (``wbdata.retarget.retarget.retarget_targets``), same frames
             as ``robot``: per-keypoint position errors and the targets in 3D (None: skipped).
@@ -139,7 +139,7 @@ def write_qa_recording(
         raise QaError(f"human: expected a HumanMotion, got {type(human).__name__}")
     if labels is not None and not isinstance(labels, Mapping):
         raise QaError(
-            f"labels: expected the label arrays (a mapping, see wbdata.uwbc.io.label_arrays), got "
+            f"labels: expected the label arrays (a mapping, see wbdata.labels.Labels.to_arrays), got "
             f"{type(labels).__name__}"
         )
     config = config or default_qa_config()

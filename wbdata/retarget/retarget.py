@@ -175,7 +175,8 @@ def _hands(human: HumanMotion, hand_model: Any) -> dict[str, Any]:
     if hand_model is None or not human.has_hands:
         return {}
     from wbdata.retarget.hands import finger_angles
-    from wbdata.robot.hands import HandModel, hand_model as load_hand_model
+    from wbdata.robot.hands import HandModel
+    from wbdata.robot.hands import hand_model as load_hand_model
 
     model = hand_model if isinstance(hand_model, HandModel) else load_hand_model(str(hand_model))
     values, _valid = finger_angles(

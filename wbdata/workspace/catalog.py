@@ -10,10 +10,11 @@ import dataclasses
 import json
 import sqlite3
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from wbdata.errors import AmbiguousCaptureIdError, WorkspaceError
 
@@ -235,7 +236,7 @@ class Catalog:
     def close(self) -> None:
         self._conn.close()
 
-    def __enter__(self) -> "Catalog":
+    def __enter__(self) -> Catalog:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -30,10 +30,11 @@ import socket
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
 #: How long to wait for the acquisition guard (held for microseconds by a live process) before calling it busy.
 GUARD_TIMEOUT_S = 5.0

@@ -15,15 +15,16 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
-from typing import TYPE_CHECKING, Iterator
+from typing import TYPE_CHECKING
 
 from wbdata import __version__
 from wbdata.errors import WorkspaceError
 from wbdata.io import atomic_write_bytes
 from wbdata.safefs import UnsafePathError, check_inside, clean_dir
-from wbdata.workspace.catalog import Catalog, CaptureRow
+from wbdata.workspace.catalog import CaptureRow, Catalog
 from wbdata.workspace.lock import exclusive_lock
 
 if TYPE_CHECKING:
@@ -90,7 +91,7 @@ class Workspace:
 
     # ---- lifecycle ----------------------------------------------------------------------------------------
     @classmethod
-    def init(cls, root: str | Path) -> "Workspace":
+    def init(cls, root: str | Path) -> Workspace:
         """Create (or open, if it already is one) a workspace at ``root``.
 
         Creation runs under the writer lock, so a concurrent creator gets "in use"; a directory holding only what
@@ -133,7 +134,7 @@ class Workspace:
         return WorkspaceError(f"{self.root} is in use by another wbdata process{holder}")
 
     @classmethod
-    def open(cls, root: str | Path) -> "Workspace":
+    def open(cls, root: str | Path) -> Workspace:
         """Open an existing workspace; WorkspaceError if ``root`` is not one."""
         ws = cls(root)
         ws.check()
