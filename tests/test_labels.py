@@ -86,7 +86,8 @@ def test_format_1_and_unformatted_files_read_other_formats_do_not(tmp_path, gate
     assert Labels.load(tmp_path / "v1.npz").meta["format"] == "wbdata.uwbc_labels/1"
     assert is_label_file(tmp_path / "v1.npz")
     arrays, _ = gated.to_arrays()
-    save_npz_atomic(tmp_path / "bare.npz", {**arrays, "uwbc_names": arrays.pop("slot_names")}, {})
+    arrays["uwbc_names"] = arrays.pop("slot_names")
+    save_npz_atomic(tmp_path / "bare.npz", arrays, {})
     bare = Labels.load(tmp_path / "bare.npz")  # another labeller's file: no metadata, the older slot-names key
     assert bare.slot_names == gated.slot_names and not is_label_file(tmp_path / "bare.npz")
     save_npz_atomic(tmp_path / "other.npz", {"x": np.zeros(3)}, {"format": "something/1"})

@@ -368,8 +368,8 @@ class Labels:
                 raise LabelValidationError(f"{src}: key '{key}': missing (not a `wbdata label-uwbc` file?)")
         dims: dict[str, int] = {}
 
-        def names(key: str) -> tuple[str, ...]:
-            return tuple(str(n) for n in _conform(src, key, arrays[key], contract.key(key), dims))
+        def names(key: str, contract_key: str) -> tuple[str, ...]:
+            return tuple(str(n) for n in _conform(src, key, arrays[key], contract.key(contract_key), dims))
 
         slot_key = "slot_names" if "slot_names" in arrays else SLOT_NAMES_ALIAS
         by_prefix = {
@@ -382,7 +382,7 @@ class Labels:
             uwbc_valid=arrays["uwbc_valid"],
             masks=by_prefix["mask_"],
             manipulation=arrays["manipulation"],
-            manipulation_names=names("manipulation_names"),
+            manipulation_names=names("manipulation_names", "manipulation_names"),
             gate=arrays["gate"],
             fps=float(_conform(src, "fps", arrays["fps"], contract.key("fps"), dims)),
             manipulation_valid=arrays.get("manipulation_valid"),
@@ -390,7 +390,7 @@ class Labels:
             gate_parts={p: arrays[f"gate_{p}"] for p in GATE_PARTS if f"gate_{p}" in arrays},
             residuals=residuals,
             residuals_valid=by_prefix["residuals_valid_"],
-            slot_names=names(slot_key) if slot_key in arrays else (),
+            slot_names=names(slot_key, "slot_names") if slot_key in arrays else (),
             meta=meta,
             source=src,
         )
