@@ -10,7 +10,6 @@ from tests.synthetic_smpl import SyntheticModel
 from wbdata.capture.amass.reader import AmassReader
 from wbdata.capture.config import IngestConfig
 
-
 WIDTH = {"smpl": 72, "smplh": 156, "smplx": 165}
 
 

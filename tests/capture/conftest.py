@@ -7,9 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.synthetic_smpl import SyntheticModel, write_model
-
 from tests.capture.amass_helpers import FAMILIES
+from tests.synthetic_smpl import SyntheticModel, write_model
 
 
 @pytest.fixture(scope="session")

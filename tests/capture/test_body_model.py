@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.capture.amass_helpers import C, FAMILIES, READER, capture, config, smpl24_of, write_capture
+from tests.capture.amass_helpers import FAMILIES, READER, C, capture, config, smpl24_of, write_capture
 from tests.capture.pickle_payloads import _Touch, json_lines, run_cli
 from tests.synthetic_smpl import REAL_NUM_VERTICES, write_model
 from wbdata.capture.body_model import BodyModelError, body_joints_m, family_layout, load_body_model

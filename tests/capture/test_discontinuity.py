@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from tests.shared_data import cmu_bvh
 from wbdata.capture.config import IngestConfig
 from wbdata.capture.discontinuity import joint_speed_m_s, teleport_frames
-from tests.shared_data import cmu_bvh
 from wbdata.capture.registry import read_capture
 
 

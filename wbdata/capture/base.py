@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, Union
+from typing import Protocol
 
 from wbdata.capture.config import IngestConfig
 from wbdata.motion import HumanMotion, RobotMotion
 
-Motion = Union[HumanMotion, RobotMotion]
+Motion = HumanMotion | RobotMotion
 
 
 @dataclass(frozen=True)

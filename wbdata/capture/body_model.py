@@ -27,7 +27,7 @@ import tempfile
 import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -42,7 +42,8 @@ from wbdata.schema import Contract, load_contract
 from wbdata.skeleton import smpl24
 
 _REL = "capture/smpl_families.yaml"
-SMPL24_HANDS = ("Left_Hand", "Right_Hand")
+HandJointName = Literal["Left_Hand", "Right_Hand"]
+SMPL24_HANDS: tuple[HandJointName, ...] = ("Left_Hand", "Right_Hand")
 
 
 class BodyModelError(WbdataError):
@@ -88,7 +89,7 @@ class _Family(Contract):
     stem: str
     extensions: list[str]
     num_joints: PositiveInt
-    hand_joints: dict[Literal["Left_Hand", "Right_Hand"], _HandJoint]
+    hand_joints: dict[HandJointName, _HandJoint]
     separate_keys: list[_SeparateKey]
 
 
@@ -110,7 +111,7 @@ def _schema() -> SmplFamilies:
     return data
 
 
-@lru_cache(maxsize=None)
+@cache
 def family_layout(name: str) -> FamilyLayout:
     """The layout of family ``name`` (``smpl``, ``smplh``, ``smplx``); SchemaError names a bad key."""
     data = _schema()

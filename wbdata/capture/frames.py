@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Annotated
 
 import numpy as np
@@ -68,7 +68,7 @@ def _frames_file() -> _FramesFile:
     return load_contract(_FramesFile, _REL, kind="wbdata.frames")
 
 
-@lru_cache(maxsize=None)
+@cache
 def frame_convention(name: str) -> FrameConvention:
     """Load one convention by name (``yup_face_z``, ``openxr``, ``amass_zup``)."""
     conventions = _frames_file().conventions

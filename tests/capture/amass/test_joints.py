@@ -8,10 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.synthetic_smpl import write_model
-from wbdata.capture.body_model import BodyModelError, load_body_model
-from wbdata.errors import CaptureError
-
 from tests.capture.amass_helpers import (
     READER,
     capture,
@@ -19,6 +15,9 @@ from tests.capture.amass_helpers import (
     smpl24_of,
     write_capture,
 )
+from tests.synthetic_smpl import write_model
+from wbdata.capture.body_model import BodyModelError, load_body_model
+from wbdata.errors import CaptureError
 
 
 def test_model_file_directly_in_the_model_dir_is_found(models, tmp_path):

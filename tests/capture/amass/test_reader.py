@@ -3,12 +3,7 @@ short sequences, detection by the registry."""
 
 from __future__ import annotations
 
-
 import numpy as np
-
-from wbdata.capture.config import IngestConfig
-from wbdata.rotations import quat_wxyz_to_matrix
-from wbdata.skeleton import smpl24
 
 from tests.capture.amass_helpers import (
     READER,
@@ -16,6 +11,9 @@ from tests.capture.amass_helpers import (
     config,
     write_capture,
 )
+from wbdata.capture.config import IngestConfig
+from wbdata.rotations import quat_wxyz_to_matrix
+from wbdata.skeleton import smpl24
 
 
 def test_sniff(tmp_path):

@@ -8,14 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wbdata.errors import CaptureError, UntrustedFileError
-
 from tests.capture.amass_helpers import (
     READER,
     capture,
     config,
     write_capture,
 )
+from wbdata.errors import CaptureError, UntrustedFileError
 
 
 @pytest.mark.parametrize("key", ["mocap_framerate", "mocap_frame_rate"])

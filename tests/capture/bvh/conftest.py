@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-
 import pytest
 
+from tests.capture.bvh.helpers import CMU_PATH
 from tests.shared_data import cmu_bvh
 from wbdata.capture.bvh.reader import BvhReader
 from wbdata.capture.config import IngestConfig
-
-from tests.capture.bvh.helpers import CMU_PATH
 
 
 @pytest.fixture(scope="module")

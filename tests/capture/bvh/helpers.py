@@ -17,7 +17,6 @@ from wbdata.capture.frames import frame_convention
 from wbdata.errors import CaptureError
 from wbdata.skeleton import smpl24
 
-
 CMU_PATH = shared_dir().joinpath(*CMU_BVH_PARTS)
 
 

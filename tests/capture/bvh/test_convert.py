@@ -3,23 +3,21 @@ upright, the LAFAN1 T-pose."""
 
 from __future__ import annotations
 
-
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-from wbdata.capture.bvh.reader import BvhReader
-from wbdata.rotations import quat_wxyz_to_matrix
 
 from tests.capture.bvh.helpers import (
     CMU_UNIT_M,
     SHORT,
     J,
-    split_cmu,
-    bvh_text,
-    write,
     angle_deg,
+    bvh_text,
     lafan_tpose_text,
+    split_cmu,
+    write,
 )
+from wbdata.capture.bvh.reader import BvhReader
+from wbdata.rotations import quat_wxyz_to_matrix
 
 
 def test_cmu_hierarchy_with_known_pose_gives_hand_computed_world_pose(tmp_path, cmu_text):

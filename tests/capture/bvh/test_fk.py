@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from tests.capture.bvh.helpers import (
+    CHAIN,
+    bvh_text,
+)
 from wbdata.capture.bvh.fk import forward_kinematics, local_transforms
 from wbdata.capture.bvh.parse import parse_bvh
-
-from tests.capture.bvh.helpers import (
-    bvh_text,
-    CHAIN,
-)
 
 
 def test_chain_fk_matches_hand_computed_positions():

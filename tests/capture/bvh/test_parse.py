@@ -8,18 +8,17 @@ import re
 import numpy as np
 import pytest
 
+from tests.capture.bvh.helpers import (
+    CHAIN,
+    bvh_text,
+    cmu_subset,
+    read_error,
+    split_cmu,
+    write,
+)
 from wbdata.capture.bvh.fk import forward_kinematics
 from wbdata.capture.bvh.parse import fps_from_frame_time, parse_bvh
 from wbdata.errors import CaptureError
-
-from tests.capture.bvh.helpers import (
-    split_cmu,
-    bvh_text,
-    cmu_subset,
-    write,
-    read_error,
-    CHAIN,
-)
 
 
 def test_fps_from_frame_time_snaps_to_the_printed_precision_only():

@@ -9,20 +9,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wbdata.capture.bvh.reader import BvhReader
-from wbdata.capture.config import IngestConfig
-
 from tests.capture.bvh.helpers import (
     CMU_PATH,
     CMU_UNIT_M,
     SHORT,
     J,
-    split_cmu,
     bvh_text,
     cmu_subset,
-    write,
     read_error,
+    split_cmu,
+    write,
 )
+from wbdata.capture.bvh.reader import BvhReader
+from wbdata.capture.config import IngestConfig
 
 
 def test_sniff_accepts_hierarchy_after_bom_and_whitespace():

@@ -10,19 +10,18 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.capture.bvh.helpers import (
+    CHAIN,
+    CMU_UNIT_M,
+    GMR_LAFAN1_TO_G1,
+    angle_deg,
+    lafan_tpose_text,
+    read_error,
+    write,
+)
 from wbdata.capture.bvh.skeleton_map import JointAxes, bvh_skeleton, bvh_skeletons
 from wbdata.errors import SchemaError
 from wbdata.schema import parse_contract
-
-from tests.capture.bvh.helpers import (
-    CMU_UNIT_M,
-    write,
-    read_error,
-    angle_deg,
-    CHAIN,
-    lafan_tpose_text,
-    GMR_LAFAN1_TO_G1,
-)
 
 
 def test_skeleton_schemas_map_all_24_joints_with_proper_rest_rotations():

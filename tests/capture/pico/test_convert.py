@@ -3,7 +3,6 @@ the turn, hand joints on the wrists in the OpenXR frames, devices in the Z-up wo
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 

@@ -3,7 +3,6 @@ and field; a truncated last line is dropped with a note; an empty file or a head
 
 from __future__ import annotations
 
-
 import pytest
 
 from tests.capture.pico.helpers import (

@@ -8,21 +8,21 @@ import pickle
 import numpy as np
 import pytest
 
-from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader
-from wbdata.errors import CaptureError, UntrustedFileError
-from wbdata.skeleton import g1_joint_names
 from tests.capture.robot_files.helpers import (
     ISAACLAB_ORDER,
     NUM_FRAMES,
-    _Evil,
     _assert_motion_equals,
     _config,
+    _Evil,
     _holosoma_npz,
     _known,
     _npz_with_raw_member,
     _only_motion,
     _write_npz,
 )
+from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader
+from wbdata.errors import CaptureError, UntrustedFileError
+from wbdata.skeleton import g1_joint_names
 
 
 def test_beyondmimic_holosoma_layout_round_trips(tmp_path):

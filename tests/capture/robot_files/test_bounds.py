@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-
 import pytest
 
 from wbdata.capture.robot_files.bounds import BOUNDS_SCHEMA, RobotFileBounds, robot_file_bounds
-from wbdata.schema import load_yaml, parse_contract, schemas_root
 from wbdata.errors import SchemaError
+from wbdata.schema import load_yaml, parse_contract, schemas_root
 
 
 def test_the_packaged_bounds_load():

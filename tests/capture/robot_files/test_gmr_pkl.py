@@ -10,21 +10,21 @@ import pickle
 import numpy as np
 import pytest
 
-from wbdata.capture.robot_files.gmr_pkl import GmrPickleReader
-from wbdata.capture.safe_unpickler import SafeUnpickler
-from wbdata.capture.trusted_unpickle import unpickle_limits
-from wbdata.errors import CaptureError, UntrustedFileError
 from tests.capture.robot_files.helpers import (
     ISAACLAB_ORDER,
     NUM_FRAMES,
-    _Evil,
     _assert_motion_equals,
     _config,
+    _Evil,
     _gmr_dict,
     _known,
     _only_motion,
     _write_pickle,
 )
+from wbdata.capture.robot_files.gmr_pkl import GmrPickleReader
+from wbdata.capture.safe_unpickler import SafeUnpickler
+from wbdata.capture.trusted_unpickle import unpickle_limits
+from wbdata.errors import CaptureError, UntrustedFileError
 
 
 @pytest.mark.parametrize("protocol", [2, 4, 5])

@@ -3,13 +3,9 @@ values named by frame, line and column, degrees refused, quaternions renormalise
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
-from wbdata.capture.robot_files.robot_csv import RobotCsvReader
-from wbdata.errors import CaptureError
-from wbdata.skeleton import g1_joint_names
 from tests.capture.robot_files.helpers import (
     NUM_FRAMES,
     _assert_motion_equals,
@@ -19,6 +15,9 @@ from tests.capture.robot_files.helpers import (
     _only_motion,
     _write_csv,
 )
+from wbdata.capture.robot_files.robot_csv import RobotCsvReader
+from wbdata.errors import CaptureError
+from wbdata.skeleton import g1_joint_names
 
 
 def test_csv_round_trips_and_converts_xyzw_to_wxyz(tmp_path):

@@ -3,14 +3,9 @@ file, the reader protocol."""
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
-from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader
-from wbdata.capture.robot_files.gmr_pkl import GmrPickleReader
-from wbdata.capture.robot_files.robot_csv import RobotCsvReader
-from wbdata.errors import CaptureError
 from tests.capture.robot_files.helpers import (
     NUM_FRAMES,
     _config,
@@ -19,6 +14,10 @@ from tests.capture.robot_files.helpers import (
     _only_motion,
     _write_csv,
 )
+from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader
+from wbdata.capture.robot_files.gmr_pkl import GmrPickleReader
+from wbdata.capture.robot_files.robot_csv import RobotCsvReader
+from wbdata.errors import CaptureError
 
 
 def test_target_fps_resamples_linearly_with_slerp(tmp_path):

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from wbdata.capture.amass.sequence import SmplSequence, float_field
 from wbdata.capture.body_model import (
     BodyModelError,
     FamilyLayout,
@@ -29,8 +30,6 @@ from wbdata.capture.config import IngestConfig
 from wbdata.capture.skeleton_fk import joint_positions
 from wbdata.errors import CaptureError
 from wbdata.skeleton import smpl24
-
-from wbdata.capture.amass.sequence import SmplSequence, float_field
 
 
 def _positions_from_skeleton(

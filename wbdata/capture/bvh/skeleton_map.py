@@ -7,7 +7,7 @@ a file is matched to the skeleton whose ``identify_joints`` it contains.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Literal
 
@@ -101,7 +101,7 @@ class BvhSkeletonFile(Contract):
     smpl24: dict[str, str]
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_bvh_skeleton(relative_path: str) -> BvhSkeletonMap:
     """Load and validate one ``schemas/skeletons/bvh_*.yaml`` (errors name the file and the key)."""
     source = schemas_root() / relative_path

@@ -38,7 +38,6 @@ from wbdata.capture.safe_npz import npz_member_names, read_npz_arrays
 from wbdata.errors import CaptureError
 from wbdata.skeleton import g1_joint_names
 
-
 _NPZ_KEYS = ("joint_pos", "fps", "joint_names", "body_pos_w", "body_quat_w", "body_names")
 _ROOT_XYZ = ("root_x", "root_y", "root_z")
 _ROOT_WXYZ = ("root_qw", "root_qx", "root_qy", "root_qz")

@@ -29,9 +29,8 @@ from wbdata.capture.robot_files.track import (
 from wbdata.capture.safe_npz import untrusted_error
 from wbdata.capture.trusted_unpickle import trusted_loads
 from wbdata.errors import CaptureError
-from wbdata.skeleton import g1_joint_names
 from wbdata.rotations import quat_xyzw_to_wxyz
-
+from wbdata.skeleton import g1_joint_names
 
 _PICKLE_SUFFIXES = (".pkl", ".pickle")
 

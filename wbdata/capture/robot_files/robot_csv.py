@@ -22,9 +22,8 @@ from wbdata.capture.robot_files.track import (
     require_nonempty_file,
 )
 from wbdata.errors import CaptureError
-from wbdata.skeleton import g1_joint_names
 from wbdata.rotations import quat_xyzw_to_wxyz
-
+from wbdata.skeleton import g1_joint_names
 
 _CSV_ROOT = ("x", "y", "z", "qx", "qy", "qz", "qw")
 
