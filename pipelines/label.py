@@ -104,7 +104,6 @@ def label_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> 
         motion_file = LABELLED_MOTION_FILE
         motion.save(out_dir / motion_file)
     labels.save(out_dir / LABEL_FILE)
-    slots = labels.slot_names
     return {
         "file": LABEL_FILE,
         "motion_file": motion_file,
@@ -112,7 +111,7 @@ def label_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> 
         "frames": labels.num_frames,
         "fps": labels.fps,
         "gate": labels.has_gate,
-        "masks": {name: [slots[i] for i, on in enumerate(mask) if on] for name, mask in labels.masks.items()},
+        "masks": labels.active_slots(),
         "ranges": {name: _compact_ranges(r) for name, r in labels.meta["ranges"].items()},
         INPUT_SHA_KEY: {"motion": motion_sha},
     }

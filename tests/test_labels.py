@@ -151,6 +151,9 @@ def test_each_profile_gets_its_own_residuals_and_a_dataset_its_target(gated):
     np.testing.assert_array_equal(published.uwbc, gated.uwbc_for("sonic")[0])
     assert published.meta["target_profile"] == "sonic" and published.profiles == ("amo", "sonic")
     assert gated.profile_residuals[0].shape == (30, 20)
+    active = gated.active_slots()
+    assert "base_lin_vel.x" in active["amo"] and "lower_q.left_knee_joint" not in active["amo"]  # AMO: no joints
+    assert active["sonic"] == [gated.slot_names[i] for i in np.flatnonzero(gated.masks["sonic"])]
     with pytest.raises(LabelValidationError, match="no profile 'gear_wbc' in these labels"):
         gated.uwbc_for("gear_wbc")
     with pytest.raises(LabelValidationError, match="no mask for profile 'gear_wbc'"):

@@ -247,6 +247,12 @@ class Labels:
         """Unit of each manipulation column (from ``meta``; () when unrecorded)."""
         return tuple(self.meta.get("manipulation_units") or ())
 
+    def active_slots(self) -> dict[str, list[str]]:
+        """Profile -> the names of the slots its mask activates (slot indices as strings when ``slot_names`` is
+        empty)."""
+        names = self.slot_names or tuple(str(i) for i in range(self.uwbc.shape[1]))
+        return {p: [names[i] for i in np.flatnonzero(mask)] for p, mask in self.masks.items()}
+
     def uwbc_for(self, profile: str) -> tuple[np.ndarray, np.ndarray]:
         """(T, D) float32 labels and (T, D) bool validity with ``profile``'s own residual derivation in the residual
         slots.

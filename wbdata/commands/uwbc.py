@@ -107,7 +107,6 @@ def _label_file(
             motion.save(motion_out)
         labels = labels.with_meta(source={"path": str(path), "format": fmt, "segment_index": index})
         labels.save(out)
-        slots = labels.slot_names
         summaries.append(
             {
                 "path": str(path),
@@ -121,7 +120,7 @@ def _label_file(
                 "gate": labels.has_gate,
                 "gate_distribution": _gate_distribution(labels),
                 "profiles": list(labels.profiles),
-                "masks": {n: [slots[i] for i, on in enumerate(m) if on] for n, m in labels.masks.items()},
+                "masks": labels.active_slots(),
                 "manipulation_names": list(labels.manipulation_names),
                 "ranges": labels.meta["ranges"],
             }
