@@ -1,8 +1,9 @@
 """Input size guards: what a capture file may declare before anything of that size is allocated.
 
-The numbers are data (``limits:`` of ``schemas/capture/ingest.yaml``, loaded by ``wbdata.capture.config``); the readers call these checks on declared
-sizes (lines, joints, hierarchy depth, npz array shapes, sample rates) so that a small file cannot make a reader
-allocate gigabytes, and a number outside what a capture can be is a one-line CaptureError naming the field.
+The numbers are data (``limits:`` of ``schemas/capture/ingest.yaml``, loaded by ``wbdata.capture.config``); the
+readers call these checks on declared sizes (lines, joints, hierarchy depth, npz array shapes, sample rates) so that
+a small file cannot make a reader allocate gigabytes, and a number outside what a capture can be is a one-line
+CaptureError naming the field.
 """
 
 from __future__ import annotations
