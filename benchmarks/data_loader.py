@@ -9,8 +9,11 @@ registry. Each worker count is measured in a fresh subprocess, so its peak RSS i
 - ``open``: open_pinned(..., verify=True) (every file hashed, as before a training run);
 - ``samples/s``: shuffled batches of the batch contract (normalised, profile amo; BatchStream's default order,
   frames shuffled within groups of 16 episodes; ``--uniform`` for a uniform permutation), after 5 warm-up batches;
-- peak RSS (``ru_maxrss``) of the main process after loading, and of the largest worker; compare with the size of
-  the data files: the loader reads per episode row group and caches a few episodes, never the whole dataset.
+- peak RSS (``ru_maxrss``) of the main process after loading, and of the largest worker; the main process's
+  growth of RssAnon / RssFile from before opening the version (the memory-mapped parquet pages it touched are
+  RssFile, page cache); compare with
+  the size of the data files: the loader reads per episode row group and caches a few episodes, never the whole
+  dataset.
 """
 
 from __future__ import annotations
@@ -30,6 +33,20 @@ REPO = Path(__file__).resolve().parents[1]
 
 def _rss_mb(who: int = resource.RUSAGE_SELF) -> float:
     return resource.getrusage(who).ru_maxrss / 1024  # Linux: KiB
+
+
+def _rss_parts_mb() -> dict[str, float]:
+    """Current RssAnon / RssFile of this process (Linux /proc; memory-mapped parquet pages count as RssFile:
+    page cache the kernel can drop, not memory the loader holds)."""
+    out = {}
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key in ("RssAnon", "RssFile"):
+                out[key] = int(value.split()[0]) / 1024
+    except OSError:
+        pass
+    return out
 
 
 def publish_synthetic(root: Path, episodes: int, frames: int) -> str:
@@ -54,6 +71,7 @@ def measure(
     from model.data import BatchStream, WamDataset, open_pinned  # noqa: E402
 
     rss_start = _rss_mb()
+    parts_start = _rss_parts_mb()
     start = time.perf_counter()
     source = open_pinned(ref, root, verify=True)
     open_s = time.perf_counter() - start
@@ -77,6 +95,7 @@ def measure(
         "samples_per_s": batches * batch / seconds,
         "rss_start_mb": rss_start,
         "rss_peak_mb": _rss_mb(),
+        **{f"{k}_growth_mb": v - parts_start.get(k, 0.0) for k, v in _rss_parts_mb().items()},
         "worker_rss_peak_mb": _rss_mb(resource.RUSAGE_CHILDREN) if workers else 0.0,
         "data_files_mb": data_mb / 2**20,
     }
@@ -121,7 +140,8 @@ def main() -> None:
                 f"workers={r['workers']}  {r['samples']} samples / {r['episodes']} episodes  H={args.horizon}  "
                 f"batch={args.batch}  {r['samples_per_s']:,.0f} samples/s  open+verify {r['open_verify_s']:.2f} s  "
                 f"peak RSS {r['rss_peak_mb']:.0f} MB (start {r['rss_start_mb']:.0f} MB, worker "
-                f"{r['worker_rss_peak_mb']:.0f} MB)  data files {r['data_files_mb']:.1f} MB"
+                f"{r['worker_rss_peak_mb']:.0f} MB; growth: anon {r.get('RssAnon_growth_mb', 0):.0f} MB, mapped files "
+                f"{r.get('RssFile_growth_mb', 0):.0f} MB)  data files {r['data_files_mb']:.1f} MB"
             )
 
 
