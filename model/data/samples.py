@@ -91,7 +91,8 @@ def window(t: int, length: int, offsets: np.ndarray) -> tuple[np.ndarray, np.nda
     if not 0 <= t < length:
         raise IndexError(f"frame {t} outside an episode of {length} frames")
     wanted = t + np.asarray(offsets, dtype=np.int64)
-    return np.clip(wanted, 0, length - 1), (wanted < 0) | (wanted >= length)
+    # np.minimum/np.maximum rather than np.clip: the same rows, ~4x less overhead on these small arrays
+    return np.minimum(np.maximum(wanted, 0), length - 1), (wanted < 0) | (wanted >= length)
 
 
 def delta_timestamps(spec: BatchSpec, offsets: np.ndarray, fps: int) -> dict[str, list[float]]:
