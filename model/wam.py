@@ -179,7 +179,9 @@ class WholeBodyWAM(nn.Module):
             return None
         b, ch, f, h, w = latents.shape
         if extra != I2V_MASK_CHANNELS + ch:
-            raise ValueError(f"in_dim {self.config.in_dim}: expected latent_channels or latent_channels + 4 + C")
+            raise ValueError(
+                f"in_dim {self.config.in_dim}: expected latent_channels ({ch}) or 2 * latent_channels + 4 (Wan I2V)"
+            )
         mask = torch.zeros(b, I2V_MASK_CHANNELS, f, h, w, dtype=latents.dtype, device=latents.device)
         y = torch.zeros_like(latents)
         if first is not None:

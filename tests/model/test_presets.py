@@ -44,6 +44,17 @@ def test_presets_load_and_tiny_cpu_is_tiny():
     assert load_preset("tiny-cpu", ablation={"structured_streams": False}).ablation.wbc_interface == "uwbc"
 
 
+@pytest.mark.parametrize("name", ["tiny-cpu", "small-gpu"])
+def test_other_presets_build_on_the_meta_device(name):
+    c = load_preset(name)
+    with torch.device("meta"):
+        model = WholeBodyWAM(c)
+    per_block = sum(p.numel() for p in model.blocks[0].parameters())
+    d, f = c.dim, c.ffn_dim
+    assert per_block == 8 * (d * d + d) + 4 * d + 2 * d + (d * f + f) + (f * d + d) + 6 * d  # t2v: no image branch
+    assert len(model.blocks) == c.num_layers
+
+
 def test_bad_preset_values_name_the_file_and_key():
     with pytest.raises(SchemaError) as info:
         load_preset("tiny-cpu", dimm=3)
