@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from pipelines.ingest import ingest_paths
+from wbdata import api
 from wbdata.capture.config import IngestConfig
 from wbdata.workspace import Workspace
 
@@ -52,8 +53,11 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
     with ws.catalog() as catalog:
         segments = catalog.segments(report.capture_id)
     for seg in segments:
-        motion = HumanMotion.load(ws.resolve(seg.relpath))
-        out = ws.root / "exports" / f"{report.capture_id}-seg{seg.segment_index:03d}.smpl.npz"
+        motion = ws.load_segment(report.capture_id, seg.segment_index)
+        assert isinstance(motion, HumanMotion)  # the sample is a human capture
+        out = api.segment_output(
+            ws.root / "exports" / f"{report.capture_id}.smpl.npz", seg.segment_index, len(segments)
+        )
         export_smpl_sequence(motion, out)
         exports.append(out)
         hands = "with hands" if motion.has_hands else "no hands"
@@ -108,7 +112,7 @@ def run_demo(ws_dir: Path | None, echo: Callable[[str], None] = print) -> dict[s
         from pipelines.qa import qa_for_segment
 
         for seg in segments:
-            out = ws.root / "qa" / f"{report.capture_id}-seg{seg.segment_index:03d}.rrd"
+            out = api.segment_output(ws.root / "qa" / f"{report.capture_id}.rrd", seg.segment_index, len(segments))
             qa_for_segment(ws, report.capture_id, seg.segment_index, out)
             echo(f"QA recording   : {out} (view: rerun {out})")
     echo(f"next           : wbdata captures show {report.capture_id} --ws {ws.root}")

@@ -1,13 +1,19 @@
 """The public Python API of wbdata: one function per stage, typed objects in and out.
 
 File mode of the CLI is these functions on one input; workspace mode (``pipelines/``) runs the same functions as
-stages. A capture to a published version in five lines::
+stages. A capture to a published version in five lines (the README's "Python API" section, run by
+``tests/test_api.py``)::
 
-    capture = wbdata.read_capture("walk.bvh")
-    result = wbdata.retarget(capture.segments[0])
-    labels = wbdata.label(result.motion)
-    version = wbdata.publish([(result.motion, labels)], name="walks", version="1.0.0", root="datasets")
-    dataset = wbdata.open_version("walks@1.0.0", "datasets")
+    from wbdata import api
+
+    capture = api.read_capture("walk.bvh")
+    result = api.retarget(capture.segments[0])
+    labelled = api.label(result.motion)
+    api.publish([labelled], name="walks", version="1.0.0", root="datasets")
+    dataset = api.open_version("walks@1.0.0", "datasets")
+
+``wbdata`` re-exports these names except ``retarget`` and ``qa``, whose names are those of the subpackages
+``wbdata.retarget`` and ``wbdata.qa`` (see ``wbdata/__init__.py``).
 
 Conventions: Z-up world, metres, radians, seconds; quaternions wxyz; robot joints in Unitree SDK order.
 """

@@ -33,21 +33,16 @@ class SampleQa:
 @pytest.fixture(scope="session")
 def sample_qa(tmp_path_factory) -> SampleQa:
     """The bundled PICO sample (75 frames, hands on), retargeted with Dex3 fingers, labelled, recorded."""
-    try:
-        from wbdata.retarget import retarget_motion
-        from wbdata.retarget.retarget import retarget_targets
-    except ImportError as exc:  # the retargeter is another package's work; without it these tests cannot run
-        pytest.skip(f"retargeting not importable: {exc}")
-    from wbdata.capture.registry import read_capture
+    from wbdata import api
     from wbdata.qa.recording import write_qa_recording
     from wbdata.sample_data import sample_capture_path
     from wbdata.uwbc.gate_map import GateParams, build_gate_map
     from wbdata.uwbc.labels import label_motion
     from wbdata.uwbc.profiles import load_profiles
 
-    human = slice_human(read_capture(sample_capture_path()).segments[0], *SAMPLE_FRAMES)
-    robot, report = retarget_motion(human, hand_model="dex3")
-    targets = retarget_targets(human)[0]
+    human = slice_human(api.read_capture(sample_capture_path()).segments[0], *SAMPLE_FRAMES)
+    result = api.retarget(human, hand_model="dex3")
+    robot, report, targets = result.motion, result.report, result.targets
     params = GateParams.defaults().with_overrides(num_samples=GATE_MAP_SAMPLES)
     labels = label_motion(robot, load_profiles(PROFILES), gate_map=build_gate_map(params), gate_params=params)
     arrays = labels.to_arrays()[0]
