@@ -16,8 +16,9 @@ checkpoint stores beside the weights; :meth:`Normalizer.from_state_dict` rebuild
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import torch
@@ -104,7 +105,7 @@ class Normalizer:
         self.state_features = tuple(state_features)
 
     @classmethod
-    def from_source(cls, source: DatasetSource, spec: BatchSpec) -> "Normalizer":
+    def from_source(cls, source: DatasetSource, spec: BatchSpec) -> Normalizer:
         """From the version's meta/stats.json and meta/uwbc.json normalisation table."""
         keys = [*spec.state_features, spec.manipulation.feature, spec.uwbc.feature]
         scales = {}
@@ -183,7 +184,7 @@ class Normalizer:
         return out
 
     @classmethod
-    def from_state_dict(cls, state: Mapping[str, torch.Tensor]) -> "Normalizer":
+    def from_state_dict(cls, state: Mapping[str, torch.Tensor]) -> Normalizer:
         """The inverse of :meth:`state_dict`."""
         order = sorted(k for k in state if k.startswith(f"state_features{KEY_SEPARATOR}"))
         state_features = tuple(k.split(KEY_SEPARATOR, 2)[2] for k in order)

@@ -9,16 +9,19 @@ episodes table, tasks); the per-frame data stay in the parquet files and are rea
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from wbdata.dataset.errors import DatasetError, IntegrityError, RegistryError, VersionNotFoundError
 from wbdata.dataset.arrow import column_to_numpy
+from wbdata.dataset.errors import DatasetError, IntegrityError, RegistryError, VersionNotFoundError
 from wbdata.dataset.metadata import UWBC_PATH
 from wbdata.dataset.reader import LeRobotReader
+from wbdata.dataset.refs import VersionRef
+from wbdata.dataset.registry import open_version
 from wbdata.dataset.uwbc_view import (
     RESIDUALS_FEATURE,
     RESIDUALS_VALID_FEATURE,
@@ -26,8 +29,6 @@ from wbdata.dataset.uwbc_view import (
     UWBC_VALID_FEATURE,
 )
 from wbdata.dataset.uwbc_view import uwbc_for_profile as _uwbc_for_profile
-from wbdata.dataset.refs import VersionRef
-from wbdata.dataset.registry import open_version
 
 __all__ = [
     "DatasetError",

@@ -162,3 +162,17 @@ def test_the_stream_reads_each_episode_about_once_per_group(published):
     ds.episode_arrays = counting
     _take(stream, 19)  # one epoch: 190 frames
     assert len(reads) == len(TINY_LENGTHS)
+
+
+def test_a_published_versions_batch_drives_the_tiny_model(published):
+    """The loader's batch is what WholeBodyWAM.loss consumes (real data reaches the model only this way)."""
+    from tests.model.batches import tiny_model
+
+    model = tiny_model()
+    ds = WamDataset(open_pinned(published.ref, published.root, verify=False), "amo", model.config.horizon)
+    batch = next(iter(BatchStream(ds, 4, seed=0)))
+    out = model.loss(batch, generator=torch.Generator().manual_seed(0))
+    assert torch.isfinite(out.loss) and set(out.terms) == {"manipulation", "uwbc"}
+    out.loss.backward()
+    grads = [p.grad for p in model.parameters() if p.requires_grad and p.grad is not None]
+    assert grads and all(torch.isfinite(g).all() for g in grads)

@@ -80,8 +80,8 @@ def test_a_profile_that_is_not_in_the_version_is_refused(published):
 def test_a_checkpoint_records_the_data_and_refuses_other_data(published, tmp_path):
     from model.data.loader import WamDataset, check_data_record, data_record
     from model.data.source import DatasetError
-    from wbdata.dataset.publishing import publish
     from tests.dataset.helpers import episode
+    from wbdata.dataset.publishing import publish
 
     source = open_pinned(published.ref, published.root)
     ds = WamDataset(source, "amo", 8)
