@@ -120,12 +120,15 @@ def decode_frames(path: Path, times_s: np.ndarray, where: str) -> np.ndarray:
         with av.open(str(path)) as container:
             stream = container.streams.video[0]
             period = 1.0 / float(stream.average_rate or stream.base_rate or 30)
-            container.seek(max(0, int(lo / float(stream.time_base))), stream=stream, backward=True)
+            if stream.time_base is None:
+                raise DatasetError(f"{where}: video {path}: its stream has no time base")
+            time_base = float(stream.time_base)
+            container.seek(max(0, int(lo / time_base)), stream=stream, backward=True)
             stamps, frames = [], []
             for frame in container.decode(stream):
                 if frame.pts is None:
                     continue
-                ts = float(frame.pts * stream.time_base)
+                ts = frame.pts * time_base
                 if ts >= lo - period:
                     stamps.append(ts)
                     frames.append(frame.to_ndarray(format="rgb24"))

@@ -13,7 +13,7 @@ in model/data/loader.py and the statistics in model/data/normalize.py.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -177,7 +177,7 @@ def episode_arrays(
 
 
 def sample_at(
-    arrays: EpisodeArrays, t: int, offsets: np.ndarray, profile_mask: np.ndarray, tasks: list[str] | tuple[str, ...]
+    arrays: EpisodeArrays, t: int, offsets: np.ndarray, profile_mask: np.ndarray, tasks: Sequence[str]
 ) -> dict[str, Any]:
     """The sample at frame ``t`` (0-based in the episode) of the batch contract, as numpy.
 
