@@ -173,6 +173,8 @@ def test_training_lowers_the_loss(tmp_path):
 KILL_CHILD = """
 import os, signal, sys
 from pathlib import Path
+import torch
+torch.set_num_threads(int(sys.argv[3]))  # the parent's: bit-equal sums need the same thread count
 from model.trainer import train
 from tests.model.batches import tiny_model
 from tests.model.synthetic_dataset import SyntheticSamples
@@ -201,7 +203,12 @@ def test_resume_after_sigkill_gives_the_uninterrupted_loss_curve(tmp_path):
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "PYTHONPATH": str(root)}
     run = tmp_path / "killed"
-    proc = subprocess.run([sys.executable, "-c", KILL_CHILD, str(run), "5"], env=env, cwd=root, capture_output=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", KILL_CHILD, str(run), "5", str(torch.get_num_threads())],
+        env=env,
+        cwd=root,
+        capture_output=True,
+    )
     assert proc.returncode == -signal.SIGKILL, proc.stderr.decode()[-2000:]
     assert [c.step for c in list_checkpoints(run)] == [3]
 
