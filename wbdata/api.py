@@ -45,6 +45,7 @@ __all__ = [
     "read_capture",
     "retarget",
     "segment_output",
+    "train",
 ]
 
 
@@ -209,6 +210,42 @@ def open_version(ref: str, root: str | Path, *, verify: bool = False) -> Publish
     from wbdata.dataset.registry import open_version as _open_version
 
     return _open_version(ref, root, verify=verify)
+
+
+def train(
+    dataset: str,
+    root: str | Path,
+    *,
+    profile: str,
+    steps: int,
+    out: str | Path,
+    preset: str = "tiny-cpu",
+    episodes: Sequence[int] | None = None,
+    progress: bool = False,
+) -> Any:
+    """Train a WholeBodyWAM (``model/``) on a pinned published version, as ``wbdata train`` does.
+
+    Args:
+        dataset: ``NAME@X.Y.Z`` (an unpinned name is refused); every file hash is verified before the first step.
+        root: registry directory.
+        profile: the target controller profile (its capability mask selects the UWBC fields).
+        steps: total optimizer steps; a run directory ``out`` holding a checkpoint is resumed up to ``steps``.
+        out: the run directory (checkpoints, metrics.jsonl).
+        preset: model preset of ``schemas/model/presets.yaml``.
+        episodes: train on these episode indices only (default all).
+
+    Returns:
+        model.trainer.TrainResult: ``checkpoint``, ``steps``, ``loss_first``, ``loss_last``,
+        ``dataset_content_hash``, ``metrics``.
+
+    Raises:
+        RegistryError: unpinned name. IntegrityError: a file changed after publishing (names it).
+    """
+    from model.run import train_run  # the model package (torch) is imported only when training
+
+    return train_run(
+        dataset, root, profile=profile, preset=preset, steps=steps, out=out, episodes=episodes, progress=progress
+    )
 
 
 def qa(

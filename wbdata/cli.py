@@ -38,6 +38,7 @@ def _register_commands() -> None:
     from wbdata.commands.gate import gate_map
     from wbdata.commands.ingest import ingest
     from wbdata.commands.init import init
+    from wbdata.commands.model import evaluate, predict, train
     from wbdata.commands.qa import qa
     from wbdata.commands.retarget import retarget
     from wbdata.commands.uwbc import export_native, label_uwbc
@@ -56,6 +57,9 @@ def _register_commands() -> None:
         publish,
         datasets,
         qa,
+        train,
+        predict,
+        evaluate,
     ):
         cli.add_command(command)
 
