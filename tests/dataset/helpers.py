@@ -142,7 +142,7 @@ def colour_index(rgb: np.ndarray) -> int:
     return int(round(mean[0] / COLOUR_STEP)) + 16 * int(round(mean[1] / COLOUR_STEP))
 
 
-def write_index_video(path, num_frames: int, *, blue: int = 128, fps: int = VIDEO_FPS) -> "VideoRef":
+def write_index_video(path, num_frames: int, *, blue: int = 128, fps: int = VIDEO_FPS) -> VideoRef:
     """A flat-colour h264 mp4 whose frame k shows :func:`index_colour`(k) (PyAV), as a VideoRef (offset 0)."""
     from fractions import Fraction
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from tests.dataset.helpers import episodes
-from wbdata.dataset.errors import IntegrityError, RegistryError
 from wbdata.dataset.diff import diff_versions
+from wbdata.dataset.errors import IntegrityError, RegistryError
 from wbdata.dataset.published import CARD_FILE, RECORD_FILE, RECORD_FORMAT
 from wbdata.dataset.publishing import publish
 from wbdata.dataset.registry import STAGING_DIR, list_versions, open_version

@@ -20,8 +20,8 @@ from tests.dataset.helpers import (
 from wbdata.dataset.errors import DatasetError
 from wbdata.dataset.feature_spec import load_feature_spec
 from wbdata.dataset.reader import LeRobotReader
-from wbdata.dataset.writer import write_dataset
 from wbdata.dataset.video_stats import sample_indices
+from wbdata.dataset.writer import write_dataset
 
 KEY = "observation.images.head"
 

@@ -15,8 +15,9 @@ import os
 import signal
 import subprocess
 import tempfile
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 from wbdata import __version__
 from wbdata.dataset.cards import render_card
@@ -212,7 +213,7 @@ def publish(
                 "parent": parent_ref,
                 "content_hash": files_content_hash(files),
                 "hub_tag": hub_tag(ref.version),
-                "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "wbdata_version": __version__,
                 "episodes": summary.episodes,
                 "frames": summary.frames,

@@ -42,7 +42,7 @@ class VersionRef:
         return f"{self.name}@{self.version}"
 
     @classmethod
-    def parse(cls, text: str, default_name: str | None = None) -> "VersionRef":
+    def parse(cls, text: str, default_name: str | None = None) -> VersionRef:
         """Parse ``NAME@X.Y.Z`` (or ``X.Y.Z`` when ``default_name`` is given).
 
         Raises:

@@ -15,8 +15,9 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from wbdata import __version__
 from wbdata.dataset.errors import IntegrityError, RegistryError, VersionNotFoundError

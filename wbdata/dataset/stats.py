@@ -26,7 +26,8 @@ masked ones stats.json is exact and authoritative (lerobot would weight by the (
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 

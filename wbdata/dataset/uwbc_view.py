@@ -10,7 +10,8 @@ computed in. Datasets of format ``wbdata.dataset_uwbc/1`` (no per-profile residu
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 

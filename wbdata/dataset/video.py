@@ -18,10 +18,11 @@ Statistics of the sampled frames: :mod:`wbdata.dataset.video_stats`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 import av
 import numpy as np

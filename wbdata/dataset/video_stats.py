@@ -9,7 +9,7 @@ quantiles exactly (numpy's linear interpolation) in constant memory.
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 

@@ -17,8 +17,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -131,7 +132,7 @@ class LeRobotWriter:
         self._closed = False
 
     # ---- context manager ----------------------------------------------------------------------------------------
-    def __enter__(self) -> "LeRobotWriter":
+    def __enter__(self) -> LeRobotWriter:
         return self
 
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
@@ -284,7 +285,7 @@ class LeRobotWriter:
         path = self.root / LINEAGE_PATH
         path.parent.mkdir(parents=True, exist_ok=True)
         self._lineage_fh = open(path, "w", encoding="utf-8")
-        self._lineage_fh.write('{\n"format": "%s",\n"episodes": [\n' % LINEAGE_FORMAT)
+        self._lineage_fh.write("{\n" + f'"format": "{LINEAGE_FORMAT}",\n"episodes": [\n')
         self.summary.fps = self.schema.fps
         self.summary.robot_type = self.schema.robot_type
         self.summary.hand_model = self.schema.hand_model
