@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from typing import Annotated
 
 import numpy as np
@@ -61,7 +61,7 @@ class RobotJointsFile(Contract):
     joints: Annotated[list[str], Field(min_length=29, max_length=29)]
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_skeleton(name: str) -> Skeleton:
     """Load ``schemas/skeletons/<name>.yaml``."""
     rel = f"skeletons/{name}.yaml"
@@ -95,7 +95,7 @@ def hand26() -> Skeleton:
     return load_skeleton("hand26")
 
 
-@lru_cache(maxsize=None)
+@cache
 def g1_joint_names() -> tuple[str, ...]:
     """The 29 G1 joint names in Unitree SDK order."""
     rel = "robots/unitree_g1_29dof_joints.yaml"

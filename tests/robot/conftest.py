@@ -6,9 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from wbdata.robot import g1
-
 from tests.shared_data import official_g1
+from wbdata.robot import g1
 
 from .helpers import VARIANTS
 

@@ -13,7 +13,6 @@ from wbdata.robot.description import parse_description
 
 from .description_files import entry, raw, raw_text
 
-
 MUTATIONS = {
     "missing axis": (lambda d: entry(d["joints"], "left_knee_joint").pop("axis"), "joints[left_knee_joint].axis"),
     "axis not unit": (

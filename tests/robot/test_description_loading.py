@@ -12,8 +12,8 @@ import pytest
 from wbdata.robot import g1
 from wbdata.skeleton import g1_joint_names
 
-from .helpers import REPO_TOOLS
 from .description_files import raw_text
+from .helpers import REPO_TOOLS
 
 
 def test_actuated_order_is_the_sdk_order():

@@ -4,7 +4,7 @@ a new file."""
 from __future__ import annotations
 
 import copy
-from functools import lru_cache
+from functools import cache
 
 import pytest
 import yaml
@@ -14,7 +14,7 @@ from wbdata.robot.hands import hand_model, load_hand_model, parse_hand_model
 from wbdata.schema import schemas_root
 
 
-@lru_cache(maxsize=None)
+@cache
 def _raw(name: str) -> dict:
     return yaml.safe_load((schemas_root() / "hands" / f"{name}.yaml").read_text(encoding="utf-8"))
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 #: Small maps: these tests need correctness, not resolution. K = 16 so that some cells keep all their samples and
 #: others must choose.
 SMALL = {"num_samples": 30000, "voxel_size_m": 0.1, "samples_per_voxel": 16, "probe_directions": 16}

@@ -18,8 +18,8 @@ from wbdata.uwbc.gate_map import (
     GateParams,
     cache_key,
     cache_path,
-    default_gate_map,
     default_cache_dir,
+    default_gate_map,
     load_or_build_gate_map,
 )
 

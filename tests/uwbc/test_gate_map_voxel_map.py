@@ -3,12 +3,11 @@ no reference outside; the map file round-trips and refuses other versions and mo
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
-from wbdata.robot import g1
 from wbdata.io import load_npz_safe, save_npz_atomic
+from wbdata.robot import g1
 from wbdata.uwbc.arm_kinematics import ARMS, arm_chain, arm_kinematics, arm_kinematics_components
 from wbdata.uwbc.gate_map import (
     MAP_FORMAT_VERSION,

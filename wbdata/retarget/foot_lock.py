@@ -21,7 +21,6 @@ from pydantic import Field
 
 from wbdata.errors import MotionValidationError
 from wbdata.retarget.artifact_params import resolve_params
-from wbdata.schema import Contract
 from wbdata.retarget.contacts import (
     check_contacts,
     check_foot_positions,
@@ -29,6 +28,7 @@ from wbdata.retarget.contacts import (
     runs,
 )
 from wbdata.retarget.ground import estimate_ground_height_m
+from wbdata.schema import Contract
 
 
 class FootLockParams(Contract):

@@ -19,8 +19,8 @@ import numpy as np
 from pydantic import Field
 
 from wbdata.retarget.artifact_params import resolve_params
-from wbdata.schema import Contract
 from wbdata.retarget.contacts import check_contacts, check_foot_positions
+from wbdata.schema import Contract
 
 
 class GroundParams(Contract):

@@ -28,8 +28,8 @@ from scipy.signal import butter, sosfiltfilt
 
 from wbdata.errors import MotionValidationError
 from wbdata.retarget.artifact_params import resolve_params
-from wbdata.schema import Contract
 from wbdata.retarget.contacts import check_fps
+from wbdata.schema import Contract
 
 #: The velocity projection aims this fraction below each limit, so that float rounding in the passes and their
 #: average can never push a step over the true limit (a margin of ~1e-10 rad/frame; no physical meaning).

@@ -106,7 +106,7 @@ class RetargetTargets:
         except ValueError:
             raise KeyError(f"RetargetTargets: no target for frame {frame_name!r}; have {self.frame_names}") from None
 
-    def with_positions(self, pos_world_m: np.ndarray) -> "RetargetTargets":
+    def with_positions(self, pos_world_m: np.ndarray) -> RetargetTargets:
         """A copy with new (T, K, 3) positions (e.g. after foot locking), validated again."""
         return RetargetTargets(
             frame_names=self.frame_names,

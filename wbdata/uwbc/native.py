@@ -17,7 +17,7 @@ from a UWBC context, the robot's measured state (``native_to_uwbc(..., context_u
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbdata.motion import RobotMotion, frozen_array
-from wbdata.uwbc.derivatives import angular_velocity_body_rad_s, derivative_valid, time_derivative
 from wbdata.rotations import heading_rad, unit_quat_wxyz_to_matrix
+from wbdata.uwbc.derivatives import angular_velocity_body_rad_s, derivative_valid, time_derivative
 from wbdata.uwbc.kinematics import episode_frame
 
 #: Gravity direction in the Z-up world (unit vector; the IMU's "projected gravity").

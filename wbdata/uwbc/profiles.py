@@ -10,11 +10,12 @@ against the slot table and residual registry (:mod:`wbdata.uwbc.spec`) and raise
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Annotated, Any, Mapping
+from typing import Annotated, Any
 
 import numpy as np
 import pydantic
@@ -630,7 +631,7 @@ def parse_profile(data: Any, source: str | Path, spec: UwbcSpec | None = None) -
     )
 
 
-@lru_cache(maxsize=None)
+@cache
 def _parameters_model(names: tuple[str, ...]) -> type[Contract]:
     """The contract of one residual's derivation parameters: exactly ``names``, each a number."""
     return pydantic.create_model("DerivationParameters", __base__=Contract, **{n: (float, ...) for n in names})
@@ -666,7 +667,7 @@ def load_profile(name_or_path: str | Path, spec: UwbcSpec | None = None) -> Prof
     return parse_profile(load_yaml(path), path, spec)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _packaged(name: str) -> Profile:
     path = profiles_dir() / f"{name}.yaml"
     if not path.is_file():

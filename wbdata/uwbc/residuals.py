@@ -23,8 +23,9 @@ kneel_max_pelvis_height_m, crawl_min_pelvis_pitch_rad)``
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 

@@ -3,9 +3,10 @@ applies to a capture source (its ``applies_to``)."""
 
 from __future__ import annotations
 
-from functools import lru_cache
+from collections.abc import Mapping
+from functools import cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from wbdata.errors import SchemaError
 from wbdata.schema import load_yaml, schemas_root
@@ -33,7 +34,7 @@ def packaged_config_names() -> tuple[str, ...]:
     return tuple(names)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load_cached(path: str, mtime_ns: int, size: int) -> RetargetConfig:
     return parse_config(load_yaml(path), path)
 

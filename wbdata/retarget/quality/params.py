@@ -21,7 +21,6 @@ from wbdata.schema import Contract, schemas_root
 
 from .report import Verdict, metric_names
 
-
 QUALITY_FILE = "retarget/quality.yaml"
 QUALITY_KIND = "wbdata.retarget_quality"
 

@@ -10,7 +10,6 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 
-
 if TYPE_CHECKING:
     from .params import Threshold
 

@@ -8,9 +8,10 @@ composed in on request.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Annotated, Any, Literal, Mapping
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat
 
@@ -29,7 +30,6 @@ from .model import (
     Origin,
     RobotDescription,
 )
-
 
 Name = Annotated[str, Field(min_length=1)]
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-
 
 from wbdata.schema import load_yaml, schemas_root
 
@@ -24,7 +23,7 @@ def load_description(path: str | Path | None = None, *, hands: str | None = None
     return parse_description(load_yaml(path), path, hands)
 
 
-@lru_cache(maxsize=None)
+@cache
 def g1(hands: str | None = None) -> RobotDescription:
     """The packaged Unitree G1 29-DoF description (cached; the result is immutable). ``hands='dex3'`` adds Dex3."""
     path = schemas_root() / G1_DESCRIPTION

@@ -15,7 +15,6 @@ from wbdata.skeleton import hand26
 
 from .model import DERIVATION_KINDS, SCHEMA_KIND, SCHEMA_VERSION, SIDES, UNITS, HandJoint, HandModel
 
-
 Name = Annotated[str, Field(min_length=1)]
 
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-
 
 from wbdata.errors import SchemaError
 from wbdata.schema import load_yaml, schemas_root
@@ -24,7 +23,7 @@ def hand_model_names() -> tuple[str, ...]:
     return tuple(sorted(p.stem for p in (schemas_root() / HANDS_DIR).glob("*.yaml")))
 
 
-@lru_cache(maxsize=None)
+@cache
 def hand_model(name: str) -> HandModel:
     """The packaged hand model ``name`` (cached; immutable). Raises SchemaError listing the known ids."""
     path = schemas_root() / HANDS_DIR / f"{name}.yaml"

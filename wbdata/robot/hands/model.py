@@ -3,13 +3,13 @@ limits, derivations from the captured hand and the open pose."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
-
 
 SCHEMA_KIND = "wbdata.hand_model"
 SCHEMA_VERSION = 1

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -273,7 +274,7 @@ class GateMap:
         save_npz_atomic(path, arrays, meta)
 
     @classmethod
-    def load(cls, path: str | Path, description: RobotDescription | None = None) -> "GateMap":
+    def load(cls, path: str | Path, description: RobotDescription | None = None) -> GateMap:
         """Read a map written by :meth:`save`, for ``description`` (default: the packaged G1).
 
         Raises:
