@@ -9,7 +9,7 @@ resampled to that rate (wbdata/robot/resample.py) before labelling, so derivativ
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from wbdata.errors import WbdataError
 from wbdata.motion import RobotMotion
