@@ -66,6 +66,8 @@ class TrainConfig(Contract):
     lora: bool  # True: LoRA adapters on the backbone (model/lora.py), base frozen; False: train every parameter
     lora_rank: PositiveInt
     lora_alpha: pydantic.PositiveFloat
+    parallel: Literal["ddp", "fsdp"]  # multi-process wrapper under torchrun (model/trainer/distributed.py)
+    grad_accum_steps: PositiveInt  # micro-batches of batch_size per optimizer step and process
 
     @pydantic.model_validator(mode="after")
     def _check_betas(self) -> TrainConfig:

@@ -25,6 +25,7 @@ from torch import Tensor, nn
 
 from model.lora import apply_lora, load_partial_state_dict, trainable_state_dict
 from model.trainer import checkpoint as ckpt
+from model.trainer import distributed as dd
 from model.trainer.optim import build_optimizer, lr_factor, set_lr
 
 METRICS_FILE = "metrics.jsonl"
@@ -88,10 +89,15 @@ class _Batches:
     """The run's batch source: model-data's :class:`~model.data.loader.BatchStream` over a map-style dataset of
     batch-contract samples, resumable at the batch (its ``state_dict`` is saved in every checkpoint)."""
 
-    def __init__(self, dataset, batch_size: int, seed: int, num_workers: int, state: Mapping[str, int] | None):
+    def __init__(
+        self, dataset, batch_size: int, seed: int, num_workers: int, state: Mapping[str, int] | None,
+        rank: int = 0, world_size: int = 1,
+    ):  # fmt: skip
         from model.data.loader import BatchStream
 
-        self.stream = BatchStream(dataset, batch_size, seed, num_workers=num_workers, state=state)
+        self.stream = BatchStream(
+            dataset, batch_size, seed, num_workers=num_workers, state=state, rank=rank, world_size=world_size
+        )
         self._it: Iterator[dict[str, Any]] | None = None
 
     def next(self) -> dict[str, Any]:
@@ -116,6 +122,7 @@ def train(
     resume: bool = True,
     progress: bool = False,
     on_step: Callable[[dict[str, Any]], None] | None = None,
+    dist: dd.DistContext | None = None,
 ) -> TrainResult:
     """Train ``model`` (a WholeBodyWAM: ``model.loss(batch, generator) -> LossOutput``) for ``steps`` optimizer
     steps in total on ``dataset``, writing checkpoints and ``metrics.jsonl`` under ``out_dir``.
@@ -134,8 +141,13 @@ def train(
             ``check_data_record``) and normaliser tensors (``normalizer.*`` in extras.safetensors) are stored too.
         extras: further tensors stored beside every checkpoint.
         on_step: called with each step's metrics record after the step (tests use it to interrupt a run).
+        dist: the process group (model/trainer/distributed.py ``init_distributed`` under torchrun): the model is
+            wrapped per ``train.parallel``, each rank reads its share of every global batch, rank 0 alone writes
+            checkpoints and metrics. None: one process.
     """
     tc = config.train
+    ctx = dist if dist is not None else dd.DistContext()
+    sharded = ctx.enabled and tc.parallel == "fsdp"
     data_rec = None
     if hasattr(dataset, "source"):  # a model.data WamDataset: record what it is, keep its normaliser beside
         from model.data.loader import data_record
@@ -148,17 +160,18 @@ def train(
         extras = {**norm, **(extras or {})}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    ckpt.remove_partial(out)
+    if ctx.is_main:
+        ckpt.remove_partial(out)
+    ctx.barrier()
     metrics_path = out / METRICS_FILE
     device = next(model.parameters()).device
     if tc.lora and not _has_lora(model):
         apply_lora(model, rank=tc.lora_rank, alpha=tc.lora_alpha)
     model.train()
-    optimizer = build_optimizer(model, tc)
-    trained = [p for g in optimizer.param_groups for p in g["params"]]
 
     start, data_state, history = 0, None, []
     latest = ckpt.latest_checkpoint(out)
+    ctx.agree(None if latest is None else latest.step, f"{out}: latest checkpoint step")
     if latest is not None and not resume:
         raise ValueError(f"{out}: holds checkpoints up to step {latest.step}; resume it or use a new directory")
     if latest is not None:
@@ -170,7 +183,6 @@ def train(
             if missing:
                 raise ValueError(f"{latest.path}: checkpoint lacks parameters {missing[:3]}...")
             load_partial_state_dict(model, state)
-        ckpt.restore_optimizer_and_rng(latest, optimizer)
         start, data_state = latest.step, latest.record["data"]
         old_hash = latest.record.get("dataset_content_hash")
         if dataset_content_hash is not None and old_hash is not None and old_hash != dataset_content_hash:
@@ -183,14 +195,25 @@ def train(
 
             check_data_record(latest.record["data_record"], dataset)
         history = [r for r in _read_metrics(metrics_path) if r.get("step", 0) <= start]
-        _rewrite_metrics(metrics_path, history)
-    elif metrics_path.exists():
+        if ctx.is_main:
+            _rewrite_metrics(metrics_path, history)
+    elif metrics_path.exists() and ctx.is_main:
         _rewrite_metrics(metrics_path, [])
+    ctx.barrier()
+    # Weights are loaded whole before the model is wrapped (FSDP shards them), the optimizer built after.
+    runner = dd.wrap_model(model, ctx, tc.parallel)
+    optimizer = build_optimizer(model, tc)
+    trained = [p for g in optimizer.param_groups for p in g["params"]]
+    if latest is not None:
+        ckpt.restore_optimizer_and_rng(latest, optimizer)
+        if sharded:
+            dd.shard_optimizer_state(optimizer)
 
-    batches = _Batches(dataset, tc.batch_size, tc.seed, num_workers, data_state)
+    accum = tc.grad_accum_steps
+    batches = _Batches(dataset, tc.batch_size * accum, tc.seed, num_workers, data_state, ctx.rank, ctx.world_size)
     autocast = torch.autocast(device_type="cuda", dtype=torch.bfloat16) if device.type == "cuda" else nullcontext()
     bar = None
-    if progress and start < steps:
+    if progress and start < steps and ctx.is_main:
         from tqdm import tqdm
 
         bar = tqdm(total=steps, initial=start, unit="step", dynamic_ncols=True)
@@ -198,22 +221,18 @@ def train(
     last_ckpt = latest.path if latest is not None else None
     losses = [r["loss"] for r in history]
     t0 = time.perf_counter()
-    with open(metrics_path, "a") as metrics, closing(bar) if bar is not None else nullcontext():
+    metrics_file = open(metrics_path, "a") if ctx.is_main else nullcontext()
+    with metrics_file as metrics, closing(bar) if bar is not None else nullcontext():
         for step in range(start + 1, steps + 1):
             lr = set_lr(optimizer, tc.lr, lr_factor(step - 1, steps, tc.warmup_ratio, tc.lr_schedule))
             batch = batches.next()
             optimizer.zero_grad(set_to_none=True)
-            with autocast:
-                out_loss = model.loss(batch, generator=step_generator(tc.seed, step))
+            # accum micro-batches; shard rank + world * j draws from (seed, step, shard); shard 0 = step_generator
+            out_loss = dd.step_loss_and_backward(
+                runner, batch, ctx, seed=tc.seed, step=step, accum=accum, autocast=autocast
+            )
             loss = out_loss.loss
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"step {step}: loss is {loss.item()} (terms {out_loss.terms})")
-            loss.backward()
-            if tc.grad_clip_norm > 0:
-                grad_norm = float(torch.nn.utils.clip_grad_norm_(trained, tc.grad_clip_norm))
-            else:
-                norms = [p.grad.norm() for p in trained if p.grad is not None]
-                grad_norm = float(torch.linalg.vector_norm(torch.stack(norms))) if norms else 0.0
+            grad_norm = dd.grad_norm_(trained, tc.grad_clip_norm)
             optimizer.step()
             record = {
                 "step": step,
@@ -221,30 +240,37 @@ def train(
                 **{f"loss_{k}": float(v) for k, v in out_loss.terms.items()},
                 "lr": lr,
                 "grad_norm": grad_norm,
-                "samples": step * tc.batch_size,
+                "samples": step * tc.batch_size * accum * ctx.world_size,
                 "time_s": round(time.perf_counter() - t0, 4),
             }
             losses.append(record["loss"])
-            if step % tc.log_every == 0 or step == steps:
+            if (step % tc.log_every == 0 or step == steps) and metrics is not None:
                 metrics.write(json.dumps(record) + "\n")
                 metrics.flush()
             if step % tc.checkpoint_every == 0 or step == steps:
-                last_ckpt = ckpt.save_checkpoint(
-                    out,
-                    step,
-                    model_state=_model_state(model, tc.lora),
-                    optimizer=optimizer,
-                    lora=tc.lora,
-                    extras=extras,
-                    record={
-                        "total_steps": steps,
-                        "data": batches.state_dict(),
-                        "dataset_content_hash": dataset_content_hash,
-                        "data_record": data_rec,
-                        "loss": record["loss"],
-                        "config": config.model_dump(mode="json"),
-                    },
-                )
+                model_state = _model_state(model, tc.lora)
+                # FSDP: every rank joins the gathers of the shards; rank 0 alone writes.
+                model_state = dd.full_tensors(model_state) if sharded else model_state
+                opt_view = dd.FullStateOptimizer(optimizer) if sharded else optimizer
+                last_ckpt = out / ckpt.CHECKPOINTS / ckpt.step_dir_name(step)
+                if ctx.is_main:
+                    last_ckpt = ckpt.save_checkpoint(
+                        out,
+                        step,
+                        model_state=model_state,
+                        optimizer=opt_view,  # type: ignore[arg-type]
+                        lora=tc.lora,
+                        extras=extras,
+                        record={
+                            "total_steps": steps,
+                            "data": batches.state_dict(),
+                            "dataset_content_hash": dataset_content_hash,
+                            "data_record": data_rec,
+                            "loss": record["loss"],
+                            "config": config.model_dump(mode="json"),
+                        },
+                    )
+                ctx.barrier()  # the checkpoint is complete before any rank goes on
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(loss=f"{record['loss']:.4f}")

@@ -71,6 +71,8 @@ defaults:
     lora: true                # LoRA on q,k,v,o,ffn.0,ffn.2; base frozen; new heads trained
     lora_rank: 4
     lora_alpha: 4.0
+    parallel: ddp             # ddp | fsdp (FSDP2 fully_shard per DiT block) when run under torchrun
+    grad_accum_steps: 1       # micro-batches per optimizer step; global batch = batch_size * this * WORLD_SIZE
 
 presets:
   tiny-cpu:
@@ -116,3 +118,5 @@ presets:
     head_hidden: 1024
     gradient_checkpointing: true
     attention_backend: auto
+    train:
+      parallel: fsdp          # 14B in float32 with AdamW moments does not fit one GPU: shard it
