@@ -157,3 +157,19 @@ def test_missing_checkpoint_is_one_line(published, tmp_path):
     result = _run("predict", "--checkpoint", tmp_path, "--dataset", published.ref, "--root", published.root,
                   "--episode", 0, "--frame", 0)  # fmt: skip
     assert result.exit_code == 1 and "holds no checkpoint" in _error_line(result)
+
+
+def test_api_train_is_the_command_and_imports_the_model_lazily(published, tmp_path):
+    import subprocess
+    import sys
+
+    from wbdata import api
+
+    result = api.train(published.ref, published.root, profile=PROFILE, steps=1, out=tmp_path / "run")
+    assert result.steps == 1 and result.checkpoint.name == "step-00000001"
+    assert result.dataset_content_hash and result.loss_first == result.loss_last
+    with pytest.raises(Exception, match="not pinned"):
+        api.train(TINY_NAME, published.root, profile=PROFILE, steps=1, out=tmp_path / "other")
+    code = "import sys, wbdata.api, wbdata.cli; print('torch' in sys.modules, 'model' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
