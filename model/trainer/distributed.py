@@ -153,7 +153,7 @@ def init_distributed(device: str | torch.device | None = None, *, timeout_s: flo
             rank=rank,
             world_size=world,
             timeout=datetime.timedelta(seconds=timeout_s),
-            **({"device_id": dev} if dev.type == "cuda" else {}),
+            device_id=dev if dev.type == "cuda" else None,
         )
     elif dist.get_world_size() != world or dist.get_rank() != rank:
         raise RuntimeError(
@@ -194,8 +194,9 @@ class LossModule(nn.Module):
         super().__init__()
         self.module = model
 
-    def forward(self, batch: Mapping[str, Any], generator: torch.Generator | None = None):
-        return self.module.loss(batch, generator=generator)
+    def forward(self, batch: Mapping[str, Any], generator: torch.Generator | None = None) -> Any:
+        loss: Any = self.module.loss  # WholeBodyWAM.loss
+        return loss(batch, generator=generator)
 
 
 def wrap_model(model: nn.Module, ctx: DistContext, parallel: str = "ddp") -> nn.Module:
@@ -224,7 +225,7 @@ def wrap_model(model: nn.Module, ctx: DistContext, parallel: str = "ddp") -> nn.
     return runner
 
 
-def no_sync(runner: nn.Module, sync: bool):
+def no_sync(runner: Any, sync: bool) -> Any:
     """The context of one micro-batch's backward: DDP skips the gradient all-reduce unless ``sync`` (the last
     micro-batch of the step); FSDP2 skips the reduce-scatter likewise; a plain module always syncs."""
     if sync:
@@ -310,13 +311,18 @@ def grad_norm_(params: list[Tensor], max_norm: float) -> float:
     when ``max_norm > 0`` (torch's ``clip_grad_norm_``; it handles sharded DTensor gradients)."""
     if max_norm > 0:
         norm = torch.nn.utils.clip_grad_norm_(params, max_norm)
-        return float(norm.full_tensor() if _is_dtensor(norm) else norm)
+        return float(_full(norm))
     norms = [p.grad.norm() for p in params if p.grad is not None]
-    norms = [n.full_tensor() if _is_dtensor(n) else n for n in norms]
+    norms = [_full(n) for n in norms]
     return float(torch.linalg.vector_norm(torch.stack(norms))) if norms else 0.0
 
 
 # ------------------------------------------------------------------------------------------ FSDP state
+def _full(value: Any) -> Tensor:
+    """A DTensor gathered whole (a collective), any other tensor as it is."""
+    return value.full_tensor() if _is_dtensor(value) else value
+
+
 def _is_dtensor(value: Any) -> bool:
     try:
         from torch.distributed.tensor import DTensor
@@ -328,7 +334,7 @@ def _is_dtensor(value: Any) -> bool:
 def full_tensors(tensors: Mapping[str, Tensor]) -> dict[str, Tensor]:
     """Sharded DTensors gathered into whole tensors (a collective: every rank calls it, and the keys are visited
     in sorted order so the ranks' gathers pair up whatever order their dicts have); others as they are."""
-    return {k: (tensors[k].full_tensor() if _is_dtensor(tensors[k]) else tensors[k]) for k in sorted(tensors)}
+    return {k: _full(tensors[k]) for k in sorted(tensors)}
 
 
 class FullStateOptimizer:
