@@ -97,11 +97,8 @@ def fixed_noise_loss(model, batch, draws: int = 16) -> float:
                               for k in range(draws)]))  # fmt: skip
 
 
-def overfit(
-    ref: str, root: Path, profile: str, steps: int, frames: int, out: Path, lr: float | None, fan_in_heads: bool = False
-) -> dict[str, Any]:
+def overfit(ref: str, root: Path, profile: str, steps: int, frames: int, out: Path, lr: float | None) -> dict[str, Any]:
     """Train tiny-cpu on ``frames`` frames of the version for ``steps`` steps; loss ratio and UWBC vs the mean."""
-    import torch
 
     from model.config import load_preset
     from model.data.loader import WamDataset, collate
@@ -118,13 +115,6 @@ def overfit(
     subset = FrameSubset(data, indices)
     batch = collate(subset.samples)
     model = build_model(config, config.train.seed)
-    if fan_in_heads:  # diagnostic only: the stream heads' linears N(0, 1/fan_in) instead of DreamZero's N(0, 0.02^2)
-        from model.streams import CategoryLinear
-
-        with torch.no_grad():
-            for m in model.modules():
-                if isinstance(m, CategoryLinear):
-                    m.W.normal_(0.0, m.W.shape[1] ** -0.5, generator=torch.Generator().manual_seed(0))
     before = fixed_noise_loss(model, batch)
     t0 = time.perf_counter()
     result = train(config, subset, model, out, steps, dataset_content_hash=source.content_hash)
@@ -153,7 +143,6 @@ def overfit(
     model_total = float(np.abs(pred - target)[valid].mean())
     mean_total = float(np.abs(np.broadcast_to(mean, target.shape) - target)[valid].mean())
     return {
-        "fan_in_heads": fan_in_heads,
         "frames": [int(i) for i in indices],
         "steps": steps,
         "train_s": train_s,
@@ -202,9 +191,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--throughput-steps", type=int, default=30, help="trainer steps timed")
     parser.add_argument("--loader-batches", type=int, default=100, help="loader batches timed")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
-    parser.add_argument("--fan-in-heads", action="store_true",
-                        help="diagnostic: re-initialise the M/U/S heads' linears N(0, 1/fan_in) before the overfit "
-                             "run (the model's own init is DreamZero's N(0, 0.02^2))")  # fmt: skip
     parser.add_argument("--profile", default="amo")
     parser.add_argument("--dataset", default=None, help="NAME@X.Y.Z (default: publish the demo version)")
     parser.add_argument("--root", type=Path, default=None)
@@ -229,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         _, data = open_dataset(ref, root, args.profile, config, verify=False)
         loader = loader_throughput(data, config.train.batch_size, args.loader_batches)
         trainer = trainer_throughput(ref, root, args.profile, args.throughput_steps, work / "throughput")
-        fit = overfit(ref, root, args.profile, args.steps, args.frames, work / "overfit", args.lr, args.fan_in_heads)
+        fit = overfit(ref, root, args.profile, args.steps, args.frames, work / "overfit", args.lr)
     report = {
         "dataset": ref,
         "setup_s": setup_s,
@@ -251,8 +237,7 @@ def main(argv: list[str] | None = None) -> int:
           f"(batch {config.train.batch_size}, {trainer['steps']} steps)")  # fmt: skip
     print(f"data loader        {loader:.0f} samples/s = {report['loader_over_trainer']:.0f}x what the trainer consumes")
     print(f"peak RSS           {report['peak_rss_mb']:.0f} MB")
-    note = " (DIAGNOSTIC: heads re-initialised N(0, 1/fan_in))" if fit["fan_in_heads"] else ""
-    print(f"overfit            {fit['steps']} steps on frames {fit['frames']} in {fit['train_s']:.0f} s{note}")
+    print(f"overfit            {fit['steps']} steps on frames {fit['frames']} in {fit['train_s']:.0f} s")
     print(f"  fixed-noise loss {fit['fixed_noise_loss_before']:.4f} -> {fit['fixed_noise_loss_after']:.5f} "
           f"({fit['fixed_noise_loss_ratio']:.1f}x); training loss first/last {fit['train_loss_first_mean']:.4f} -> "
           f"{fit['train_loss_last_mean']:.5f} ({fit['train_loss_ratio']:.1f}x), lr {fit['lr']:g}")  # fmt: skip

@@ -106,6 +106,7 @@ class WamConfig(Contract):
     uwbc_dim: PositiveInt
     state_dim_max: PositiveInt
     head_hidden: PositiveInt
+    head_init: Literal["dreamzero", "fan_in"]
     casa_beta: pydantic.NonNegativeFloat
     mask_fill: float
     ablation: AblationConfig

@@ -28,6 +28,16 @@ class CategoryLinear(nn.Module):
         return x @ self.W[0].to(x.dtype) + self.b[0].to(x.dtype)
 
 
+def init_heads_fan_in(module: nn.Module) -> None:
+    """Re-draw every CategoryLinear weight below ``module`` from N(0, 1/fan_in) (torch's global generator), for
+    models trained from scratch (preset ``head_init: fan_in``); DreamZero's N(0, 0.02^2) suits heads fine-tuned beside
+    a trained backbone."""
+    with torch.no_grad():
+        for m in module.modules():
+            if isinstance(m, CategoryLinear):
+                m.W.normal_(0.0, m.W.shape[1] ** -0.5)
+
+
 class CategoryMLP(nn.Module):
     """``layer2(relu(layer1(x)))`` (DreamZero's CategorySpecificMLP, one category)."""
 

@@ -26,7 +26,7 @@ from model.config import WamConfig
 from model.dit import DiTBlock, Head, MLPProj, run_blocks, sinusoidal_embedding_1d, unpatchify
 from model.layout import M, TokenLayout, U, V, VideoGrid
 from model.rope import rope_cos_sin, token_angles
-from model.streams import ActionEncoder, CategoryMLP, UwbcEncoder, pad_last
+from model.streams import ActionEncoder, CategoryMLP, UwbcEncoder, init_heads_fan_in, pad_last
 
 I2V_MASK_CHANNELS = 4  # Wan I2V: the first-frame mask repeated over the VAE's temporal stride
 
@@ -99,9 +99,9 @@ class WholeBodyWAM(nn.Module):
 
     Args:
         config: the preset (model/config.py).
-        text_encoder: a model.encoders.TextEncoder: ``list[str] -> (features (B, Lt, text_dim), mask (B, Lt))``;
+        text_encoder: a model.encoders.text.TextEncoder: ``list[str] -> (features (B, Lt, text_dim), mask (B, Lt))``;
             required by ``loss``/``sample`` (HashTextEncoder on CPU, load_umt5 for real weights).
-        vae: a model.encoders.VideoAutoencoder: ``encode(video (B, 3, T, H, W) in [-1, 1]) -> (B, C, F, h, w)``;
+        vae: a model.encoders.video.VideoAutoencoder: ``encode(video (B, 3, T, H, W) in [-1, 1]) -> (B, C, F, h, w)``;
             required only for batches with ``images`` (PatchVAE on CPU, load_wan_vae for real weights).
     """
 
@@ -147,10 +147,11 @@ class WholeBodyWAM(nn.Module):
         if self.structured:
             self.uwbc_encoder = UwbcEncoder(self.wbc_dim, c.dim)
             self.uwbc_decoder = CategoryMLP(c.dim, c.head_hidden, self.wbc_dim)
+        if c.head_init == "fan_in":
+            init_heads_fan_in(self)
         self.schedule = fm.FlowSchedule.from_config(c.flow)
         self._layouts: dict[Any, TokenLayout] = {}
 
-    # ------------------------------------------------------------------------------------------------------------
     @property
     def video_condition_channels(self) -> int:
         """Channels concatenated to the latents before ``patch_embedding`` (Wan I2V: 4 mask + C first-frame)."""
@@ -199,7 +200,6 @@ class WholeBodyWAM(nn.Module):
         x = self.patch_embedding(latents.to(self.patch_embedding.weight.dtype))
         return x.flatten(2).transpose(1, 2)
 
-    # ------------------------------------------------------------------------------------------------------------
     def velocity(self, noisy: Streams, sigma: Tensor, cond: Conditioning) -> Streams:
         """Predicted velocities eps - x0 of every noisy stream.
 
@@ -284,11 +284,10 @@ class WholeBodyWAM(nn.Module):
             out_m = out_m[..., : noisy.manipulation.shape[-1]]
         return Streams(manipulation=out_m, uwbc=out_u, video=video)
 
-    # ------------------------------------------------------------------------------------------------------------
     def encode_text(self, instructions: list[str], device: torch.device) -> tuple[Tensor, Tensor | None]:
         """Text features (B, Lt, text_dim) and mask (B, Lt) for the instructions."""
         if self.encoders.text_encoder is None:
-            raise RuntimeError("WholeBodyWAM has no text_encoder (pass one, e.g. model.encoders.HashTextEncoder)")
+            raise RuntimeError("WholeBodyWAM has no text_encoder (pass one, e.g. model.encoders.text.HashTextEncoder)")
         with torch.no_grad():
             out = self.encoders.text_encoder(list(instructions))
         feats, mask = out if isinstance(out, tuple) else (out, None)
@@ -301,7 +300,7 @@ class WholeBodyWAM(nn.Module):
         """Camera frames (B, V, T, 3, H, W) uint8 -> latents (B, C, F, h, w); views tiled side by side."""
         vae = self.encoders.vae
         if vae is None:
-            raise RuntimeError("the batch has images but WholeBodyWAM has no vae (e.g. model.encoders.PatchVAE)")
+            raise RuntimeError("the batch has images but WholeBodyWAM has no vae (e.g. model.encoders.video.PatchVAE)")
         b, nv, t, ch, h, w = images.shape
         video = images.permute(0, 3, 2, 4, 1, 5).reshape(b, ch, t, h, nv * w)
         video = video.float().div(127.5).sub(1.0)

@@ -34,6 +34,9 @@ defaults:
   uwbc_dim: 56                # U slots (UWBC 1: 46 shared + 10 residual)
   state_dim_max: 128          # S input padded width (DZ: 64, too narrow for our 82-d state: 29 q + 14 hand + 29 dq + 3 + 3 + 2 + 2)
   head_hidden: 64             # hidden width of the M/U/S encoders and decoders (DZ: 1024)
+  head_init: dreamzero        # M/U/S head linears: dreamzero = N(0, 0.02^2) (DZ; heads fine-tuned beside a trained
+                              # backbone) | fan_in = N(0, 1/fan_in) (a model trained from scratch: with 0.02 the tiny
+                              # model's heads barely pass the noisy input on, and an overfit run only reaches 2.2x)
   # --- CASA (paper Eq. 5): bias beta * g_t on U-query -> M-key logits of the same block ---
   casa_beta: 2.0              # 0 = ablation "without CASA" (native mask only)
   mask_fill: -10000.0         # finite additive value for disallowed logits (bf16-safe); true -inf is used in float32
@@ -80,6 +83,7 @@ presets:
     num_layers: 2
     num_heads: 4
     ffn_dim: 256
+    head_init: fan_in         # trained from scratch
     train:
       lr: 1.0e-3
       lora: false
@@ -97,6 +101,7 @@ presets:
     action_steps_per_block: 24
     latent_frames_per_block: 2
     head_hidden: 512
+    head_init: fan_in         # trained from scratch (no DZ heads to load)
     gradient_checkpointing: true
     train:                    # no pre-trained weights at this size: every weight, a from-scratch lr
       lr: 1.0e-4
