@@ -8,9 +8,9 @@ model/trainer/, the data model/data/).
 - :func:`load_checkpoint`: a run directory (its latest checkpoint) or one ``step-*`` directory -> the model with
   its trained weights, its config, its normaliser and data record.
 
-Text is encoded with the hashing stand-in (model.encoders.HashTextEncoder) and camera frames with the exact
+Text is encoded with the hashing stand-in (model.encoders.text.HashTextEncoder) and camera frames with the exact
 patch autoencoder (PatchVAE): the presets that train on CPU need nothing else, and nothing downloads. Real umT5 /
-Wan-VAE weights are loaded from user paths in Python (model.encoders.load_umt5 / load_wan_vae), not here.
+Wan-VAE weights are loaded from user paths in Python (model.encoders.pretrained.load_umt5 / load_wan_vae), not here.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ class RunError(WbdataError):
 def build_model(config, seed: int):
     """The WholeBodyWAM of ``config`` with the stand-in encoders, initialised from ``seed`` (torch's global RNG is
     seeded and restored, so building a model does not disturb the caller's random stream)."""
-    from model.encoders import HashTextEncoder, PatchVAE
+    from model.encoders.text import HashTextEncoder
+    from model.encoders.video import PatchVAE
     from model.wam import WholeBodyWAM
 
     state = torch.get_rng_state()
@@ -119,6 +120,7 @@ def train_run(
         raise RunError(f"--steps must be >= 1, found {steps}")
     source = open_pinned(dataset, root, verify=True)  # refusals first, before the trainer's imports
     from model.trainer import latest_checkpoint, train
+    from model.trainer.distributed import distributed
 
     out = Path(out)
     latest = latest_checkpoint(out) if out.is_dir() else None
@@ -132,14 +134,26 @@ def train_run(
     else:
         config = load_preset(preset, **(overrides or {}))
     data = WamDataset(source, profile, config.horizon, episodes=episodes, image_offsets=_image_offsets(config, source))
-    model = build_model(config, config.train.seed)
     every = config.train.log_every
+    with distributed() as ctx:  # one process, or the torchrun process group (model/trainer/distributed.py)
+        lead = ctx.rank == 0
 
-    def on_step(record: dict[str, Any]) -> None:
-        if on_log is not None and (record["step"] % every == 0 or record["step"] == steps):
-            on_log(record)
+        def on_step(record: dict[str, Any]) -> None:
+            if lead and on_log is not None and (record["step"] % every == 0 or record["step"] == steps):
+                on_log(record)
 
-    return train(config, data, model, out, steps, num_workers=num_workers, progress=progress, on_step=on_step)
+        model = build_model(config, config.train.seed).to(ctx.device)
+        return train(
+            config,
+            data,
+            model,
+            out,
+            steps,
+            num_workers=num_workers,
+            progress=progress and lead,
+            on_step=on_step,
+            dist=ctx,
+        )
 
 
 @dataclass

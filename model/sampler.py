@@ -22,14 +22,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Literal, Union
+from typing import Literal
 
 import torch
 from torch import Tensor
 
 from model.flow import shift_sigma
 
-State = Union[Tensor, Mapping[str, Tensor]]
+State = Tensor | Mapping[str, Tensor]
 Velocity = Callable[[State, float], State]
 Project = Callable[[State], State]
 SamplerName = Literal["unipc", "euler"]

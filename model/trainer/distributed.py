@@ -185,7 +185,6 @@ def distributed(device: str | torch.device | None = None) -> Iterator[DistContex
         teardown(ctx)
 
 
-# ------------------------------------------------------------------------------------------ the model
 class LossModule(nn.Module):
     """``forward(batch, generator) = model.loss(batch, generator)``: DDP and FSDP hook ``forward``, while the
     WholeBodyWAM trains through ``loss``; this gives them one to hook. Holds the model as ``module``."""
@@ -239,7 +238,6 @@ def no_sync(runner: Any, sync: bool) -> Any:
     return nullcontext()
 
 
-# ------------------------------------------------------------------------------------------ shards
 def shard_generator(seed: int, step: int, shard: int, device: torch.device | str = "cpu") -> torch.Generator:
     """The generator of shard ``shard`` of optimizer step ``step``: shard 0 is the single-process generator
     (model.trainer.loop.step_generator), the others are offset so no two (step, shard) pairs share a seed."""
@@ -317,7 +315,6 @@ def grad_norm_(params: list[Tensor], max_norm: float) -> float:
     return float(torch.linalg.vector_norm(torch.stack(norms))) if norms else 0.0
 
 
-# ------------------------------------------------------------------------------------------ FSDP state
 def _full(value: Any) -> Tensor:
     """A DTensor gathered whole (a collective), any other tensor as it is."""
     return value.full_tensor() if _is_dtensor(value) else value

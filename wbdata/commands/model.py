@@ -8,6 +8,7 @@ a missing checkpoint), exit 2 for usage errors.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -65,7 +66,6 @@ def _echo_json(obj: dict[str, Any]) -> None:
     click.echo(json.dumps(obj))
 
 
-# --------------------------------------------------------------------------------------------- train
 @click.command("train")
 @click.option("--dataset", "ref", required=True, help=_DATASET_HELP)
 @click.option("--root", type=click.Path(file_okay=False, path_type=Path), required=True, help="Registry root.")
@@ -92,6 +92,12 @@ def train(
 
     Every file of the version is hashed against its record before the first step (a changed file refuses the
     run, naming it); the version's content hash goes into every checkpoint. A progress bar goes to stderr.
+
+    \b
+    Many GPUs or nodes: the same arguments under torchrun (DDP; FSDP for presets with train.parallel: fsdp):
+      torchrun --standalone --nproc_per_node 8 -m wbdata.cli train --dataset NAME@X.Y.Z --root DIR ...
+      torchrun --nnodes 2 --node_rank R --nproc_per_node 8 --rdzv_backend c10d --rdzv_endpoint HOST0:29500 \\
+        -m wbdata.cli train ...      (RUN on a filesystem every node sees)
     """
     from model.run import train_run
 
@@ -122,6 +128,8 @@ def train(
         "dataset_content_hash": result.dataset_content_hash,
         "metrics": str(result.metrics),
     }
+    if int(os.environ.get("RANK", "0")) != 0:  # under torchrun only rank 0 reports (it alone wrote the checkpoint)
+        return
     if as_json:
         _echo_json(summary)
     else:
@@ -132,7 +140,6 @@ def train(
         )
 
 
-# --------------------------------------------------------------------------------------------- predict
 @click.command("predict")
 @click.option("--checkpoint", "ckpt", type=click.Path(path_type=Path), required=True,
               help="A run directory (its latest checkpoint) or a checkpoints/step-* directory.")  # fmt: skip
@@ -194,7 +201,6 @@ def predict(
         click.echo(f"native     {native_out}")
 
 
-# --------------------------------------------------------------------------------------------- eval
 @click.command("eval")
 @click.option("--checkpoint", "ckpt", type=click.Path(path_type=Path), required=True,
               help="A run directory (its latest checkpoint) or a checkpoints/step-* directory.")  # fmt: skip
