@@ -119,7 +119,6 @@ class Normalizer:
             )
         return cls(scales, tuple(spec.state_features))
 
-    # ------------------------------------------------------------------ per feature
     def normalize(self, key: str, x: Any) -> Any:
         """(..., k) physical values of feature ``key`` -> normalised (numpy or torch, same type and dtype)."""
         s = self.scales[key]
@@ -140,7 +139,6 @@ class Normalizer:
             return torch.where(torch.as_tensor(mask, device=x.device), x, torch.zeros((), dtype=x.dtype))
         return np.where(np.asarray(mask, dtype=bool), x, np.zeros((), dtype=x.dtype))
 
-    # ------------------------------------------------------------------ the state vector
     def _state_scale(self) -> FeatureScale:
         parts = [self.scales[k] for k in self.state_features]
         return FeatureScale(
@@ -170,7 +168,6 @@ class Normalizer:
             uwbc=self.normalize(spec.uwbc.feature, arrays.uwbc),
         )
 
-    # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, torch.Tensor]:
         """Flat ``{"<feature>/offset" | "/scale" | "/normalize": tensor}`` plus ``state_features/<i>/<feature>``
         order markers (empty tensors); safetensors-compatible."""

@@ -70,7 +70,6 @@ def load_safetensors(path: Path) -> tuple[dict[str, Tensor], dict[str, str]]:
     return st_load(data), header.get("__metadata__", {}) or {}
 
 
-# ------------------------------------------------------------------------------------------ optimizer / rng
 def optimizer_tensors(optimizer: torch.optim.Optimizer) -> tuple[dict[str, Tensor], str]:
     """AdamW's state as flat tensors and its param groups (without the tensors) as JSON."""
     sd = optimizer.state_dict()
@@ -111,7 +110,6 @@ def restore_rng(tensors: Mapping[str, Tensor]) -> None:
         torch.cuda.set_rng_state_all(cuda)
 
 
-# ------------------------------------------------------------------------------------------ one checkpoint
 @dataclass(frozen=True)
 class Checkpoint:
     """A complete checkpoint directory and its trainer record."""

@@ -81,7 +81,8 @@ def tiny_model(seed: int = 0, **overrides):
     """A tiny-cpu WholeBodyWAM (preset overrides as keyword arguments) with the CPU stand-in encoders
     (HashTextEncoder, PatchVAE), initialised from ``seed``."""
     from model.config import load_preset
-    from model.encoders import HashTextEncoder, PatchVAE
+    from model.encoders.text import HashTextEncoder
+    from model.encoders.video import PatchVAE
     from model.wam import WholeBodyWAM
 
     config = load_preset("tiny-cpu", **overrides)
