@@ -44,3 +44,24 @@ def profiles_option(help_text: str = "Comma-separated controller profiles (schem
         show_default="wbdata.uwbc.profiles.DEFAULT_PROFILES",
         help=help_text,
     )
+
+
+def gate_options(
+    cache_help: str = "Gate map cache directory [default: $WBDATA_CACHE or ~/.cache/wbdata].",
+) -> Decorator:
+    """``--gate/--no-gate`` and ``--gate-cache DIR`` (the coordination gate of the labels and where its map is
+    cached)."""
+    gate = click.option(
+        "--gate/--no-gate",
+        default=True,
+        show_default=True,
+        help="Compute the coordination gate (builds/loads the cached manipulability map).",
+    )
+    cache = click.option(
+        "--gate-cache", type=click.Path(file_okay=False, path_type=Path), default=None, help=cache_help
+    )
+
+    def apply(fn: Callable[..., Any]) -> Callable[..., Any]:
+        return gate(cache(fn))
+
+    return apply

@@ -19,7 +19,7 @@ from pathlib import Path
 import click
 
 from wbdata.commands._errors import OutputPath, fail
-from wbdata.commands._options import hand_model_option, profiles_option
+from wbdata.commands._options import gate_options, hand_model_option, profiles_option
 
 
 @click.command("qa")
@@ -54,18 +54,7 @@ from wbdata.commands._options import hand_model_option, profiles_option
     help="Official robot description directory for meshes [default: $WBDATA_ROBOTS; else primitives].",
 )
 @profiles_option("Comma-separated controller profiles to label with (schemas/controllers/).")
-@click.option(
-    "--gate/--no-gate",
-    default=True,
-    show_default=True,
-    help="Compute the coordination gate (builds/loads the cached manipulability map).",
-)
-@click.option(
-    "--gate-cache",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Gate map cache directory [default: $WBDATA_CACHE or ~/.cache/wbdata].",
-)
+@gate_options("Gate map cache directory [default: $WBDATA_CACHE or ~/.cache/wbdata].")
 @hand_model_option("Hand model for fingers and manipulation (schemas/hands/).")
 @click.option(
     "--retarget-config",

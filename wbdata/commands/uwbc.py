@@ -15,7 +15,7 @@ import click
 import numpy as np
 
 from wbdata.commands._errors import OutputPath, check_output_path, handle_errors
-from wbdata.commands._options import hand_model_option, profiles_option
+from wbdata.commands._options import gate_options, hand_model_option, profiles_option
 
 if TYPE_CHECKING:
     from wbdata.labels import Labels
@@ -140,12 +140,7 @@ def _label_file(
 )
 @profiles_option()
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary (one line per capture with --ws).")
-@click.option(
-    "--gate/--no-gate",
-    default=True,
-    show_default=True,
-    help="Compute the coordination gate (builds/loads the cached manipulability map).",
-)
+@gate_options("Gate map cache directory for FILE [default: $WBDATA_CACHE or ~/.cache/wbdata].")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws.")
 @hand_model_option("Hand model of the manipulation stream (schemas/hands/).")
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
@@ -154,12 +149,6 @@ def _label_file(
     type=click.FloatRange(min=0, min_open=True),
     default=None,
     help="Frame rate of robot-motion CSV files (Hz) [default: schemas/capture/ingest.yaml].",
-)
-@click.option(
-    "--gate-cache",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Gate map cache directory for FILE [default: $WBDATA_CACHE or ~/.cache/wbdata].",
 )
 @click.option(
     "--fps",
