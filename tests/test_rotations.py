@@ -106,3 +106,13 @@ def test_axis_rotation_matrix_known_answers_and_scipy_agreement():
         np.testing.assert_allclose(
             rot.axis_rotation_matrix(axis, angles), rot.euler_to_matrix(axis, angles[..., None]), atol=1e-12
         )
+
+
+def test_quat_continuous_wxyz_flips_signs_so_neighbours_agree():
+    from wbdata.rotations import quat_continuous_wxyz
+
+    quat = np.array([[1.0, 0, 0, 0], [-0.99, -0.141, 0, 0], [0.98, 0.199, 0, 0], [-0.97, -0.243, 0, 0]])
+    out = quat_continuous_wxyz(quat)
+    assert np.all(np.sum(out[1:] * out[:-1], axis=-1) > 0)
+    np.testing.assert_array_equal(np.abs(out), np.abs(quat))  # only signs change
+    np.testing.assert_array_equal(out[0], quat[0])

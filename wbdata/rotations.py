@@ -109,6 +109,15 @@ def quat_log_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
     return v * scale[..., None]
 
 
+def quat_continuous_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(T, ..., 4) quaternions with signs flipped so that consecutive samples have a non-negative dot product."""
+    quat = np.array(quat_wxyz, dtype=np.float64)
+    dots = np.sum(quat[1:] * quat[:-1], axis=-1)
+    flips = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
+    quat[1:] *= flips[..., None]
+    return quat
+
+
 def quat_normalize_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
     """Unit-normalise quaternions; raises ValueError on a zero-norm quaternion."""
     q = np.asarray(quat_wxyz, dtype=np.float64)

@@ -44,6 +44,7 @@ from wbdata.retarget.smoothing import lowpass_zero_phase, smooth_joint_trajector
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.description import RobotDescription, g1, model_hash
 from wbdata.robot.model import forward_kinematics
+from wbdata.rotations import quat_continuous_wxyz
 
 RETARGET_VERSION = 1
 
@@ -115,22 +116,13 @@ def ground_targets(
     return grounded, {"ground_height_m": ground_m, "vertical_shift_m": shift_m, "planted_foot_height_m": planted_m[0]}
 
 
-def continuous_quat_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(T, ..., 4) quaternions with signs flipped so that consecutive samples have a non-negative dot product."""
-    quat = np.array(quat_wxyz, dtype=np.float64)
-    dots = np.sum(quat[1:] * quat[:-1], axis=-1)
-    flips = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
-    quat[1:] *= flips[..., None]
-    return quat
-
-
 def lowpass_quat_wxyz(quat_wxyz: np.ndarray, fps: float, cutoff_hz: float, order: int) -> np.ndarray:
     """(T, ..., 4) zero-phase low-pass of unit quaternions: of their sign-continuous components, renormalised.
 
     For rotations that change little within the filter's window (here: below the cutoff) this equals filtering on
     the rotation manifold to second order.
     """
-    quat = continuous_quat_wxyz(quat_wxyz)
+    quat = quat_continuous_wxyz(quat_wxyz)
     flat = lowpass_zero_phase(quat.reshape(len(quat), -1), fps, cutoff_hz, order).reshape(quat.shape)
     return flat / np.linalg.norm(flat, axis=-1, keepdims=True)
 
