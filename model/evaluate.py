@@ -203,9 +203,10 @@ def evaluate(
     """
     from model.data.loader import WamDataset
     from model.data.source import open_pinned
-    from model.predict import inference_batch, sample_physical
+    from model.predict import inference_batch, require_uwbc_interface, sample_physical
     from model.run import open_dataset
 
+    require_uwbc_interface(loaded)
     if frame_stride < 1:
         raise ValueError(f"frame_stride must be >= 1, found {frame_stride}")
     source = open_pinned(ref, root, verify=False)

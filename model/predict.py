@@ -54,6 +54,22 @@ class FramePrediction:
         }
 
 
+def require_uwbc_interface(loaded) -> None:
+    """Refuse a checkpoint of the no-UWBC ablation (``ablation.wbc_interface: native``): its WBC stream predicts
+    one controller's normalised native commands, which prediction and evaluation do not support.
+
+    Raises:
+        RunError: naming the checkpoint.
+    """
+    from model.run import RunError
+
+    if loaded.config.ablation.wbc_interface != "uwbc":
+        raise RunError(
+            f"{loaded.path}: a no-UWBC ablation checkpoint (ablation.wbc_interface: native) predicts native "
+            "commands; prediction and evaluation support only UWBC checkpoints"
+        )
+
+
 def inference_batch(samples: Sequence[Mapping[str, Any]], profile_mask: np.ndarray) -> dict[str, Any]:
     """Collate dataset samples into a batch for ``model.sample`` with the inference masks: ``uwbc_mask`` = the
     capability mask on every step, ``manipulation_mask`` all True (the recorded future is not read)."""
@@ -103,10 +119,12 @@ def predict_frame(
 
     Raises:
         DatasetError: no such episode, or ``frame`` outside it (names the episode and its length).
+        RunError: a no-UWBC ablation checkpoint (:func:`require_uwbc_interface`).
     """
     from model.data.source import DatasetError
     from model.run import open_dataset
 
+    require_uwbc_interface(loaded)
     profile = profile or loaded.profile
     source, dataset = open_dataset(
         ref, root, profile, loaded.config, episodes=[episode], verify=False, normalizer=loaded.normalizer

@@ -81,8 +81,52 @@ def open_dataset(
         episodes=episodes,
         normalizer=normalizer,
         image_offsets=_image_offsets(config, source),
+        native=config.ablation.wbc_interface == "native",
     )
     return source, dataset
+
+
+#: ``wbdata train --ablation``: the paper's ablations as config overrides (schemas/model/presets.yaml ``ablation``).
+ABLATION_OVERRIDES: dict[str, dict[str, Any]] = {
+    "no-uwbc": {"ablation": {"wbc_interface": "native"}},
+    "no-casa": {"casa_beta": 0.0},
+    "monolithic": {"ablation": {"structured_streams": False}},
+}
+
+
+def ablation_overrides(name: str | None) -> dict[str, Any]:
+    """The config overrides of the ablation ``name`` (None: none).
+
+    Raises:
+        RunError: an unknown ablation (names the known ones).
+    """
+    if name is None:
+        return {}
+    if name not in ABLATION_OVERRIDES:
+        raise RunError(f"unknown ablation '{name}' (known: {', '.join(ABLATION_OVERRIDES)})")
+    return {k: dict(v) if isinstance(v, dict) else v for k, v in ABLATION_OVERRIDES[name].items()}
+
+
+def native_config(config, profile: str, load):
+    """``config`` with ``ablation.native_dim`` set to ``profile``'s native width when it asks for the native
+    interface with ``native_dim`` 0 (``load(native_dim)`` rebuilds the config with that override).
+
+    Raises:
+        RunError: ``native_dim`` set to another width than the profile's (names both).
+    """
+    if config.ablation.wbc_interface != "native":
+        return config
+    from wbdata.uwbc.profiles import load_profile
+
+    expected = int(load_profile(profile).native_dim)
+    if config.ablation.native_dim == 0:
+        return load(expected)
+    if config.ablation.native_dim != expected:
+        raise RunError(
+            f"ablation.native_dim is {config.ablation.native_dim}, but profile '{profile}' has {expected} native "
+            f"command components: set native_dim to {expected} (or 0 to take the profile's width)"
+        )
+    return config
 
 
 def train_run(
@@ -132,8 +176,22 @@ def train_run(
             raise RunError(f"{out}: resuming a run takes its recorded config; overrides are not allowed")
         config = parse_contract(WamConfig, saved, latest.path / "trainer.json", prefix="config")
     else:
-        config = load_preset(preset, **(overrides or {}))
-    data = WamDataset(source, profile, config.horizon, episodes=episodes, image_offsets=_image_offsets(config, source))
+        overrides = dict(overrides or {})
+        config = load_preset(preset, **overrides)
+
+        def with_native_dim(width: int):
+            ablation = {**dict(overrides.get("ablation") or {}), "native_dim": width}
+            return load_preset(preset, **{**overrides, "ablation": ablation})
+
+        config = native_config(config, profile, with_native_dim)
+    data = WamDataset(
+        source,
+        profile,
+        config.horizon,
+        episodes=episodes,
+        image_offsets=_image_offsets(config, source),
+        native=config.ablation.wbc_interface == "native",
+    )
     every = config.train.log_every
     with distributed() as ctx:  # one process, or the torchrun process group (model/trainer/distributed.py)
         lead = ctx.rank == 0

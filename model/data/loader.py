@@ -17,6 +17,7 @@ checkpoint resumes with exactly the next batch.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import OrderedDict
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
@@ -28,13 +29,14 @@ import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from model.data.normalize import Normalizer
+from model.data.normalize import NATIVE_KEY, Normalizer, native_scale
 from model.data.samples import (
     BatchSpec,
     EpisodeArrays,
     episode_arrays,
     horizon_offsets,
     load_batch_spec,
+    native_commands,
     sample_at,
     window,
 )
@@ -56,6 +58,8 @@ TENSOR_KEYS = (
     "episode_index",
     "frame_index",
 )
+#: The no-UWBC ablation's batch keys (only when the dataset has ``native=True``).
+NATIVE_TENSOR_KEYS = ("native_command", "native_command_mask")
 
 
 # --------------------------------------------------------------------------------------------- parquet access
@@ -160,11 +164,16 @@ class WamDataset(Dataset):
         spec: the batch contract (default ``schemas/model/batch.yaml``).
         image_offsets: frame offsets (relative to t, LeRobot clamping) of the camera frames of ``images``.
         cache_episodes: episodes kept in memory per worker.
+        native: the no-UWBC ablation (``ablation.wbc_interface: native``): samples also hold ``native_command`` /
+            ``native_command_mask``, ``profile``'s native commands of the physical UWBC chunk (export-native's
+            mapping), normalised with mean/std over the valid values of these episodes' frames, which are then
+            kept in the normaliser (key ``native_command``; a given normaliser that has them is used as is).
 
     Attributes:
         state_names: names of the ``state`` components (feature names in order).
         manipulation_names: names of the manipulation components.
         profile_mask: (56,) bool capability mask of ``profile`` in this version.
+        native_names: the native components' names (``native``), else None.
         normalizer: the :class:`Normalizer` (also when ``normalize`` is False: predictions are denormalised by it).
     """
 
@@ -180,6 +189,7 @@ class WamDataset(Dataset):
         normalizer: Normalizer | None = None,
         image_offsets: Sequence[int] = (0,),
         cache_episodes: int = DEFAULT_CACHE_EPISODES,
+        native: bool = False,
     ):
         self.source = source
         self.profile = profile
@@ -206,6 +216,24 @@ class WamDataset(Dataset):
         self.manipulation_names = list(feats[self.spec.manipulation.feature].get("names") or [])
         self._rows: ParquetRows | None = None
         self._cache: OrderedDict[int, EpisodeArrays] = OrderedDict()
+        self.native = bool(native)
+        self.native_profile = None
+        self.native_names: list[str] | None = None
+        if self.native:
+            from wbdata.uwbc.profiles import load_profile
+
+            self.native_profile = load_profile(profile)
+            self.native_names = [c.name for c in self.native_profile.native]
+            if NATIVE_KEY not in self.normalizer.scales:
+                self.normalizer = Normalizer(
+                    {**self.normalizer.scales, NATIVE_KEY: self._native_scale()}, self.normalizer.state_features
+                )
+            elif self.normalizer.scales[NATIVE_KEY].width != len(self.native_names):
+                raise DatasetError(
+                    f"{source.ref}: the normaliser's native_command statistics have "
+                    f"{self.normalizer.scales[NATIVE_KEY].width} components, profile '{profile}' "
+                    f"{len(self.native_names)}"
+                )
 
     def __getstate__(self) -> dict[str, Any]:  # workers open their own files and cache
         state = dict(self.__dict__)
@@ -231,13 +259,11 @@ class WamDataset(Dataset):
         k = int(np.searchsorted(self._starts, i, side="right") - 1)
         return k, int(i - self._starts[k])
 
-    def episode_arrays(self, k: int) -> EpisodeArrays:
-        """Episode ``self.episodes[k]``'s arrays (normalised when ``normalize``), from the cache or the files."""
+    def _physical_arrays(self, k: int) -> EpisodeArrays:
+        """Episode ``self.episodes[k]``'s arrays in physical units, read from the files (native commands too when
+        ``native``)."""
         ep = self.episodes[k]
         e = int(ep["episode_index"])
-        if e in self._cache:
-            self._cache.move_to_end(e)
-            return self._cache[e]
         if self._rows is None:
             self._rows = ParquetRows(self.source.episodes)
         cols = self._rows.read(ep["data_file"], ep["dataset_from_index"], ep["dataset_to_index"], self.columns)
@@ -245,6 +271,27 @@ class WamDataset(Dataset):
             raise DatasetError(f"{ep['data_file']}: rows of episode {e} hold another episode's frames")
         values, valid, _ = self.source.uwbc_for_profile(cols, self.profile)
         arrays = episode_arrays(cols, (values, valid), self.spec, e, ep["data_file"])
+        if self.native:
+            native, nvalid = native_commands(arrays.uwbc, arrays.uwbc_valid, self.profile_mask, self.native_profile)
+            arrays = dataclasses.replace(arrays, native=native, native_valid=nvalid)
+        return arrays
+
+    def _native_scale(self):
+        """The native commands' statistics over every frame of ``self.episodes`` (one pass over the files)."""
+        chunks = []
+        for k in range(len(self.episodes)):
+            arrays = self._physical_arrays(k)
+            chunks.append((arrays.native, arrays.native_valid))
+        flags = np.array([c.from_uwbc.op != "code_map" for c in self.native_profile.native], dtype=bool)
+        return native_scale(chunks, flags, self.spec.normalization.min_scale)
+
+    def episode_arrays(self, k: int) -> EpisodeArrays:
+        """Episode ``self.episodes[k]``'s arrays (normalised when ``normalize``), from the cache or the files."""
+        e = int(self.episodes[k]["episode_index"])
+        if e in self._cache:
+            self._cache.move_to_end(e)
+            return self._cache[e]
+        arrays = self._physical_arrays(k)
         if self.normalize:
             arrays = self.normalizer.normalize_episode(arrays, self.spec)
         self._cache[e] = arrays
@@ -292,6 +339,7 @@ def data_record(dataset: WamDataset) -> dict[str, Any]:
         "image_offsets": [int(o) for o in dataset.image_offsets] if dataset.has_images else [],
         "state_names": list(dataset.state_names),
         "manipulation_names": list(dataset.manipulation_names),
+        **({"native_names": list(dataset.native_names or [])} if dataset.native else {}),
     }
 
 
@@ -324,7 +372,8 @@ def _short(value: Any) -> str:
 
 def collate(samples: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Stack samples into the batch contract: tensors for the arrays (B leading), ``instruction`` a list."""
-    batch: dict[str, Any] = {key: torch.from_numpy(np.stack([s[key] for s in samples])) for key in TENSOR_KEYS}
+    keys = TENSOR_KEYS + tuple(k for k in NATIVE_TENSOR_KEYS if k in samples[0])
+    batch: dict[str, Any] = {key: torch.from_numpy(np.stack([s[key] for s in samples])) for key in keys}
     batch["instruction"] = [s["instruction"] for s in samples]
     if IMAGES_KEY in samples[0]:
         batch[IMAGES_KEY] = torch.from_numpy(np.stack([s[IMAGES_KEY] for s in samples]))

@@ -27,6 +27,9 @@ from model.data.samples import BatchSpec, EpisodeArrays
 from model.data.source import DatasetSource
 
 KEY_SEPARATOR = "/"
+#: The normaliser's key of the no-UWBC ablation's native commands (statistics computed from the training frames,
+#: :func:`native_scale`, not read from meta/stats.json).
+NATIVE_KEY = "native_command"
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,35 @@ def feature_scale(
     offset = np.where(flags, offset, 0.0)
     scale = np.where(flags, scale, 1.0)
     return FeatureScale(offset.astype(np.float32), scale.astype(np.float32), flags)
+
+
+def native_scale(chunks: list[tuple[np.ndarray, np.ndarray]], flags: np.ndarray, min_scale: float) -> FeatureScale:
+    """The native commands' :class:`FeatureScale` (mean_std) over the training frames.
+
+    Args:
+        chunks: per episode ((T, N) native values, (T, N) bool valid), from model.data.samples.native_commands.
+        flags: (N,) bool components to normalise (False: categorical ``code_map`` components, passed through).
+        min_scale: a std below it (a constant component) is replaced by 1: the component is only shifted.
+
+    Mean and std are over the valid values of each component (float64); a component without a valid frame is not
+    normalised.
+    """
+    flags = np.asarray(flags, dtype=bool)
+    width = int(flags.shape[0])
+    total, sq, count = np.zeros(width), np.zeros(width), np.zeros(width)
+    for values, valid in chunks:
+        x = np.where(valid, np.asarray(values, dtype=np.float64), 0.0)
+        total += x.sum(axis=0)
+        sq += (x * x).sum(axis=0)
+        count += np.asarray(valid, dtype=bool).sum(axis=0)
+    seen = count > 0
+    mean = np.where(seen, total / np.maximum(count, 1), 0.0)
+    std = np.sqrt(np.maximum(np.where(seen, sq / np.maximum(count, 1) - mean * mean, 0.0), 0.0))
+    normalize = flags & seen
+    scale = np.where(std < min_scale, 1.0, std)
+    offset = np.where(normalize, mean, 0.0)
+    scale = np.where(normalize, scale, 1.0)
+    return FeatureScale(offset.astype(np.float32), scale.astype(np.float32), normalize)
 
 
 def _apply(x: Any, offset: np.ndarray, scale: np.ndarray, flags: np.ndarray, inverse: bool) -> Any:
@@ -160,12 +192,24 @@ class Normalizer:
         return _apply(y, s.offset, s.scale, s.normalize, inverse=True)
 
     def normalize_episode(self, arrays: EpisodeArrays, spec: BatchSpec) -> EpisodeArrays:
-        """An episode's arrays with state, manipulation and UWBC normalised (validity, gate, indices unchanged)."""
+        """An episode's arrays with state, manipulation and UWBC normalised (validity, gate, indices unchanged);
+        native commands too when the episode has them (exactly 0 kept where invalid).
+
+        Raises:
+            ValueError: the episode has native commands but the normaliser no ``native_command`` statistics.
+        """
+        native = arrays.native
+        if native is not None:
+            if NATIVE_KEY not in self.scales:
+                raise ValueError("normaliser: no native_command statistics (the no-UWBC ablation computes them)")
+            native = np.where(arrays.native_valid, self.normalize(NATIVE_KEY, native), np.float32(0.0))
+            native = native.astype(np.float32)
         return dataclasses.replace(
             arrays,
             state=self.normalize_state(arrays.state),
             manipulation=self.normalize(spec.manipulation.feature, arrays.manipulation),
             uwbc=self.normalize(spec.uwbc.feature, arrays.uwbc),
+            native=native,
         )
 
     def state_dict(self) -> dict[str, torch.Tensor]:

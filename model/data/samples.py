@@ -116,6 +116,9 @@ class EpisodeArrays:
         uwbc: (T, 56) float32 of the target profile; uwbc_valid: (T, 56) bool (per-frame validity).
         gate: (T,) float32 g in [0, 1], 0 where invalid.
         task_index, frame_index: (T,) int64.
+        native, native_valid: only for the no-UWBC ablation (``ablation.wbc_interface: native``): (T, N) float32
+            the target profile's native commands of the physical UWBC (:func:`native_commands`), exactly 0 where
+            ``native_valid`` (T, N) bool is False; None otherwise.
     """
 
     episode_index: int
@@ -127,6 +130,8 @@ class EpisodeArrays:
     gate: np.ndarray
     task_index: np.ndarray
     frame_index: np.ndarray
+    native: np.ndarray | None = None
+    native_valid: np.ndarray | None = None
 
     @property
     def length(self) -> int:
@@ -176,6 +181,25 @@ def episode_arrays(
     )
 
 
+def native_commands(
+    uwbc: np.ndarray, uwbc_valid: np.ndarray, profile_mask: np.ndarray, profile: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """The no-UWBC ablation's per-frame WBC target: (T, 56) physical UWBC values and validity -> ((T, N) float32
+    native commands of ``profile`` (a wbdata.uwbc.profiles.Profile), exactly 0 where invalid; (T, N) bool valid).
+
+    The mapping is ``wbdata export-native``'s (wbdata.uwbc.native.uwbc_to_native / native_valid) on the validity
+    ``uwbc_valid AND profile_mask``; a component is also invalid where the mapping gives a non-finite value.
+    Both are row-wise, so a horizon window of the result equals the mapping of that window of the UWBC.
+    """
+    from wbdata.uwbc.native import native_valid, uwbc_to_native
+
+    valid = np.asarray(uwbc_valid, dtype=bool) & np.asarray(profile_mask, dtype=bool)[None, :]
+    with np.errstate(invalid="ignore"):
+        native = uwbc_to_native(np.asarray(uwbc, dtype=np.float64), profile, valid)
+    nvalid = native_valid(valid, profile) & np.isfinite(native)
+    return np.where(nvalid, native, 0.0).astype(np.float32), nvalid
+
+
 def sample_at(
     arrays: EpisodeArrays, t: int, offsets: np.ndarray, profile_mask: np.ndarray, tasks: Sequence[str]
 ) -> dict[str, Any]:
@@ -183,14 +207,16 @@ def sample_at(
 
     Returns: ``state`` (D_state,), ``manipulation`` (H, D_m), ``manipulation_mask`` (H, D_m) = valid AND NOT
     is_pad, ``uwbc`` (H, 56) exactly 0 where masked, ``uwbc_mask`` (H, 56) = profile_mask AND valid AND NOT is_pad,
-    ``is_pad`` (H,), ``gate`` () float32, ``instruction`` str, ``episode_index`` and ``frame_index`` int64.
+    ``is_pad`` (H,), ``gate`` () float32, ``instruction`` str, ``episode_index`` and ``frame_index`` int64; with
+    native commands in ``arrays`` (the no-UWBC ablation) also ``native_command`` (H, N) float32, exactly 0 where
+    masked, and ``native_command_mask`` (H, N) = native_valid AND NOT is_pad.
     """
     rows, is_pad = window(t, arrays.length, offsets)
     live = ~is_pad[:, None]
     manipulation_mask = arrays.manipulation_valid[rows] & live
     uwbc_mask = arrays.uwbc_valid[rows] & np.asarray(profile_mask, dtype=bool)[None, :] & live
     uwbc = np.where(uwbc_mask, arrays.uwbc[rows], np.float32(0.0)).astype(np.float32)
-    return {
+    out = {
         "state": arrays.state[t],
         "manipulation": arrays.manipulation[rows],
         "manipulation_mask": manipulation_mask,
@@ -202,6 +228,11 @@ def sample_at(
         "episode_index": np.int64(arrays.episode_index),
         "frame_index": np.int64(arrays.frame_index[t]),
     }
+    if arrays.native is not None and arrays.native_valid is not None:
+        native_mask = arrays.native_valid[rows] & live
+        out["native_command"] = np.where(native_mask, arrays.native[rows], np.float32(0.0)).astype(np.float32)
+        out["native_command_mask"] = native_mask
+    return out
 
 
 def video_frame_offsets(horizon: int, num_frames: int) -> np.ndarray:

@@ -43,7 +43,7 @@ defaults:
   ablation:
     wbc_interface: uwbc       # native = ablation "without UWBC": the WBC stream carries one controller's native
                               # commands (batch keys native_command / native_command_mask, from export-native)
-    native_dim: 0             # width of those native commands (set it with wbc_interface: native)
+    native_dim: 0             # width of those native commands (0: train_run takes the profile's native width)
     structured_streams: true  # false = ablation "without SAF": one monolithic action stream (M and U concatenated
                               # per step, no U tokens, hence no CASA pairs)
   # --- flow matching (model/flow.py) ---

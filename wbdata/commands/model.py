@@ -76,6 +76,9 @@ def _echo_json(obj: dict[str, Any]) -> None:
               help="Run directory (checkpoints, metrics.jsonl); resumed when it holds a checkpoint.")  # fmt: skip
 @click.option("--episodes", default=None, help="Train on these episodes only (e.g. 0-3,7); default all.")
 @click.option("--workers", type=click.IntRange(min=0), default=0, show_default=True, help="DataLoader workers.")
+@click.option("--ablation", type=click.Choice(["no-uwbc", "no-casa", "monolithic"]), default=None,
+              help="A paper ablation on top of the preset: no-uwbc (the profile's native commands as the WBC "
+                   "stream), no-casa (casa_beta 0), monolithic (one action stream).")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per logged step, then a summary object.")
 def train(
     ref: str,
@@ -86,6 +89,7 @@ def train(
     out_dir: Path,
     episodes: str | None,
     workers: int,
+    ablation: str | None,
     as_json: bool,
 ) -> None:
     """Train a WholeBodyWAM on a pinned published version for one controller profile.
@@ -99,7 +103,7 @@ def train(
       torchrun --nnodes 2 --node_rank R --nproc_per_node 8 --rdzv_backend c10d --rdzv_endpoint HOST0:29500 \\
         -m wbdata.cli train ...      (RUN on a filesystem every node sees)
     """
-    from model.run import train_run
+    from model.run import ablation_overrides, train_run
 
     chosen = parse_episodes(episodes)
 
@@ -119,6 +123,7 @@ def train(
             num_workers=workers,
             progress=True,
             on_log=on_log,
+            overrides=ablation_overrides(ablation) or None,
         )
     summary = {
         "checkpoint": str(result.checkpoint),
