@@ -14,8 +14,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 
 import torch
-from peft import LoraConfig, inject_adapter_in_model
-from peft.tuners.lora import LoraLayer
 from torch import Tensor, nn
 
 LORA_TARGETS = ("q", "k", "v", "o", "ffn.0", "ffn.2")
@@ -64,6 +62,8 @@ def apply_lora(
     names = lora_target_names(model, targets, under)
     if not names:
         raise ValueError(f"apply_lora: no nn.Linear named {list(targets)} under {under!r}")
+    from peft import LoraConfig, inject_adapter_in_model  # imported on use: peft loads transformers (seconds)
+
     config = LoraConfig(r=rank, lora_alpha=alpha, lora_dropout=dropout, target_modules=names, bias="none")
     inject_adapter_in_model(config, model, adapter_name=ADAPTER)
     for name, param in model.named_parameters():
@@ -102,6 +102,8 @@ def load_partial_state_dict(model: nn.Module, state: Mapping[str, Tensor]) -> No
 def merge_lora(model: nn.Module) -> nn.Module:
     """Fold every adapter into its base weight (W + alpha / r * B A) and put the plain base layer back, in place.
     The merged model computes the same outputs and has the original parameter names. Returns ``model``."""
+    from peft.tuners.lora import LoraLayer
+
     replacements = [(name, module) for name, module in model.named_modules() if isinstance(module, LoraLayer)]
     for name, module in replacements:
         module.merge(safe_merge=True)
