@@ -36,6 +36,22 @@ def venv_python(venv: Path | None = None) -> Path:
     return (venv or venv_dir()) / "bin" / "python"
 
 
+def run_probe(venv: Path, script: Path, args: list[str], home: Path) -> subprocess.CompletedProcess[str]:
+    """Run ``script args`` with the venv's Python, offline, with Hugging Face / LeRobot caches under ``home`` and
+    none of our own PYTHONPATH (the probe sees lerobot only)."""
+    env = {
+        **os.environ,
+        "HF_HUB_OFFLINE": "1",
+        "HF_DATASETS_OFFLINE": "1",
+        "HF_HOME": str(home / "hf"),
+        "HF_LEROBOT_HOME": str(home / "lerobot"),
+        "PYTHONPATH": "",
+    }
+    return subprocess.run(
+        [str(venv_python(venv)), str(script), *args], capture_output=True, text=True, env=env, timeout=900
+    )
+
+
 def venv_ready(venv: Path | None = None) -> bool:
     """The venv exists and imports lerobot 0.6.1."""
     python = venv_python(venv)

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tests.dataset.helpers import FPS, colour_index, episode, expected_source_frames, write_index_video
-from tests.dataset.lerobot_venv import ensure_venv, venv_python, venv_ready
+from tests.dataset.lerobot_venv import ensure_venv, run_probe, venv_python, venv_ready
 from wbdata.dataset.columns import resolve_schema
 from wbdata.dataset.feature_spec import load_feature_spec
 from wbdata.dataset.publishing import publish
@@ -76,21 +75,7 @@ def probed(tmp_path_factory):
         "indices": video_indices,
     }
     (tmp / "query.json").write_text(json.dumps(query))
-    env = {
-        **os.environ,
-        "HF_HUB_OFFLINE": "1",
-        "HF_DATASETS_OFFLINE": "1",
-        "HF_HOME": str(tmp / "hf"),
-        "HF_LEROBOT_HOME": str(tmp / "lerobot"),
-        "PYTHONPATH": "",
-    }
-    proc = subprocess.run(
-        [str(venv_python(venv)), str(PROBE), str(version.path), str(tmp / "query.json"), str(tmp / "out.json")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=900,
-    )
+    proc = run_probe(venv, PROBE, [str(version.path), str(tmp / "query.json"), str(tmp / "out.json")], tmp)
     assert proc.returncode == 0, proc.stderr[-4000:]
     out = json.loads((tmp / "out.json").read_text())
     out["write_root"] = query["write_root"]

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ import pytest
 from model.data.loader import WamDataset
 from model.data.samples import delta_timestamps, load_batch_spec
 from model.data.source import open_pinned
-from tests.dataset.lerobot_venv import ensure_venv, venv_dir, venv_python
+from tests.dataset.lerobot_venv import ensure_venv, run_probe, venv_dir, venv_python
 
 CONFORMANCE_ENV = "WBDATA_LEROBOT_CONFORMANCE"
 PROBE = Path(__file__).with_name("lerobot_samples_probe.py")
@@ -58,21 +57,7 @@ def lerobot_items(published, tmp_path_factory):
         "keys": [*spec.state_features, spec.gate.feature, spec.gate.valid],
     }
     (tmp / "query.json").write_text(json.dumps(query))
-    env = {
-        **os.environ,
-        "HF_HUB_OFFLINE": "1",
-        "HF_DATASETS_OFFLINE": "1",
-        "HF_HOME": str(tmp / "hf"),
-        "HF_LEROBOT_HOME": str(tmp / "lerobot"),
-        "PYTHONPATH": "",
-    }
-    proc = subprocess.run(
-        [str(venv_python(venv)), str(PROBE), str(source.path), str(tmp / "query.json"), str(tmp / "out.npz")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=900,
-    )
+    proc = run_probe(venv, PROBE, [str(source.path), str(tmp / "query.json"), str(tmp / "out.npz")], tmp)
     if proc.returncode != 0 and os.environ.get(CONFORMANCE_ENV) != "1" and "No module named 'lerobot" in proc.stderr:
         pytest.skip(f"the lerobot venv at {venv} does not import lerobot; set {CONFORMANCE_ENV}=1 to rebuild it")
     assert proc.returncode == 0, proc.stderr[-4000:]
