@@ -175,8 +175,9 @@ def _flex_kernel(device: torch.device):
     return _COMPILED_FLEX[0]
 
 
-class SelfAttention(nn.Module):
-    """Wan self-attention (``q``, ``k``, ``v``, ``o``, ``norm_q``, ``norm_k``) with RoPE and the WAM mask."""
+class WanProjections(nn.Module):
+    """The projections every Wan attention layer has, under Wan's state-dict names: ``q``, ``k``, ``v``, ``o``
+    (dim -> dim) and the q/k RMSNorms ``norm_q``, ``norm_k`` (identity without ``qk_norm``)."""
 
     def __init__(self, dim: int, num_heads: int, qk_norm: bool = True, eps: float = 1e-6):
         super().__init__()
@@ -188,6 +189,10 @@ class SelfAttention(nn.Module):
         self.o = nn.Linear(dim, dim)
         self.norm_q = RMSNorm(dim, eps) if qk_norm else nn.Identity()
         self.norm_k = RMSNorm(dim, eps) if qk_norm else nn.Identity()
+
+
+class SelfAttention(WanProjections):
+    """Wan self-attention (``q``, ``k``, ``v``, ``o``, ``norm_q``, ``norm_k``) with RoPE and the WAM mask."""
 
     def qkv(self, x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor):
         """q, k, v as (B, heads, L, head_dim) after qk-norm and RoPE."""
@@ -205,20 +210,12 @@ class SelfAttention(nn.Module):
         return self.o(y.transpose(1, 2).flatten(2))
 
 
-class CrossAttention(nn.Module):
+class CrossAttention(WanProjections):
     """Wan text cross-attention (``q``, ``k``, ``v``, ``o``, ``norm_q``, ``norm_k``); with ``image_dim`` > 0 also
     Wan's I2V image branch (``k_img``, ``v_img``, ``norm_k_img``) over CLIP tokens already projected to ``dim``."""
 
     def __init__(self, dim: int, num_heads: int, qk_norm: bool = True, eps: float = 1e-6, image_branch: bool = False):
-        super().__init__()
-        self.num_heads = num_heads
-        self.head_dim = dim // num_heads
-        self.q = nn.Linear(dim, dim)
-        self.k = nn.Linear(dim, dim)
-        self.v = nn.Linear(dim, dim)
-        self.o = nn.Linear(dim, dim)
-        self.norm_q = RMSNorm(dim, eps) if qk_norm else nn.Identity()
-        self.norm_k = RMSNorm(dim, eps) if qk_norm else nn.Identity()
+        super().__init__(dim, num_heads, qk_norm, eps)
         self.image_branch = image_branch
         if image_branch:
             self.k_img = nn.Linear(dim, dim)
