@@ -194,7 +194,7 @@ def train_run(
     )
     every = config.train.log_every
     with distributed() as ctx:  # one process, or the torchrun process group (model/trainer/distributed.py)
-        lead = ctx.rank == 0
+        lead = ctx.is_main
 
         def on_step(record: dict[str, Any]) -> None:
             if lead and on_log is not None and (record["step"] % every == 0 or record["step"] == steps):

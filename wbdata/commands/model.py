@@ -8,7 +8,6 @@ a missing checkpoint), exit 2 for usage errors.
 from __future__ import annotations
 
 import json
-import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -133,7 +132,9 @@ def train(
         "dataset_content_hash": result.dataset_content_hash,
         "metrics": str(result.metrics),
     }
-    if int(os.environ.get("RANK", "0")) != 0:  # under torchrun only rank 0 reports (it alone wrote the checkpoint)
+    from model.trainer.distributed import env_world
+
+    if env_world()[0] != 0:  # under torchrun only rank 0 reports (it alone wrote the checkpoint)
         return
     if as_json:
         _echo_json(summary)
