@@ -39,8 +39,9 @@
 #                      first episode carries that camera (every later episode must carry it too). Per video:
 #     key              LeRobot camera key (observation.images.<name>); info.json dtype video, shape [H, W, 3].
 #     camera           the EpisodeInput.videos entry it is made from (head = the PICO headset camera, the video beside
-#                      a PICO capture: HumanMotion.video). Output frame t shows the source frame nearest in time to
-#                      t / fps + offset_s.
+#                      a PICO capture: HumanMotion.video), or a camera of the render rig (schemas/render/rigs/) whose
+#                      view publish renders when the episode has no recorded video of it (--render-cameras). Output
+#                      frame t shows the source frame nearest in time to t / fps + offset_s.
 #     encoder          FFmpeg encoder used through PyAV (libx264 = h264); pix_fmt: encoded pixel format.
 #     gop              keyframe interval, frames (small: fast random access for lerobot's pyav decoder, which seeks
 #                      to the previous keyframe); crf: constant rate factor (lower = better quality, larger files);
@@ -300,5 +301,26 @@ videos:
     crf: 23
     preset: veryfast
     meaning: >-
-      the PICO headset camera video recorded with the capture, resampled to the dataset's frames (nearest source
-      frame to each frame's time), RGB
+      the head camera, RGB: the PICO headset camera video recorded with the capture, resampled to the dataset's
+      frames (nearest source frame to each frame's time), or, for an episode without one, the view rendered from
+      the G1 head camera mount along the motion (wbdata publish --render-cameras; info.source says which)
+  - key: observation.images.left_wrist
+    camera: left_wrist
+    encoder: libx264
+    pix_fmt: yuv420p
+    gop: 2
+    crf: 23
+    preset: veryfast
+    meaning: >-
+      the left wrist camera, RGB, rendered from the G1 left wrist camera mount along the motion (wbdata publish
+      --render-cameras; no capture records it)
+  - key: observation.images.right_wrist
+    camera: right_wrist
+    encoder: libx264
+    pix_fmt: yuv420p
+    gop: 2
+    crf: 23
+    preset: veryfast
+    meaning: >-
+      the right wrist camera, RGB, rendered from the G1 right wrist camera mount along the motion (wbdata publish
+      --render-cameras; no capture records it)
