@@ -1,8 +1,10 @@
-"""The Python 3.12 virtual environment with the real ``lerobot[dataset]==0.6.1`` that the conformance test loads our
-datasets with (lerobot 0.6.1 needs Python >= 3.12 and torch < 2.12; this project runs Python 3.11 / torch 2.13).
+"""The Python 3.12 virtual environment with the real ``lerobot[dataset,training]==0.6.1`` that the conformance tests
+load our datasets with and ``lerobot-train`` trains stock policies on them (lerobot 0.6.1 needs Python >= 3.12 and
+torch < 2.12; this project runs Python 3.11 / torch 2.13).
 
-Location: ``$WBDATA_LEROBOT_VENV``, else ``~/.cache/wbdata/lerobot-venv-0.6.1`` (about 5.4 GB: torch 2.11 comes as a
-CUDA build; it runs on the CPU). Reused when present and importable; otherwise built in a sibling temporary
+Location: ``$WBDATA_LEROBOT_VENV``, else ``~/.cache/wbdata/lerobot-venv-<requirement>`` (named after the requirement,
+so a changed requirement builds a new venv beside the old; about 5.4 GB: torch 2.11 comes as a CUDA build; it runs
+on the CPU). Reused when present and importable; otherwise built in a sibling temporary
 directory (``pip install``, about 1.5 to 4 minutes) and renamed into place, so an interrupted install never leaves a
 half venv at the final path. Python 3.12 is ``python3.12`` on PATH when it runs, else pyenv's
 ``$(pyenv root)/versions/3.12*/bin/python``.
@@ -15,13 +17,14 @@ from __future__ import annotations
 import fcntl
 import glob
 import os
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-LEROBOT_REQUIREMENT = "lerobot[dataset]==0.6.1"
+LEROBOT_REQUIREMENT = "lerobot[dataset,training]==0.6.1"
 LEROBOT_VERSION = "0.6.1"
 VENV_ENV = "WBDATA_LEROBOT_VENV"
 CHECK = f"import lerobot, sys; sys.exit(0 if lerobot.__version__ == '{LEROBOT_VERSION}' else 1)"
@@ -29,7 +32,8 @@ CHECK = f"import lerobot, sys; sys.exit(0 if lerobot.__version__ == '{LEROBOT_VE
 
 def venv_dir() -> Path:
     env = os.environ.get(VENV_ENV)
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "wbdata" / f"lerobot-venv-{LEROBOT_VERSION}"
+    name = "lerobot-venv-" + re.sub(r"[^A-Za-z0-9.]+", "-", LEROBOT_REQUIREMENT).strip("-")
+    return Path(env).expanduser() if env else Path.home() / ".cache" / "wbdata" / name
 
 
 def venv_python(venv: Path | None = None) -> Path:
