@@ -18,7 +18,8 @@
 #                      driver; the URDF names are kept in meta/modality.json.
 #   features[]         per-frame columns besides LeRobot's own (timestamp, frame_index, episode_index, index,
 #                      task_index, which the writer adds). Per feature:
-#     key              column name; its first dot-separated word must be its role: observation / action (inputs and
+#     key              column name: `action` (LeRobot's own action key, read by every stock policy), or its first
+#                      dot-separated word is its role: observation / action (inputs and
 #                      targets of a policy, as LeRobot reads them), label or reference (everything else: validity,
 #                      gate, reference pose; LeRobot treats any key starting with observation/action as model input).
 #     dtype            float32 | bool.
@@ -35,6 +36,9 @@
 #                      are valid; the feature's statistics use only valid frames (schemas/dataset/normalization.yaml).
 #     unit, frame, meaning   the physical meaning (copied into info.json features[key].info).
 #   modality           meta/modality.json (GR00T style): index ranges [start, stop) of the state and action vectors.
+#                      A block names its feature (original_key) and optionally one of its parts (part: ranges are
+#                      relative to that part's first column; hand groups end where the part ends); uwbc_fields: a
+#                      group per UWBC field / residual with the slots the part carries.
 #   videos[]           camera video features (optional section), written as h264 mp4 under videos/<key>/ when the
 #                      first episode carries that camera (every later episode must carry it too). Per video:
 #     key              LeRobot camera key (observation.images.<name>); info.json dtype video, shape [H, W, 3].
@@ -142,6 +146,20 @@ features:
     unit: m
     frame: episode (E, the pelvis heading frame at the episode's first valid frame)
     meaning: pelvis origin planar position in E (odometry; UWBC slots 8-9 at this frame)
+  - key: action
+    dtype: float32
+    parts:
+      - {source: labels.action_manipulation, names: manipulation}
+      - {source: labels.action_uwbc, names: action_uwbc_slots}
+    valid: label.action_valid
+    unit: per column (action.manipulation's, then meta/uwbc.json slot_units of the named slots)
+    frame: per column (joint for the manipulation stream; meta/uwbc.json fields for the UWBC slots)
+    meaning: >-
+      LeRobot's action (the one stock policies train on): the manipulation stream (action.manipulation's columns),
+      then the UWBC slots (every slot, or with publish --action-profile only that controller's consumed slots;
+      meta/uwbc.json action), columns named in info.json and sliced in meta/modality.json. 0 where a column is
+      invalid (label.action_valid False: a masked or underivable slot, an untracked frame); the same values as
+      action.manipulation / action.uwbc elsewhere
   - key: action.uwbc
     dtype: float32
     parts:
@@ -167,6 +185,15 @@ features:
     unit: "1"
     frame: none
     meaning: per-slot validity of action.uwbc (False where a slot cannot be derived at that frame)
+  - key: label.action_valid
+    dtype: bool
+    parts:
+      - {source: labels.action_valid, names: action_columns}
+    unit: "1"
+    frame: none
+    meaning: >-
+      per-column validity of action (False where the column is 0 because it is masked or cannot be derived; a
+      policy's loss can drop those entries)
   - key: label.uwbc_residuals
     dtype: float32
     parts:
@@ -285,13 +312,15 @@ modality:
       right_arm: [22, 29]
     hand_groups: {left: left_hand, right: right_hand}
   action:
-    - original_key: action.uwbc
-      groups: uwbc_fields
-    - original_key: action.manipulation
+    - original_key: action
+      part: 0
       groups:
         left_arm: [0, 7]
         right_arm: [7, 14]
       hand_groups: {left: left_hand, right: right_hand}
+    - original_key: action
+      part: 1
+      groups: uwbc_fields
 videos:
   - key: observation.images.head
     camera: head

@@ -77,8 +77,18 @@ def test_episodes_that_do_not_fit_are_refused_by_name():
     nan = episode(3)
     uwbc = nan.labels.uwbc.copy()
     uwbc[5, 7] = np.nan
+    valid = nan.labels.uwbc_valid.copy()
+    valid[5, 7] = True  # a non-finite value where the slot is valid: refused (action's column 7 after manipulation)
+    manip = schema.feature("action.manipulation").width
+    nan_labels = dataclasses.replace(nan.labels, uwbc=uwbc, uwbc_valid=valid)
+    with pytest.raises(
+        DatasetError, match=f"capture0003/0.*action: non-finite value at frame 5, component {manip + 7}"
+    ):
+        schema.columns(dataclasses.replace(nan, labels=nan_labels))
+    valid = valid.copy()
+    valid[5, 7] = False  # where it is invalid, action holds 0 and action.uwbc keeps the error
     with pytest.raises(DatasetError, match="capture0003/0.*action.uwbc: non-finite value at frame 5, component 7"):
-        schema.columns(dataclasses.replace(nan, labels=dataclasses.replace(nan.labels, uwbc=uwbc)))
+        schema.columns(dataclasses.replace(nan, labels=dataclasses.replace(nan.labels, uwbc=uwbc, uwbc_valid=valid)))
     from wbdata.motion import VideoRef
 
     video = dataclasses.replace(episode(4), videos={"cam_left_high": VideoRef("x.mp4", "0" * 64)})

@@ -25,12 +25,13 @@ def test_feature_keys_start_with_their_role_and_labels_are_not_model_inputs():
         "observation.imu_ang_vel_pelvis_rad_s",
         "observation.odometry_heading_episode",
         "observation.odometry_pelvis_xy_episode_m",
+        "action",
         "action.uwbc",
         "action.manipulation",
     ]
     assert keys[: len(inputs)] == inputs
     for f in spec.features:
-        assert f.key.startswith(f.role + ".")
+        assert f.key == "action" or f.key.startswith(f.role + ".")
         if f.role in ("label", "reference"):
             assert not f.key.startswith(("observation", "action"))
     assert all(k.startswith(("label.", "reference.")) for k in keys[len(inputs) :])

@@ -77,6 +77,13 @@ def _split(values: tuple[str, ...]) -> list[str]:
     "profiles by name]; every profile's own residuals are in label.uwbc_residuals.",
 )
 @click.option(
+    "--action-profile",
+    default=None,
+    help="LeRobot's `action` carries only this controller's consumed UWBC slots after the manipulation "
+    "stream (names in info.json, slices in meta/modality.json) [default: all 56 slots]; it is the target "
+    "profile too.",
+)
+@click.option(
     "--fps",
     type=click.FloatRange(min=0, min_open=True),
     default=None,
@@ -108,6 +115,7 @@ def publish(
     parent: str | None,
     profiles: tuple[str, ...],
     target_profile: str | None,
+    action_profile: str | None,
     fps: float | None,
     select: tuple[str, ...],
     task: str,
@@ -161,6 +169,7 @@ def publish(
                 parent=parent_arg,
                 profiles=profile_list,
                 target_profile=target_profile,
+                action_profile=action_profile,
                 description=description,
                 known_issues=known_issues,
                 cards_dir=cards_dir,

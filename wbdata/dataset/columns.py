@@ -16,7 +16,15 @@ from wbdata.dataset.episode import EpisodeInput
 from wbdata.dataset.errors import DatasetError
 from wbdata.dataset.feature_spec import FeatureDef, FeatureSpec, PartDef
 from wbdata.dataset.metadata import DEFAULT_FEATURES
-from wbdata.dataset.sources import NAME_RULES, SOURCE_NAMES, SOURCES, column, hand_model_of, uwbc_slot_names
+from wbdata.dataset.sources import (
+    NAME_RULES,
+    SOURCE_NAMES,
+    SOURCES,
+    action_slots,
+    column,
+    hand_model_of,
+    uwbc_slot_names,
+)
 from wbdata.dataset.video import ResolvedVideo, probe_video
 
 
@@ -75,6 +83,7 @@ class DatasetSchema:
         features: the resolved features, in column order.
         videos: the video features (those of the spec whose camera the first episode has).
         first_episode_id: the episode that fixed the schema (named in errors).
+        action_uwbc_slots: the UWBC slots (ascending) that ``action`` carries after the manipulation stream.
     """
 
     spec: FeatureSpec
@@ -88,6 +97,7 @@ class DatasetSchema:
     features: tuple[ResolvedFeature, ...]
     first_episode_id: str = field(default="", compare=False)
     videos: tuple[ResolvedVideo, ...] = ()
+    action_uwbc_slots: tuple[int, ...] = ()
 
     def feature(self, key: str) -> ResolvedFeature:
         for f in self.features:
@@ -192,6 +202,11 @@ def check_episode_fits(schema: DatasetSchema, episode: EpisodeInput) -> None:
             f"{where}: manipulation columns {list(episode.labels.manipulation_names)} differ from the "
             f"dataset's {list(schema.manipulation_names)}"
         )
+    if action_slots(episode) != schema.action_uwbc_slots:
+        raise DatasetError(
+            f"{where}: action carries UWBC slots {list(action_slots(episode))}, the dataset "
+            f"{list(schema.action_uwbc_slots)}; one dataset has one action layout"
+        )
     cameras = {v.camera for v in schema.videos}
     if set(episode.videos) != cameras:
         _check_cameras(schema.spec, episode)
@@ -265,5 +280,6 @@ def resolve_schema(spec: FeatureSpec, first: EpisodeInput) -> DatasetSchema:
         features=tuple(features),
         first_episode_id=first.episode_id,
         videos=videos,
+        action_uwbc_slots=action_slots(first),
     )
     return schema

@@ -49,6 +49,8 @@ class EpisodeInput:
         videos: camera name (a feature spec's ``videos[].camera``, e.g. ``head``) -> the video recorded with the
             capture (:class:`wbdata.motion.VideoRef`: path, sha256, ``offset_s`` = video time at the motion's t = 0);
             written as the spec's video feature for that camera (wbdata/dataset/video.py).
+        action_slots: the UWBC slots (ascending) that LeRobot's ``action`` carries after the manipulation stream:
+            None = all of them; the writer sets one controller's consumed slots for ``--action-profile``.
     """
 
     episode_id: str
@@ -59,6 +61,7 @@ class EpisodeInput:
     source_format: str = "unknown"
     quality: Mapping[str, Any] | None = None
     videos: Mapping[str, VideoRef] = field(default_factory=dict)
+    action_slots: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         where = f"episode '{self.episode_id}'"
@@ -84,6 +87,13 @@ class EpisodeInput:
             if not math.isfinite(float(ref.offset_s)):
                 raise EpisodeInputError(
                     f"{where}: videos[{camera!r}].offset_s: expected a finite time, found {ref.offset_s!r}"
+                )
+        if self.action_slots is not None:
+            slots = tuple(self.action_slots)
+            dim = self.labels.uwbc.shape[1]
+            if list(slots) != sorted(set(slots)) or any(not 0 <= i < dim for i in slots):
+                raise EpisodeInputError(
+                    f"{where}: action_slots: expected distinct ascending UWBC slots in [0, {dim}), found {slots}"
                 )
         if not isinstance(self.task, str):
             raise EpisodeInputError(f"{where}: task: expected a string, found {type(self.task).__name__}")

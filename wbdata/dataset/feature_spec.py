@@ -32,6 +32,8 @@ DEFAULT_SPEC = "dataset/lerobot_g1.yaml"
 #: inputs/targets, so everything else must use another prefix.
 ROLES = ("observation", "action", "label", "reference")
 CAMERA_PREFIX = "observation.images."
+#: The feature LeRobot's policies take their action from (``PreTrainedConfig.action_feature``: exactly this name).
+ACTION_KEY = "action"
 
 Text = Annotated[str, pydantic.StringConstraints(min_length=1)]
 PositiveInt = Annotated[int, pydantic.Field(gt=0)]
@@ -89,10 +91,12 @@ class FeatureDef(Contract):
     def _key_has_its_role(cls, key: str) -> str:
         if "/" in key:
             raise ValueError("LeRobot feature names cannot contain '/'")
+        if key == ACTION_KEY:
+            return key
         if key.split(".", 1)[0] not in ROLES or "." not in key:
             raise ValueError(
-                f"the key must start with its role and a dot ({', '.join(r + '.' for r in ROLES)});"
-                " per-frame labels must not start with observation or action"
+                f"the key must be {ACTION_KEY!r} or start with its role and a dot "
+                f"({', '.join(r + '.' for r in ROLES)}); per-frame labels must not start with observation or action"
             )
         return key
 
@@ -154,9 +158,13 @@ class HandGroups(Contract):
 
 
 class ModalityBlock(Contract):
+    """Groups of one feature (``original_key``), or of one of its parts (``part``: ranges relative to that part's
+    first column; hand groups end where the part ends)."""
+
     original_key: Text
     groups: Literal["uwbc_fields"] | Annotated[dict[str, Range], pydantic.Field(min_length=1)]
     hand_groups: HandGroups | None = None
+    part: Annotated[int, pydantic.Field(ge=0)] | None = None
 
     @pydantic.field_validator("groups")
     @classmethod
@@ -301,6 +309,8 @@ def _check_references(spec: FeatureSpec, source: str) -> None:
     for key, block in blocks:
         if block.original_key not in by_key:
             raise fail(f"{key}.original_key", f"not a feature of the spec: {block.original_key!r}")
+        if block.part is not None and block.part >= len(by_key[block.original_key].parts):
+            raise fail(f"{key}.part", f"{block.original_key} has {len(by_key[block.original_key].parts)} parts")
     for i, video in enumerate(spec.videos):
         if video.key in by_key or any(v.key == video.key for v in spec.videos[:i]):
             raise fail(f"videos[{i}].key", f"duplicate feature {video.key!r}")

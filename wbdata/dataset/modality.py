@@ -27,22 +27,43 @@ def _hand_sides(schema: DatasetSchema) -> dict[str, tuple[int, int]] | None:
     return {"left": (0, num_left), "right": (num_left, len(side))}
 
 
+def _part_range(schema: DatasetSchema, block: ModalityBlock) -> tuple[int, int]:
+    """[start, stop) of the block's part within its feature (the whole feature without ``part``)."""
+    feature = schema.feature(block.original_key)
+    if block.part is None:
+        return 0, feature.width
+    start = sum(feature.widths[: block.part])
+    return start, start + feature.widths[block.part]
+
+
+def _uwbc_field_groups(schema: DatasetSchema, block: ModalityBlock, base: int) -> dict[str, dict[str, Any]]:
+    """A group per UWBC field / residual over the slots the part carries (all 56 for ``labels.uwbc``, the action
+    profile's for ``labels.action_uwbc``); fields with no slot there are left out."""
+    feature = schema.feature(block.original_key)
+    source = feature.parts[block.part or 0].source
+    slots = schema.action_uwbc_slots if source == "labels.action_uwbc" else tuple(range(schema.uwbc_dim))
+    column = {slot: base + i for i, slot in enumerate(slots)}
+    uspec = default_spec()
+    ranges = [(f.name, f.start, f.stop) for f in uspec.fields] + [(r.name, r.slot, r.slot + 1) for r in uspec.residuals]
+    out: dict[str, dict[str, Any]] = {}
+    for name, start, stop in ranges:
+        cols = [column[s] for s in range(start, stop) if s in column]
+        if cols:  # a field's carried slots are consecutive columns (slots ascend)
+            out[name] = {"start": cols[0], "end": cols[-1] + 1, "original_key": block.original_key}
+    return out
+
+
 def _groups(schema: DatasetSchema, block: ModalityBlock) -> dict[str, dict[str, Any]]:
     key = block.original_key
     if not any(f.key == key for f in schema.features):
         return {}
-    out: dict[str, dict[str, Any]] = {}
+    base, width = _part_range(schema, block)
     if block.groups == "uwbc_fields":
-        uspec = default_spec()
-        for f in uspec.fields:
-            out[f.name] = {"start": f.start, "end": f.stop, "original_key": key}
-        for r in uspec.residuals:
-            out[r.name] = {"start": r.slot, "end": r.slot + 1, "original_key": key}
-        return out
+        return _uwbc_field_groups(schema, block, base)
+    out: dict[str, dict[str, Any]] = {}
     for name, (start, stop) in block.groups.items():
-        out[name] = {"start": start, "end": stop, "original_key": key}
+        out[name] = {"start": base + start, "end": base + stop, "original_key": key}
     offset = max(v["end"] for v in out.values())
-    width = schema.feature(key).width
     if block.hand_groups is not None and width > offset:
         sides = _hand_sides(schema)
         if sides is None:

@@ -155,7 +155,7 @@ def column_plans(
 
     Args:
         uwbc_types: :func:`uwbc_slot_types` of the slot table (None: UWBC slots are continuous). They type the
-            ``labels.uwbc`` parts slot by slot, and the ``labels.profile_residuals`` parts (every profile's
+            ``labels.uwbc`` parts slot by slot (``labels.action_uwbc``: the slots ``action`` carries), and the ``labels.profile_residuals`` parts (every profile's
             residual slots ``[residual_start, dim)``, profile after profile).
         residual_start: the slot table's first residual slot.
 
@@ -185,6 +185,10 @@ def column_plans(
             if part.source == "labels.uwbc" and uwbc_types is not None and len(uwbc_types) == width:
                 types += [t for t, _ in uwbc_types]
                 codes += [c for _, c in uwbc_types]
+            elif part.source == "labels.action_uwbc" and uwbc_types is not None:  # the slots action carries
+                slots = getattr(schema, "action_uwbc_slots", ()) or tuple(range(width))
+                types += [uwbc_types[i][0] for i in slots]
+                codes += [uwbc_types[i][1] for i in slots]
             elif (
                 part.source == "labels.profile_residuals" and residual_types and width % len(residual_types) == 0
             ):  # <profile>.<residual slot>, profile after profile

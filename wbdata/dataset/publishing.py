@@ -155,6 +155,7 @@ def publish(
     card_template: str | Path | None = None,
     cards_dir: str | Path | None = None,
     dataset_lineage: Mapping[str, Any] | None = None,
+    action_profile: str | None = None,
 ) -> PublishedVersion:
     """Write ``episodes`` as the new immutable version ``name@version`` of the registry at ``root``, atomically.
 
@@ -173,6 +174,8 @@ def publish(
         card_template: the card template (default: ``data_cards/TEMPLATE.md``).
         cards_dir: also write the card there as ``NAME@X.Y.Z.md`` (e.g. the repository's ``data_cards/``).
         dataset_lineage: JSON-able dataset-level provenance (configs, selection) for meta/lineage.json.
+        action_profile: LeRobot's ``action`` carries only this controller's consumed UWBC slots (after the
+            manipulation stream; None = all 56); it is also the target profile.
 
     Raises:
         VersionExistsError: the version exists (published versions are immutable).
@@ -197,7 +200,13 @@ def publish(
         try:
             lineage = {"code_version": code_version(), **dict(dataset_lineage or {})}
             with LeRobotWriter(
-                staging, spec, profiles=profiles, target_profile=target_profile, dataset_lineage=lineage, on_file=kill
+                staging,
+                spec,
+                profiles=profiles,
+                target_profile=target_profile,
+                action_profile=action_profile,
+                dataset_lineage=lineage,
+                on_file=kill,
             ) as writer:
                 for episode in episodes:
                     writer.add(episode)

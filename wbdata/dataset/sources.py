@@ -35,6 +35,34 @@ def _second(pair: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray | None:
     return None if pair is None else pair[1]
 
 
+def action_slots(ep: EpisodeInput) -> tuple[int, ...]:
+    """The UWBC slots LeRobot's ``action`` carries for ``ep`` (``EpisodeInput.action_slots``; None = all)."""
+    dim = int(ep.labels.uwbc.shape[1])
+    return tuple(range(dim)) if ep.action_slots is None else tuple(ep.action_slots)
+
+
+def _manipulation_valid(ep: EpisodeInput) -> np.ndarray:
+    """(T, M) bool: the manipulation stream's validity (every frame valid for a label file without it)."""
+    valid = ep.labels.manipulation_valid
+    return np.ones(ep.labels.manipulation.shape, bool) if valid is None else np.asarray(valid, bool)
+
+
+def _action_manipulation(ep: EpisodeInput) -> np.ndarray:
+    """(T, M) the manipulation stream with 0 where it is invalid (LeRobot's ``action``, first part)."""
+    return np.where(_manipulation_valid(ep), ep.labels.manipulation, 0).astype(np.float32)
+
+
+def _action_uwbc(ep: EpisodeInput) -> np.ndarray:
+    """(T, len(action_slots)) the published UWBC slots of ``action``, 0 where a slot is invalid."""
+    slots = list(action_slots(ep))
+    return np.where(ep.labels.uwbc_valid[:, slots], ep.labels.uwbc[:, slots], 0).astype(np.float32)
+
+
+def _action_valid(ep: EpisodeInput) -> np.ndarray:
+    """(T, M + len(action_slots)) bool: validity of every ``action`` column."""
+    return np.concatenate([_manipulation_valid(ep), ep.labels.uwbc_valid[:, list(action_slots(ep))]], axis=1)
+
+
 #: Source name -> the (T, k) array of an episode, or None when the episode has no such data.
 SOURCES: Mapping[str, Callable[[EpisodeInput], np.ndarray | None]] = {
     "robot.joint_pos_rad": lambda ep: ep.motion.joint_pos_rad,
@@ -54,6 +82,9 @@ SOURCES: Mapping[str, Callable[[EpisodeInput], np.ndarray | None]] = {
     "labels.uwbc_valid": lambda ep: ep.labels.uwbc_valid,
     "labels.manipulation": lambda ep: ep.labels.manipulation,
     "labels.manipulation_valid": lambda ep: ep.labels.manipulation_valid,
+    "labels.action_manipulation": _action_manipulation,
+    "labels.action_uwbc": _action_uwbc,
+    "labels.action_valid": _action_valid,
     "labels.gate": lambda ep: ep.labels.gate,
     "labels.gate_valid": lambda ep: ep.labels.gate_valid,
     "labels.gate_g_arm": lambda ep: ep.labels.gate_parts.get("g_arm"),
@@ -85,6 +116,9 @@ SOURCE_ROLES: Mapping[str, tuple[str, ...]] = {
     "labels.uwbc_valid": _LABEL,
     "labels.manipulation": ("action", "label"),
     "labels.manipulation_valid": _LABEL,
+    "labels.action_manipulation": ("action",),
+    "labels.action_uwbc": ("action",),
+    "labels.action_valid": _LABEL,
     "labels.gate": _LABEL,
     "labels.gate_valid": _LABEL,
     "labels.gate_g_arm": _LABEL,
@@ -161,4 +195,11 @@ NAME_RULES: Mapping[str, Callable[[EpisodeInput, FeatureSpec, int], tuple[str, .
     "profile_residuals": _profile_residuals,
     "uwbc_slots": lambda ep, spec, width: uwbc_slot_names(ep.labels.slot_names, width),
     "manipulation": lambda ep, spec, width: ep.labels.manipulation_names,
+    "action_uwbc_slots": lambda ep, spec, width: tuple(
+        uwbc_slot_names(ep.labels.slot_names, ep.labels.uwbc.shape[1])[i] for i in action_slots(ep)
+    ),
+    "action_columns": lambda ep, spec, width: (
+        *ep.labels.manipulation_names,
+        *(uwbc_slot_names(ep.labels.slot_names, ep.labels.uwbc.shape[1])[i] for i in action_slots(ep)),
+    ),
 }

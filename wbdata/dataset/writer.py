@@ -57,7 +57,7 @@ from wbdata.dataset.summary import DatasetSummary, add_quality
 from wbdata.dataset.uwbc_view import RESIDUALS_FEATURE
 from wbdata.dataset.video import RollingVideoWriter
 from wbdata.dataset.video_stats import image_stats_shape
-from wbdata.errors import LabelValidationError
+from wbdata.errors import LabelValidationError, WbdataError
 from wbdata.io import sha256_file
 from wbdata.robot.description import g1, model_hash
 from wbdata.uwbc.spec import default_spec
@@ -89,6 +89,9 @@ class LeRobotWriter:
             in ``label.uwbc_residuals`` (:func:`wbdata.dataset.uwbc_view.uwbc_for_profile` reads them back).
         dataset_lineage: JSON-able dataset-level provenance merged into meta/lineage.json ``dataset``.
         on_file: called with each file's path when it is complete (crash tests, progress).
+        action_profile: LeRobot's ``action`` carries only the UWBC slots this controller consumes (its profile's
+            ``consumed``; None = every slot), after the manipulation stream. It is the target profile too (its own
+            residual derivation): given both, they must agree.
     """
 
     def __init__(
@@ -100,6 +103,7 @@ class LeRobotWriter:
         target_profile: str | None = None,
         dataset_lineage: Mapping[str, Any] | None = None,
         on_file: FileCallback | None = None,
+        action_profile: str | None = None,
     ):
         self.root = Path(root)
         if self.root.exists() and any(self.root.iterdir()):
@@ -111,7 +115,19 @@ class LeRobotWriter:
             raise DatasetError(
                 f"target profile '{target_profile}' is not one of the profiles ({', '.join(self.requested_profiles)})"
             )
-        self.target_profile = target_profile
+        if action_profile is not None and target_profile not in (None, action_profile):
+            raise DatasetError(
+                f"action profile '{action_profile}' and target profile '{target_profile}' differ: action carries "
+                "the action profile's own residual derivation (leave --target-profile out or give the same)"
+            )
+        if action_profile is not None and profiles is not None and action_profile not in profiles:
+            raise DatasetError(
+                f"action profile '{action_profile}' is not one of the profiles ({', '.join(self.requested_profiles)})"
+            )
+        self.action_profile = action_profile
+        self._action_slots: tuple[int, ...] | None = None
+        self._action_profile_hash = ""
+        self.target_profile = target_profile if action_profile is None else action_profile
         self.dataset_lineage = dict(dataset_lineage or {})
         self.on_file = on_file
         self.schema: DatasetSchema | None = None
@@ -235,6 +251,8 @@ class LeRobotWriter:
             self.requested_profiles = tuple(sorted(labels.masks))
         if self.target_profile is None and self.requested_profiles:
             self.target_profile = self.requested_profiles[0]
+        if self.action_profile is not None:
+            episode = dataclasses.replace(episode, action_slots=self._action_profile_slots(episode))
         if not labels.residuals:  # a label file without per-profile residuals: published as it is
             return episode
         try:
@@ -242,6 +260,32 @@ class LeRobotWriter:
         except (EpisodeInputError, LabelValidationError) as exc:
             raise DatasetError(f"episode '{episode.episode_id}': {exc}") from None
         return dataclasses.replace(episode, labels=published)
+
+    def _action_profile_slots(self, episode: EpisodeInput) -> tuple[int, ...]:
+        """The UWBC slots the action profile consumes (its packaged profile, checked against the one the episode
+        was labelled with)."""
+        if self._action_slots is None:
+            from wbdata.uwbc.profiles import load_profile
+
+            try:
+                profile = load_profile(self.action_profile)
+            except WbdataError as exc:
+                raise DatasetError(f"action profile: {exc}") from None
+            self._action_profile_hash = profile.content_hash
+            self._action_slots = tuple(int(i) for i in np.flatnonzero(profile.consumed))
+        labelled = (episode.labels.meta.get("profiles") or {}).get(self.action_profile)
+        if labelled is None and self.action_profile not in episode.labels.masks:
+            raise DatasetError(
+                f"episode '{episode.episode_id}': not labelled with the action profile '{self.action_profile}' "
+                f"(it has: {', '.join(sorted(episode.labels.masks)) or 'none'}); label it with that profile"
+            )
+        if isinstance(labelled, dict) and labelled.get("content_hash") not in (None, self._action_profile_hash):
+            raise DatasetError(
+                f"episode '{episode.episode_id}': labelled with another version of profile '{self.action_profile}' "
+                f"(content hash {str(labelled.get('content_hash'))[:12]}, packaged {self._action_profile_hash[:12]}):"
+                " label it again"
+            )
+        return self._action_slots
 
     def _start(self, first: EpisodeInput) -> None:
         self.schema = resolve_schema(self.spec, first)
@@ -445,6 +489,18 @@ class LeRobotWriter:
         out["profile_versions"] = self._label_facts.get("profiles_by_name", {})
         out["gate"] = self._label_facts.get("gate_by_name", {}).get("gate")
         out["target_profile"] = self.target_profile
+        out["action"] = {
+            "feature": "action",
+            "valid_feature": "label.action_valid",
+            "profile": self.action_profile,
+            "manipulation_columns": len(schema.manipulation_names),
+            "uwbc_slots": list(schema.action_uwbc_slots),
+            "rule": (
+                "action = action.manipulation's columns, then the UWBC slots uwbc_slots (every slot, or those the "
+                "action profile consumes) with target_profile's residuals; 0 where label.action_valid is False "
+                "(masked or underivable)"
+            ),
+        }
         out["residual_source"] = self._residual_source()
         out["residuals_feature"] = RESIDUALS_FEATURE if self._publishes_residuals() else None
         out["residuals_rule"] = (
