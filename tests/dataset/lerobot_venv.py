@@ -1,6 +1,7 @@
-"""The Python 3.12 virtual environment with the real ``lerobot[dataset,training]==0.6.1`` that the conformance tests
-load our datasets with and ``lerobot-train`` trains stock policies on them (lerobot 0.6.1 needs Python >= 3.12 and
-torch < 2.12; this project runs Python 3.11 / torch 2.13).
+"""The Python 3.12 virtual environment with the real ``lerobot[dataset,training,diffusion]==0.6.1`` that the
+conformance tests load our datasets with and ``lerobot-train`` trains stock policies on them (``training``: wandb and
+accelerate, which lerobot-train imports; ``diffusion``: diffusers, for the Diffusion Policy). lerobot 0.6.1 needs
+Python >= 3.12 and torch < 2.12; this project runs Python 3.11 / torch 2.13.
 
 Location: ``$WBDATA_LEROBOT_VENV``, else ``~/.cache/wbdata/lerobot-venv-<requirement>`` (named after the requirement,
 so a changed requirement builds a new venv beside the old; about 5.4 GB: torch 2.11 comes as a CUDA build; it runs
@@ -24,10 +25,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-LEROBOT_REQUIREMENT = "lerobot[dataset,training]==0.6.1"
+LEROBOT_REQUIREMENT = "lerobot[dataset,training,diffusion]==0.6.1"
 LEROBOT_VERSION = "0.6.1"
 VENV_ENV = "WBDATA_LEROBOT_VENV"
-CHECK = f"import lerobot, sys; sys.exit(0 if lerobot.__version__ == '{LEROBOT_VERSION}' else 1)"
+CHECK = (
+    "import lerobot, diffusers, accelerate, wandb, sys; "
+    f"sys.exit(0 if lerobot.__version__ == '{LEROBOT_VERSION}' else 1)"
+)
 
 
 def venv_dir() -> Path:
