@@ -3,7 +3,8 @@ writes what it reads as JSON, for tests/dataset/test_lerobot_conformance.py to c
 
 Usage: python lerobot_probe.py ROOT QUERY.json OUT.json
 QUERY: {"repo_id", "delta_timestamps": {key: [s, ...]}, "indices": [...], "episodes": [...], "hub_tag", "write_root",
-        "video": {"root", "repo_id", "key", "indices"} (optional: a dataset with a video feature, decoded with pyav)}
+        "video": {"root", "repo_id", "key", "indices"} (optional: a dataset with a video feature, decoded with pyav),
+        "cameras": {"root", "repo_id", "indices"} (optional: every camera of a dataset, e.g. rendered views)}
 
 It also records a small dataset with lerobot's own writer (create / add_frame / save_episode / finalize) at
 ``write_root``, with the values in OUT["written"], for the test to read back with our reader.
@@ -66,6 +67,8 @@ def main(root, query_path, out_path):
     out["written"] = write_with_lerobot(query["write_root"])
     if query.get("video"):
         out["video"] = probe_video(query["video"])
+    if query.get("cameras"):
+        out["cameras"] = probe_cameras(query["cameras"])
     json.dump(out, open(out_path, "w"))
 
 
@@ -90,6 +93,33 @@ def probe_video(query):
         "camera_keys": list(ds.meta.camera_keys),
         "items": items,
         "stats_shape": list(ds.meta.stats[key]["mean"].shape),
+        "policy_features": {k: str(v.type) for k, v in dataset_to_policy_features(ds.meta.features).items()},
+    }
+
+
+def probe_cameras(query):
+    """Every camera feature of a dataset as LeRobotDataset(video_backend="pyav") decodes it: per queried index and
+    camera key, the frame's shape, dtype and per-channel mean and std (in [0, 1]); the camera keys and their typing."""
+    ds = LeRobotDataset(query["repo_id"], root=query["root"], video_backend="pyav")
+    items = {}
+    for i in query["indices"]:
+        item = ds[i]
+        items[str(i)] = {
+            key: {
+                "shape": list(item[key].shape),
+                "dtype": str(item[key].dtype).replace("torch.", ""),
+                "mean_rgb": item[key].mean(dim=(1, 2)).tolist(),
+                "std": float(item[key].std()),
+            }
+            for key in ds.meta.camera_keys
+        }
+        items[str(i)]["frame_index"] = int(item["frame_index"])
+        items[str(i)]["episode_index"] = int(item["episode_index"])
+    return {
+        "len": len(ds),
+        "fps": ds.fps,
+        "camera_keys": list(ds.meta.camera_keys),
+        "items": items,
         "policy_features": {k: str(v.type) for k, v in dataset_to_policy_features(ds.meta.features).items()},
     }
 
