@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     from wbdata.dataset.published import PublishedVersion
     from wbdata.labels import LabelResult
     from wbdata.motion import HumanMotion, RobotMotion
+    from wbdata.render.episode import RenderResult
     from wbdata.retarget.config import RetargetConfig
     from wbdata.uwbc.gate_map import GateMap, GateParams
     from wbdata.uwbc.profiles import Profile
@@ -43,6 +44,7 @@ __all__ = [
     "publish",
     "qa",
     "read_capture",
+    "render",
     "retarget",
     "segment_output",
     "train",
@@ -297,4 +299,52 @@ def qa(
         official_dir=robots_dir,
         spawn=spawn,
         recording_name=recording_name,
+    )
+
+
+def render(
+    motion: RobotMotion,
+    out_dir: str | Path,
+    *,
+    cameras: Sequence[str] | None = None,
+    size: tuple[int, int] | None = None,
+    fps: float | None = None,
+    rig: str | Path | None = None,
+    scene: str | Path | None = None,
+    robots_dir: str | Path | None = None,
+    object_track: str | Path | None = None,
+    on_frame: Any = None,
+) -> RenderResult:
+    """Render what the robot's cameras see along ``motion`` (MuJoCo, offscreen) into ``out_dir/<camera>.mp4``,
+    frames streamed to the encoder, each file written atomically (``wbdata.render``).
+
+    Args:
+        motion: the robot motion (any robot file :func:`read_capture` reads, or :func:`retarget`'s motion).
+        cameras: rig cameras (``head``, ``left_wrist``, ``right_wrist``; None: all of the rig's).
+        size: (width, height) px (None: the rig's default, 320x176).
+        fps: video rate, Hz (None: the motion's own; else resampled).
+        rig, scene: YAML paths (None: the packaged G1 D435i rig and default scene).
+        robots_dir: official G1 directory for meshes (None reads ``$WBDATA_ROBOTS``; else the embedded geometry).
+        object_track: an object pose track npz drawn in the scene (``wbdata.render.scene.load_object_track``).
+        on_frame: progress callback, called with the number of frames done.
+
+    Returns:
+        RenderResult: files per camera, frames, fps, the GL backend that ran, provenance.
+
+    Raises:
+        RenderError: an unknown camera, a bad size or object track. RenderBackendError: no offscreen GL platform.
+    """
+    from wbdata.render.episode import render_files
+
+    return render_files(
+        motion,
+        out_dir,
+        cameras=cameras,
+        size=size,
+        fps=fps,
+        rig=rig,
+        scene=scene,
+        robots_dir=robots_dir,
+        object_track=object_track,
+        on_frame=on_frame,
     )

@@ -211,7 +211,8 @@ class RobotViewRenderer:
             self._views[key] = _View(model, self.width, self.height)
         return self._views[key]
 
-    def _check_cameras(self, cameras: Sequence[str] | None) -> tuple[str, ...]:
+    def check_cameras(self, cameras: Sequence[str] | None) -> tuple[str, ...]:
+        """The camera names to render (None: all of the rig's); raises RenderError for a name the rig lacks."""
         names = tuple(cameras) if cameras is not None else self.rig.camera_names
         unknown = [c for c in names if c not in self.rig.camera_names]
         if unknown or not names:
@@ -262,7 +263,7 @@ class RobotViewRenderer:
         Raises:
             RenderError: an unknown camera, an object track shorter than the motion.
         """
-        names = self._check_cameras(cameras)
+        names = self.check_cameras(cameras)
         if fps is not None:
             motion = resample_robot_motion(motion, fps)
         self._gl_context.make_current()
@@ -276,7 +277,7 @@ class RobotViewRenderer:
 
     def mujoco_camera_pose_world(self, motion: RobotMotion, camera: str) -> tuple[np.ndarray, np.ndarray]:
         """((T, 3) m, (T, 4) wxyz) the pose MuJoCo renders ``camera`` from at every frame of ``motion``."""
-        (name,) = self._check_cameras([camera])
+        (name,) = self.check_cameras([camera])
         pos, quat = [], []
         for view, _ in self._frames(motion, None, "motion"):
             cam = view.model.camera(CAMERA_PREFIX + name).id
@@ -286,7 +287,7 @@ class RobotViewRenderer:
 
     def camera_pose_world(self, motion: RobotMotion, camera: str) -> tuple[np.ndarray, np.ndarray]:
         """((T, 3) m, (T, 4) wxyz) the pose of ``camera`` from our forward kinematics (``wbdata.render.poses``)."""
-        (name,) = self._check_cameras([camera])
+        (name,) = self.check_cameras([camera])
         return fk_camera_pose_world(self.rig, motion, name)
 
     def close(self) -> None:
