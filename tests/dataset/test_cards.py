@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from tests.dataset.helpers import episode, episodes
-from wbdata.dataset.cards import PLACEHOLDERS, default_template, source_licences
+from wbdata.dataset.cards import PLACEHOLDERS, default_template, source_licences, train_command
 from wbdata.dataset.errors import DatasetError
 from wbdata.dataset.publishing import publish
 
@@ -41,7 +41,31 @@ def test_card_sections(tmp_path):
     assert "| 10 | pelvis_height.z | m |" in card  # per-slot stats with units
     assert "- capture 3 has a wobbly headset" in card and "1 of 5 episodes have no recorded instruction" in card
     assert "no known licence" in card and "no video" in card
+    assert "## How to train (stock LeRobot policies)" in card
+    assert "```bash\n" + " \\\n  ".join(train_command(v.record)) + "\n```" in card  # the exact command
+    assert "84 columns: the 28 manipulation columns, then every UWBC slot" in card
+    assert "This version has no camera" in card and "--render-cameras head,left_wrist,right_wrist" in card
     assert "{{" not in card
+
+
+def test_card_training_section_of_an_action_profile(tmp_path):
+    """With --action-profile the card counts that controller's slots and names the never-valid ones."""
+    import numpy as np
+
+    from wbdata.uwbc.profiles import load_profile
+
+    v = publish("g1", "1.0.0", episodes(2), tmp_path / "reg", action_profile="amo")
+    card = (v.path / "README.md").read_text()
+    k = int(np.count_nonzero(load_profile("amo").consumed))
+    assert f"{28 + k} columns: the 28 manipulation columns, then the {k} UWBC slots controller `amo` consumes" in card
+    reader = v.reader()
+    names = reader.features["action"]["names"]
+    never = [n for n, m in zip(names, reader.stats["label.action_valid"]["mean"]) if m == 0]
+    if never:
+        assert f"Never valid in this version (0 throughout): `{never[0]}`" in card
+    else:
+        assert "Never valid" not in card
+    assert "--policy.type=act" in card
 
 
 def test_card_template_fields_are_checked(tmp_path):

@@ -51,7 +51,12 @@ PLACEHOLDERS = (
     "lineage",
     "gate_distribution",
     "videos",
+    "training",
 )
+#: The lerobot release the card's training command is written for (tests/dataset/test_lerobot_train.py runs it).
+LEROBOT_RELEASE = "0.6.1"
+#: Stands for the registry directory in the card's commands (the version is REGISTRY_ROOT/NAME/X.Y.Z).
+REGISTRY_ROOT = "REGISTRY_ROOT"
 _FIELD = re.compile(r"\{\{\s*([a-z_]+)\s*\}\}")
 #: Rows of the task table before the rest are summed into one line.
 MAX_TASK_ROWS = 30
@@ -242,6 +247,74 @@ def gate_distribution_text(reader: LeRobotReader) -> str:
     return format_gate_distribution(gate_distribution(columns["label.gate"], valid))
 
 
+def train_command(record: Mapping[str, Any], policy: str = "act") -> list[str]:
+    """The ``lerobot-train`` command (argv) that trains a stock LeRobot policy on the version: its ``action``, its
+    ``observation.*`` and cameras as they are; video decoded with PyAV (torchcodec needs a system FFmpeg)."""
+    name, version = record["name"], record["version"]
+    return [
+        "lerobot-train",
+        f"--dataset.repo_id={name}",
+        f"--dataset.root={REGISTRY_ROOT}/{name}/{version}",
+        "--dataset.video_backend=pyav",
+        f"--policy.type={policy}",
+        "--policy.push_to_hub=false",
+        f"--output_dir=outputs/train/{name}-{version}-{policy}",
+    ]
+
+
+def _training(record: Mapping[str, Any], reader: LeRobotReader) -> str:
+    """The "how to train" section: the exact lerobot-train command and how ``action`` is laid out and masked."""
+    uwbc = reader.meta_json(UWBC_PATH)
+    action = uwbc.get("action") or {}
+    features = reader.features
+    if "action" not in features:
+        return "(this version has no `action` feature: it was published before stock-policy support)"
+    names = features["action"]["names"]
+    m = int(action.get("manipulation_columns", 0))
+    profile = action.get("profile")
+    slots = "every UWBC slot" if profile is None else f"the {len(names) - m} UWBC slots controller `{profile}` consumes"
+    valid = reader.stats.get("label.action_valid", {}).get("mean")
+    never = [names[i] for i, v in enumerate(valid or []) if v == 0]
+    cameras = [k for k, ft in features.items() if ft.get("dtype") == "video"]
+    command = " \\\n  ".join(train_command(record))
+    lines = [
+        f"LeRobot's policies read `action` ({len(names)} columns: the {m} manipulation columns, then {slots}; "
+        "names in `meta/info.json`, groups in `meta/modality.json`, layout in `meta/uwbc.json` `action`) and take "
+        f"`observation.*` and the cameras ({', '.join(f'`{c}`' for c in cameras) or 'none'}) as inputs. With "
+        f"lerobot {LEROBOT_RELEASE} (`pip install 'lerobot[dataset,training]=={LEROBOT_RELEASE}'`, and "
+        "`lerobot[diffusion]` for `--policy.type=diffusion`), with `REGISTRY_ROOT` the registry directory:",
+        "",
+        "```bash",
+        command,
+        "```",
+        "",
+        "- `--policy.type=diffusion` trains a Diffusion Policy with the same command.",
+        "- Masked columns: `action` is 0 wherever `label.action_valid` is False (a slot the controller masks or the "
+        "motion cannot provide, an untracked frame). Stock ACT / Diffusion losses have no per-column mask, so they "
+        "learn those 0s as targets; binary and categorical residual slots carry identity statistics (not "
+        "normalised). To train one controller, publish with `--action-profile PROFILE`: `action` then holds only "
+        "the slots it consumes."
+        + (
+            f" Never valid in this version (0 throughout): {', '.join(f'`{n}`' for n in never[:12])}"
+            + (", ..." if len(never) > 12 else "")
+            + "."
+            if never
+            else ""
+        ),
+        "- `action.uwbc` (all 56 slots, the target profile's residuals) and `action.manipulation` stay for "
+        "`wbdata train`. LeRobot types every key starting with `action` as an action, so a checkpoint's "
+        "`output_features` lists them too; they are inert there: policies take their target from "
+        "`PreTrainedConfig.action_feature`, the feature named exactly `action`.",
+    ]
+    if not cameras:
+        lines.append(
+            "- This version has no camera: ACT, Diffusion and the VLA policies need a camera or "
+            "`observation.environment_state` among their inputs; publish it with `wbdata publish ... "
+            "--render-cameras head,left_wrist,right_wrist` for rendered robot views."
+        )
+    return "\n".join(lines)
+
+
 def card_fields(
     record: Mapping[str, Any], summary: DatasetSummary, reader: LeRobotReader, known_issues: Sequence[str] = ()
 ) -> dict[str, str]:
@@ -372,6 +445,7 @@ def card_fields(
             if ft.get("dtype") == "video"
         )
         or "no video",
+        "training": _training(record, reader),
     }
 
 
