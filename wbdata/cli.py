@@ -40,6 +40,7 @@ def _register_commands() -> None:
     from wbdata.commands.init import init
     from wbdata.commands.model import evaluate, predict, train
     from wbdata.commands.qa import qa
+    from wbdata.commands.render import render
     from wbdata.commands.retarget import retarget
     from wbdata.commands.uwbc import export_native, label_uwbc
 
@@ -57,6 +58,7 @@ def _register_commands() -> None:
         publish,
         datasets,
         qa,
+        render,
         train,
         predict,
         evaluate,
