@@ -172,6 +172,11 @@ def publish(
     version: str,
     root: str | Path,
     fps: float | None = None,
+    render_cameras: Sequence[str] | None = None,
+    render_size: tuple[int, int] | None = None,
+    render_rig: str | Path | None = None,
+    render_scene: str | Path | None = None,
+    render_cache: Any = None,
     **options: Any,
 ) -> PublishedVersion:
     """Publish episodes as the immutable LeRobot version ``name@version`` under the registry ``root``.
@@ -185,6 +190,13 @@ def publish(
         name, version: the version to create (``X.Y.Z``).
         root: registry directory (created on first publish).
         fps: refuse an episode whose labels are not at this rate, Hz (None: any; a dataset still has one rate).
+        render_cameras: rig cameras (``head``, ``left_wrist``, ``right_wrist``) published as
+            ``observation.images.<camera>``: an episode's recorded video of a camera is kept, the others are
+            rendered along its motion (:func:`render`; wbdata/dataset/rendered.py).
+        render_size: (width, height) px of the rendered views (None: the rig's default).
+        render_rig, render_scene: a packaged name or YAML path (None: the packaged G1 D435i rig, default scene).
+        render_cache: a Workspace whose render-stage artifacts (``wbdata render --ws``) are reused for episodes
+            whose motion and request they match.
         options: as :func:`wbdata.dataset.publishing.publish` (parent, profiles, target_profile, description, ...).
 
     Raises:
@@ -195,7 +207,21 @@ def publish(
     from wbdata.dataset.publishing import publish as publish_version
 
     inputs = episode_inputs(episodes)
-    return publish_version(name, version, inputs if fps is None else at_rate(inputs, fps), root, **options)
+    if fps is not None:
+        inputs = at_rate(inputs, fps)
+    if render_cameras:
+        from wbdata.dataset.rendered import RenderRequest, with_rendered_views
+
+        width, height = render_size if render_size is not None else (None, None)
+        rig, scene = (None if p is None else str(p) for p in (render_rig, render_scene))
+        request = RenderRequest(tuple(render_cameras), width, height, rig=rig, scene=scene)
+        lookup = None
+        if render_cache is not None:
+            from pipelines.render import workspace_view_lookup
+
+            lookup = workspace_view_lookup(render_cache, request)
+        inputs = with_rendered_views(inputs, request, lookup=lookup)
+    return publish_version(name, version, inputs, root, **options)
 
 
 def open_version(ref: str, root: str | Path, *, verify: bool = False) -> PublishedVersion:

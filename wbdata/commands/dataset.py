@@ -7,6 +7,9 @@ Registered on the ``wbdata`` group by ``wbdata/cli.py`` (``cli.add_command(publi
   every labelled episode of the workspace (robot-motion captures and retargeted segments with a ``label`` artifact).
 - ``wbdata publish --episodes DIR --name NAME --version X.Y.Z --root DIR``: explicit files instead, ``<stem>.npz``
   (RobotMotion) + ``<stem>.labels.npz`` (labels) + optional ``<stem>.episode.json`` (task, lineage, quality).
+- either with ``--render-cameras head,left_wrist,right_wrist [--render-size WxH]``: the robot's camera views rendered
+  along each motion (MuJoCo) as ``observation.images.<camera>``; a recorded video of a camera is kept; with --ws the
+  render stage's artifacts (``wbdata render --ws WS``) are reused where they match.
 
 ``--json`` prints one object: {"name", "version", "path", "episodes", "frames", "content_hash"} (plus "parent" and
 "skipped"). Exit status: 0 success; 1 nothing published (bad input, version exists, registry locked); 2 usage error.
@@ -95,6 +98,22 @@ def _split(values: tuple[str, ...]) -> list[str]:
     multiple=True,
     help="Only captures whose id starts with / path or episode id matches (glob) PATTERN; repeatable.",
 )
+@click.option(
+    "--render-cameras",
+    "render_cameras",
+    multiple=True,
+    help="Publish these rig cameras' views as observation.images.<camera> (comma-separated or repeated: head, "
+    "left_wrist, right_wrist), rendered along each motion where the episode has no recorded video of that camera.",
+)
+@click.option("--render-size", default=None, metavar="WxH", help="Size of the rendered views, px [default: the rig's].")
+@click.option(
+    "--render-rig",
+    default=None,
+    help="Camera rig YAML (absolute, or relative to schemas/) [default: the G1 D435i rig].",
+)
+@click.option(
+    "--render-scene", default=None, help="Scene YAML (absolute, or relative to schemas/) [default: the default scene]."
+)
 @click.option("--task", default="", help="Task of --episodes episodes whose sidecar names none.")
 @click.option("--description", default="", help="Text for the data card.")
 @click.option("--known-issue", "known_issues", multiple=True, help="A line for the card's known issues; repeatable.")
@@ -118,6 +137,10 @@ def publish(
     action_profile: str | None,
     fps: float | None,
     select: tuple[str, ...],
+    render_cameras: tuple[str, ...],
+    render_size: str | None,
+    render_rig: str | None,
+    render_scene: str | None,
     task: str,
     description: str,
     known_issues: tuple[str, ...],
@@ -135,15 +158,29 @@ def publish(
     if episodes_dir is not None and select:
         fail("--select applies to --ws only", 2)
     profile_list = _split(profiles) or None
+    cameras = _split(render_cameras)
+    if (render_size or render_rig or render_scene) and not cameras:
+        fail("--render-size, --render-rig and --render-scene apply with --render-cameras only", 2)
+    size = None
+    if render_size:
+        from wbdata.dataset.rendered import parse_size
+
+        try:
+            size = parse_size(render_size)
+        except WbdataError as exc:
+            fail(f"--render-size: {exc}", 2)
     skipped: list[dict[str, Any]] = []
+    render_cache = None
     try:
         with publisher_lock(root):  # first: a second publisher fails before anything is planned or hashed
             if ws_dir is not None:
                 from wbdata.dataset.workspace import plan_workspace_episodes
                 from wbdata.workspace import Workspace
 
+                workspace = Workspace.open(ws_dir)
+                render_cache = workspace if cameras else None
                 sources, skipped = plan_workspace_episodes(
-                    Workspace.open(ws_dir), profiles=profile_list, fps=fps, select=_split(select)
+                    workspace, profiles=profile_list, fps=fps, select=_split(select)
                 )
                 if not sources:
                     reasons = "; ".join(f"{s['episode_id']}: {s['reason']}" for s in skipped[:3])
@@ -160,6 +197,11 @@ def publish(
                 episode_iter = episodes_from_dir(episodes_dir, task=task)
                 selection = {"episodes_dir": str(Path(episodes_dir).absolute())}
             parent_arg = LATEST if parent is None else (None if parent.lower() == "none" else parent)
+            if cameras:
+                from tqdm import tqdm
+
+                total = len(sources) if ws_dir is not None else None
+                episode_iter = iter(tqdm(episode_iter, total=total, desc="publish", unit="episode", disable=None))
             published = api.publish(
                 episode_iter,
                 name=name,
@@ -170,6 +212,11 @@ def publish(
                 profiles=profile_list,
                 target_profile=target_profile,
                 action_profile=action_profile,
+                render_cameras=cameras or None,
+                render_size=size,
+                render_rig=render_rig,
+                render_scene=render_scene,
+                render_cache=render_cache,
                 description=description,
                 known_issues=known_issues,
                 cards_dir=cards_dir,

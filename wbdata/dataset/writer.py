@@ -52,6 +52,7 @@ from wbdata.dataset.metadata import (
 )
 from wbdata.dataset.modality import modality_json
 from wbdata.dataset.normalization import dataset_column_plans
+from wbdata.dataset.rendered import CameraSources, content_of, rendered_view
 from wbdata.dataset.stats import DatasetStats, stats_to_json
 from wbdata.dataset.summary import DatasetSummary, add_quality
 from wbdata.dataset.uwbc_view import RESIDUALS_FEATURE
@@ -145,6 +146,7 @@ class LeRobotWriter:
         self._mask_and: dict[str, np.ndarray] = {}
         self._mask_count: dict[str, np.ndarray] = {}
         self._episode_ids: set[str] = set()
+        self._camera_sources = CameraSources()
         self._closed = False
 
     # ---- context manager ----------------------------------------------------------------------------------------
@@ -191,6 +193,8 @@ class LeRobotWriter:
         digest = hashlib.sha256()
         for video in schema.videos:
             ref = episode.videos[video.camera]
+            rendered = rendered_view(episode, video.camera)
+            self._camera_sources.add(video.key, rendered)
             if Path(ref.path).is_file() and sha256_file(ref.path) != ref.sha256:
                 raise DatasetError(
                     f"episode '{episode.episode_id}': video {ref.path} has changed since ingest (its "
@@ -211,7 +215,9 @@ class LeRobotWriter:
             self._stats.add_external(video.key, placed.stats)
             for stat, value in image_stats_shape(placed.stats).items():
                 video_rows[f"stats/{video.key}/{stat}"] = value.tolist()
-            digest.update(f"{video.key}:{ref.sha256}:{float(ref.offset_s)!r}".encode())
+            # a rendered view is identified by what made it (motion, rig, scene, size), not by its encoder's bytes
+            made_of = ref.sha256 if rendered is None else json.dumps(content_of(rendered), sort_keys=True)
+            digest.update(f"{video.key}:{made_of}:{float(ref.offset_s)!r}".encode())
 
         arrays = [arrow_column(columns[f.name], f.type) for f in self._arrow]
         table = pa.Table.from_arrays(arrays, schema=self._arrow)
@@ -407,15 +413,19 @@ class LeRobotWriter:
             "masks": {p: [int(i) for i in np.flatnonzero(episode.labels.masks[p])] for p in profiles},
         }
         if self.schema.videos:
-            entry["videos"] = {
-                v.key: {
+            entry["videos"] = {}
+            for v in self.schema.videos:
+                rendered = rendered_view(episode, v.camera)
+                if rendered is not None:
+                    entry["videos"][v.key] = {"camera": v.camera, "source": "rendered", "render": rendered}
+                    continue
+                entry["videos"][v.key] = {
                     "camera": v.camera,
+                    "source": "recorded",
                     "source_path": episode.videos[v.camera].path,
                     "source_sha256": episode.videos[v.camera].sha256,
                     "offset_s": float(episode.videos[v.camera].offset_s),
                 }
-                for v in self.schema.videos
-            }
         sep = ",\n" if index else ""
         self._lineage_fh.write(sep + json.dumps(entry, sort_keys=True, allow_nan=False))
 
@@ -458,6 +468,8 @@ class LeRobotWriter:
         write_tasks(self.root, self._task_index, self.on_file)
         info = info_json(schema, spec, episodes=s.episodes, frames=s.frames, tasks=len(self._task_index))
         features = info["features"]
+        for key, source in self._camera_sources.by_key().items():  # recorded or rendered, per camera
+            features[key]["info"].update(source)
         write_file(self.root / INFO_PATH, json_bytes(info), self.on_file)
         write_file(self.root / UWBC_PATH, json_bytes(self._uwbc_meta()), self.on_file)
         write_file(self.root / MODALITY_PATH, json_bytes(modality_json(schema)), self.on_file)
@@ -551,6 +563,8 @@ class LeRobotWriter:
             "frames": self.summary.frames,
             **self.dataset_lineage,
         }
+        if self.schema.videos:
+            dataset["cameras"] = self._camera_sources.by_key()
         self.summary.lineage = dataset
         self._lineage_fh.write('\n],\n"dataset": ' + json.dumps(dataset, sort_keys=True, allow_nan=False) + "\n}\n")
         self._lineage_fh.close()
