@@ -29,17 +29,21 @@ def robot_csv(path, num_frames=FRAMES):
     return path
 
 
-@pytest.fixture(scope="module")
-def workspace(tmp_path_factory):
+def ingested(tmp):
+    """A workspace holding one ingested robot capture of FRAMES frames at CSV_FPS."""
     from pipelines.ingest import ingest_paths
     from wbdata.capture.config import IngestConfig
 
-    tmp = tmp_path_factory.mktemp("render_ws")
     ws = Workspace.init(tmp / "ws")
     config = IngestConfig.defaults().with_overrides(robot_csv_fps=CSV_FPS, min_segment_s=0.2)
     reports = list(ingest_paths(ws, [robot_csv(tmp / "turn.csv")], config, jobs=1))
     assert [r.status for r in reports] == ["accepted"]
     return ws
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    return ingested(tmp_path_factory.mktemp("render_ws"))
 
 
 def artifact_dirs(ws):
@@ -101,3 +105,59 @@ def test_unknown_camera_is_refused_before_anything_runs(workspace):
 
     with pytest.raises(WbdataError, match="camera 'tail' is not in rig 'g1_d435i'"):
         list(render_workspace(workspace, RenderRequest(("tail",), 32, 24), jobs=1))
+
+
+def invoke(command, *args):
+    from click.testing import CliRunner
+
+    return CliRunner().invoke(command, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_workspace_publish_reuses_the_render_artifacts(tmp_path):
+    from pipelines.label import label_workspace
+    from wbdata.commands.dataset import publish
+    from wbdata.commands.render import render
+    from wbdata.dataset.reader import LeRobotReader
+
+    ws = ingested(tmp_path)
+    (labelled,) = label_workspace(ws, ["sonic"], jobs=1)  # 30 Hz -> 50 Hz: publish publishes the resampled motion
+    frames = labelled.segments[0]["frames"]
+    result = invoke(render, "--ws", ws.root, "--cameras", "head", "--size", "32x24", "--json", "--jobs", 1)
+    assert result.exit_code == 0, result.output
+    (line,) = [json.loads(x) for x in result.output.splitlines()]
+    assert line["status"] == "done" and line["frames"] == frames and line["fps"] == 50.0
+    again = invoke(render, "--ws", ws.root, "--cameras", "head", "--size", "32x24", "--json")
+    assert json.loads(again.output)["status"] == "cached"
+
+    def published(version, size):
+        out = invoke(
+            publish,
+            "--ws",
+            ws.root,
+            "--name",
+            "views",
+            "--version",
+            version,
+            "--root",
+            tmp_path / "reg",
+            "--render-cameras",
+            "head",
+            "--render-size",
+            size,
+            "--json",
+        )
+        assert out.exit_code == 0, out.output
+        reader = LeRobotReader(json.loads(out.output)["path"])
+        view = reader.meta_json("meta/lineage.json")["episodes"][0]["videos"]["observation.images.head"]
+        return reader, view
+
+    reader, view = published("1.0.0", "32x24")
+    key = line["artifact_dir"].rsplit("/", 1)[-1]
+    assert view["source"] == "rendered" and view["render"]["render_artifact"] == key
+    _, ours = decode_video(reader.video_file(0, "observation.images.head")[0])
+    _, cached = decode_video(ws.root / line["files"]["head"])
+    assert len(ours) == len(cached) == frames
+    assert max(np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(ours, cached)) < 6  # re-encoded once
+
+    _, live = published("1.0.1", "48x32")  # no artifact of that size: rendered while publishing
+    assert live["render"]["render_artifact"] is None and live["render"]["width"] == 48

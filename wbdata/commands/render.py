@@ -5,12 +5,20 @@
 [--scene PATH] [--robots DIR] [--object-track NPZ] [--json]``: FILE is a robot-motion file (what ``wbdata
 retarget`` writes, or any robot format ingest reads); ``wbdata.api.render`` writes ``OUT_DIR/<camera>.mp4`` (a file
 of several segments: ``OUT_DIR/seg000/``, ...). ``--help`` names the offscreen GL backend that will run; the output
-names the one that ran. Exit status: 0 success; 1 bad input (one line naming file, frame, field); 2 usage error.
+names the one that ran.
+
+``wbdata render --ws WS [--cameras ...] [--size WxH] [--fps F] [--rig PATH] [--scene PATH] [--jobs N] [--json]``: the
+render stage (pipelines/render.py) on every robot-motion segment of the workspace (the motion publish publishes),
+in parallel, content-addressed and resumable (a rerun reports its artifacts as cached); ``wbdata publish --ws WS
+--render-cameras ...`` reuses them. One line (or JSON object) per segment.
+
+Exit status: 0 success; 1 bad input (one line naming file, frame, field) or a failed segment; 2 usage error.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -72,6 +80,62 @@ def _motions(path: Path) -> list[Any]:
     return list(capture.segments)
 
 
+def _report_line(report: Any) -> str:
+    where = f"{report.capture_id} segment {report.segment_index}"
+    if report.status in ("failed", "skipped"):
+        return f"{report.status:<8} {where} ({report.path}): {report.reason}"
+    rate = f", {report.frames_per_second:,.0f} frames/s" if report.frames_per_second else ""
+    return (
+        f"{report.status:<8} {where} -> {report.artifact_dir}/ ({', '.join(report.files)}; {report.frames} frames, "
+        f"{report.width}x{report.height}{rate})"
+    )
+
+
+def _render_workspace(
+    ws_dir: Path,
+    cameras: list[str] | None,
+    size: tuple[int, int] | None,
+    fps: float | None,
+    rig: Path | None,
+    scene: Path | None,
+    jobs: int | None,
+    as_json: bool,
+) -> int:
+    """The render stage on every robot-motion segment of ``ws_dir``; 1 when a segment failed, else 0."""
+    from pipelines.render import render_workspace
+    from wbdata.dataset.rendered import RenderRequest
+    from wbdata.errors import WbdataError
+    from wbdata.render.rig import load_rig
+    from wbdata.workspace import Workspace
+
+    try:
+        ws = Workspace.open(ws_dir)
+        names = tuple(cameras) if cameras else load_rig(rig).rig.camera_names
+        width, height = size if size is not None else (None, None)
+        request = RenderRequest(
+            names, width, height, rig=None if rig is None else str(rig), scene=None if scene is None else str(scene)
+        )
+        failed = 0
+        backend = None
+        from tqdm import tqdm
+
+        with tqdm(desc="render", unit="segment", file=sys.stderr, disable=None, leave=False) as bar:
+            for report in render_workspace(
+                ws, request, fps=fps, jobs=jobs, progress=lambda *_: bar.update(), on_total=lambda n: bar.reset(n)
+            ):
+                failed += report.status == "failed"
+                backend = backend or report.backend
+                if as_json:
+                    click.echo(json.dumps(report.as_json()))
+                else:
+                    bar.write(_report_line(report), file=sys.stdout)
+    except WbdataError as exc:
+        fail(str(exc))
+    if not as_json:
+        click.echo(f"workspace: {ws.root}" + (f" (backend: {backend})" if backend else ""), err=True)
+    return 1 if failed else 0
+
+
 @click.command("render", cls=RenderCommand)
 @click.argument("file", required=False, type=click.Path(dir_okay=False, path_type=Path))
 @click.option(
@@ -119,6 +183,16 @@ def _motions(path: Path) -> list[Any]:
     default=None,
     help="Object pose track npz (pos_world_m, quat_world_wxyz, fps) drawn as the scene's tracked object.",
 )
+@click.option(
+    "--ws",
+    "ws_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Render every robot-motion segment of this workspace (the render stage: cached, resumable) instead of FILE.",
+)
+@click.option(
+    "--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws [default: cores]."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary per segment.")
 def render(
     file: Path | None,
@@ -130,6 +204,8 @@ def render(
     scene: Path | None,
     robots_dir: Path | None,
     object_track: Path | None,
+    ws_dir: Path | None,
+    jobs: int | None,
     as_json: bool,
 ) -> None:
     """Render what the robot's head and wrist cameras see along a robot motion (MuJoCo, offscreen), one mp4 per
@@ -137,8 +213,13 @@ def render(
 
     FILE: a robot-motion file (wbdata retarget's npz, BeyondMimic/holosoma npz, robot CSV, ...).
     """
+    if ws_dir is not None:
+        if file is not None or out_dir is not None or robots_dir is not None or object_track is not None:
+            raise click.UsageError("--ws renders into the workspace: no FILE, -o, --robots or --object-track")
+        names = None if cameras is None else [c.strip() for c in cameras.split(",") if c.strip()]
+        sys.exit(_render_workspace(ws_dir, names, size, fps, rig, scene, jobs, as_json))
     if file is None or out_dir is None:
-        raise click.UsageError("give FILE and -o OUT_DIR")
+        raise click.UsageError("give FILE and -o OUT_DIR (or --ws WS)")
     if out_dir.exists() and not out_dir.is_dir():
         raise click.UsageError(f"-o {out_dir}: not a directory")
     if not file.is_file():
