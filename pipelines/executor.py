@@ -1,7 +1,10 @@
 """Executors: run stage tasks and yield results as they complete.
 
-``LocalExecutor`` uses a process pool (``jobs`` > 1) or the current process (``jobs`` == 1). A Ray executor can
-implement the same ``map`` with ``ray.remote(run_task)`` over shared storage; stage functions do not change.
+An executor has one method, ``map(tasks) -> results`` in completion order (:class:`Executor`); it is a context
+manager that releases what it started. ``LocalExecutor`` uses a process pool (``jobs`` > 1) or the current process
+(``jobs`` == 1); ``pipelines/ray_executor.py`` runs the same ``run_task`` as Ray tasks over shared storage. Which one
+a command uses comes from ``pipelines/executor_config.py``. Both keep a bounded number of tasks in flight and take
+``tasks`` lazily, so memory does not grow with the number of tasks.
 
 Workers die with the process that started them: on Linux the kernel sends them SIGKILL when it exits
 (``PR_SET_PDEATHSIG``), and a watchdog thread in each worker exits when its parent pid changes (the portable
@@ -13,6 +16,7 @@ death signal is tied to the thread that forked the workers).
 from __future__ import annotations
 
 import ctypes
+import itertools
 import multiprocessing
 import os
 import signal
@@ -20,7 +24,9 @@ import sys
 import threading
 import time
 from collections.abc import Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Protocol
 
 from pipelines.stage import StageResult, StageTask, run_task
 
@@ -73,30 +79,81 @@ def _mp_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
 
 
+class Executor(Protocol):
+    """What the pipelines need of an executor."""
+
+    def map(self, tasks: Iterable[StageTask]) -> Iterator[StageResult]:
+        """Yield one result per task, in completion order."""
+        ...
+
+    def __enter__(self) -> Executor: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+#: Tasks a LocalExecutor keeps submitted per worker process.
+IN_FLIGHT_PER_WORKER = 2
+
+
 class LocalExecutor:
     """Run tasks on this machine with ``jobs`` worker processes."""
 
     def __init__(self, jobs: int | None = None):
         self.jobs = max(1, jobs or default_jobs())
 
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
     def map(self, tasks: Iterable[StageTask]) -> Iterator[StageResult]:
-        """Yield one result per task, in completion order."""
-        tasks = list(tasks)
-        if self.jobs == 1 or len(tasks) <= 1:
-            for task in tasks:
+        """Yield one result per task, in completion order (``tasks`` consumed lazily, a bounded window ahead)."""
+        source = iter(tasks)
+        first = list(itertools.islice(source, 2))
+        if self.jobs == 1 or len(first) <= 1:
+            for task in itertools.chain(first, source):
                 yield run_task(task)
             return
+        source = itertools.chain(first, source)
         with ProcessPoolExecutor(
-            max_workers=min(self.jobs, len(tasks)),
+            max_workers=self.jobs,
             mp_context=_mp_context(),
             initializer=die_with_parent,
             initargs=(os.getpid(),),
         ) as pool:
-            futures = {pool.submit(run_task, task): task for task in tasks}
-            for future in as_completed(futures):
+            pending: dict[Future[StageResult], StageTask] = {}
+            broken: list[StageTask] = []
+
+            def submit() -> None:
+                task = next(source, None)
+                if task is None:
+                    return
                 try:
-                    yield future.result()
-                except Exception as exc:  # noqa: BLE001 - a worker that died (e.g. killed, out of memory)
-                    msg = f"worker process failed ({type(exc).__name__}: {exc})"
-                    err = {"type": "WorkerError", "message": msg, "reason": msg, "frame": None, "field": None}
-                    yield StageResult(futures[future], False, {}, err)
+                    pending[pool.submit(run_task, task)] = task
+                except BrokenProcessPool:  # a worker died: the pool takes no more tasks
+                    broken.append(task)
+
+            for _ in range(self.jobs * IN_FLIGHT_PER_WORKER):
+                submit()
+            while pending or broken:
+                if broken:
+                    task = broken.pop()
+                    submit()
+                    yield _worker_failed(task, BrokenProcessPool("a worker process of the pool died"))
+                    continue
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    task = pending.pop(future)
+                    submit()
+                    try:
+                        result = future.result()
+                    except Exception as exc:  # noqa: BLE001 - a worker that died (e.g. killed, out of memory)
+                        result = _worker_failed(task, exc)
+                    yield result
+
+
+def _worker_failed(task: StageTask, exc: BaseException) -> StageResult:
+    msg = f"worker process failed ({type(exc).__name__}: {exc})"
+    err = {"type": "WorkerError", "message": msg, "reason": msg, "frame": None, "field": None}
+    return StageResult(task, False, {}, err)

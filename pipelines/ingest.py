@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipelines.executor import LocalExecutor
+from pipelines.executor import Executor, LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, is_environment_failure, load_hashed
 from wbdata import api
 from wbdata.capture.config import IngestConfig
@@ -121,32 +121,40 @@ def ingest_paths(
     instruction: str = "",
     manifest: Mapping[Path, Annotation] | None = None,
     progress: Any = None,
+    executor: Executor | None = None,
 ) -> Iterator[IngestReport]:
     """Ingest files into ``ws``; yield one report per file as each finishes. Never raises for bad input.
 
     Args:
         instruction: language instruction of captures without a sidecar or manifest entry.
         manifest: :func:`wbdata.capture.instructions.read_manifest` (resolved path -> annotation).
-        progress: called with no argument after each file (e.g. a tqdm ``update``).
+        progress: called after each file with its outcome (done | failed | cached) and frames, e.g. a
+            :class:`pipelines.progress.StageProgress`.
+        executor: runs the tasks (default: a LocalExecutor of ``jobs`` processes); the catalog is written here.
     """
     from wbdata.capture.registry import readers
 
     suffixes = {s for r in readers() for s in r.suffixes}
     files = expand_paths(paths, suffixes)
-    tick = progress or (lambda: None)
+    tick = progress or (lambda outcome, frames=0: None)
     with ws.writer_lock(), ws.catalog() as catalog:
         tasks: list[StageTask] = []
         batch_keys: dict[str, str] = {}
         for path in files:
             report, task = _prepare(ws, catalog, path, config, format_name, instruction, manifest, batch_keys)
             if report is not None:
-                tick()
+                tick(_OUTCOMES.get(report.status, "cached"), 0)
                 yield report
             else:
                 tasks.append(task)
-        for result in LocalExecutor(jobs).map(tasks):
-            tick()
-            yield _record(ws, catalog, result)
+        for result in (executor or LocalExecutor(jobs)).map(tasks):
+            report = _record(ws, catalog, result)
+            tick(_OUTCOMES.get(report.status, "cached"), report.frames or 0)
+            yield report
+
+
+#: Progress outcome of each report status.
+_OUTCOMES = {"accepted": "done", "rejected": "failed", "error": "failed", "duplicate": "cached", "updated": "cached"}
 
 
 def _reject(

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipelines.executor import LocalExecutor
+from pipelines.executor import Executor, LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
 from wbdata.io import sha256_file
 from wbdata.workspace import Workspace
@@ -162,12 +162,15 @@ def label_workspace(
     hand_model: str | None = None,
     fps: float | str | None = None,
     progress: Any = None,
+    executor: Executor | None = None,
 ) -> Iterator[LabelReport]:
     """Label every robot-motion segment of ``ws``; yield one report per capture as its last segment finishes.
     ``fps``: the label rate (Hz, "source", or None for the profiles' common control rate).
 
     Never raises for bad input of one capture (its report says ``failed`` with the reason); raises for a bad
-    config (unknown profile) before anything runs.
+    config (unknown profile) before anything runs. ``progress`` is called after each segment with its outcome
+    (done | failed | cached) and frames (e.g. a :class:`pipelines.progress.StageProgress`); ``executor`` runs the
+    tasks (default: a LocalExecutor of ``jobs`` processes) while the catalog is written here.
     """
     config = label_config(profile_names, gate=gate, gate_params=gate_params, hand_model=hand_model, fps=fps)
     cache_dir = ws.root / GATE_CACHE_SUBDIR
@@ -175,14 +178,14 @@ def label_workspace(
         from wbdata.uwbc.gate_map import GateParams, load_or_build_gate_map
 
         load_or_build_gate_map(GateParams.from_mapping(config["gate"]["params"], "label config"), cache_dir)
-    tick = progress or (lambda: None)
+    tick = progress or (lambda outcome, frames=0: None)
     with ws.writer_lock(), ws.catalog() as catalog:
         tasks: list[StageTask] = []
         pending: dict[str, list[dict[str, Any]]] = {}
         captures: dict[str, Any] = {}
         for capture, segment in robot_segments(ws, catalog):
             if segment is None:
-                tick()
+                tick("skipped", 0)
                 yield LabelReport(
                     capture.capture_id,
                     capture.path,
@@ -210,12 +213,13 @@ def label_workspace(
                 )
             )
         remaining = {cid: sum(t.tag["capture_id"] == cid for t in tasks) for cid in pending}
-        for result in LocalExecutor(jobs).map(tasks):
+        for result in (executor or LocalExecutor(jobs)).map(tasks):
             cid = result.task.tag["capture_id"]
-            pending[cid].append(_record(ws, catalog, result))
+            entry = _record(ws, catalog, result)
+            pending[cid].append(entry)
+            tick(entry["status"] if entry["status"] != "labelled" else "done", entry.get("frames") or 0)
             remaining[cid] -= 1
             if remaining[cid] == 0:
-                tick()
                 yield _capture_report(captures[cid], pending[cid])
 
 

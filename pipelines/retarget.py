@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipelines.executor import LocalExecutor
+from pipelines.executor import Executor, LocalExecutor
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
 from wbdata.workspace import Workspace
 
@@ -222,8 +222,9 @@ def retarget_workspace(
     *,
     hand_model: str | None = None,
     jobs: int | None = None,
-    progress: Callable[[], None] | None = None,
+    progress: Callable[[str, int], None] | None = None,
     on_total: Callable[[int], None] | None = None,
+    executor: Executor | None = None,
 ) -> Iterator[RetargetReport]:
     """Retarget every segment of every human capture of ``ws``; yield one report per segment as each finishes.
 
@@ -231,8 +232,10 @@ def retarget_workspace(
         config: a RetargetConfig, name or path for every segment; None chooses per segment by its source.
         hand_model: hand model name for the fingers (None: no fingers).
         jobs: worker processes (None: one per core).
-        progress: called with no argument after each segment (e.g. a tqdm ``update``).
+        progress: called after each segment with its outcome (done | failed | cached) and frames, e.g. a
+            :class:`pipelines.progress.StageProgress`.
         on_total: called once with the number of segments before any runs (e.g. to size a progress bar).
+        executor: runs the tasks (default: a LocalExecutor of ``jobs`` processes); the catalog is written here.
 
     Never raises for a bad segment (it is reported as failed); WorkspaceError/SchemaError for a bad workspace or
     config.
@@ -240,7 +243,7 @@ def retarget_workspace(
     from wbdata.retarget.config import resolve_config
 
     fixed = resolve_config(config, {}) if config is not None else None
-    tick = progress or (lambda: None)
+    tick: Callable[[str, int], None] = progress or (lambda outcome, frames: None)
     with ws.writer_lock(), ws.catalog() as catalog:
         settled: list[RetargetReport] = []
         tasks: list[StageTask] = []
@@ -256,9 +259,9 @@ def retarget_workspace(
         if on_total is not None:
             on_total(len(settled) + len(tasks))
         for report in settled:
-            tick()
+            tick("failed", 0)
             yield report
-        for result in LocalExecutor(jobs).map(tasks):
+        for result in (executor or LocalExecutor(jobs)).map(tasks):
             report = _report(ws, result)
             if result.ok:
                 tag = result.task.tag
@@ -283,5 +286,5 @@ def retarget_workspace(
                         result.task.key,
                         f"{rel_dir}/{result.summary['file']}",
                     )
-            tick()
+            tick(report.status, report.frames or 0)
             yield report

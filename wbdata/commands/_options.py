@@ -65,3 +65,43 @@ def gate_options(
         return gate(cache(fn))
 
     return apply
+
+
+def executor_options(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``--executor local|ray`` and ``--ray-address ADDR`` (where the stages run; pipelines/executor_config.py).
+
+    Both default to their environment variable (``$WBDATA_EXECUTOR``, ``$WBDATA_RAY_ADDRESS``), then the workspace's
+    ``executor.yaml``, then ``schemas/pipelines/executor.yaml`` (local). The command gets ``executor_kind`` and
+    ``ray_address`` and builds the executor with :func:`command_executor`.
+    """
+    kind = click.option(
+        "--executor",
+        "executor_kind",
+        type=click.Choice(["local", "ray"]),
+        default=None,
+        help="Where the stages run: local processes, or Ray tasks (a local Ray instance, or the cluster at "
+        "--ray-address) [default: $WBDATA_EXECUTOR, else the workspace's executor.yaml, else local].",
+    )
+    address = click.option(
+        "--ray-address",
+        "ray_address",
+        default=None,
+        metavar="HOST:PORT",
+        help="Join this Ray cluster (the head's `ray start --head` address) [default: $WBDATA_RAY_ADDRESS; none: "
+        "start a local Ray instance]. Every node must see the workspace path and have wbdata installed.",
+    )
+    return kind(address(fn))
+
+
+def command_executor(ws_root: Path, executor_kind: str | None, ray_address: str | None, jobs: int | None) -> Any:
+    """The executor of a batch command (a context manager: leave it to shut down what it started).
+
+    Raises:
+        SchemaError: a bad ``executor.yaml`` or ``$WBDATA_EXECUTOR``.
+    """
+    from pipelines.executor_config import executor_settings, make_executor
+
+    if ray_address is not None and executor_kind is None:
+        executor_kind = "ray"  # an address only means something to Ray
+    settings = executor_settings(ws_root, executor=executor_kind, ray_address=ray_address)
+    return make_executor(settings, jobs)

@@ -14,7 +14,7 @@ from typing import Any
 import click
 
 from wbdata.commands._errors import fail
-from wbdata.commands._options import ws_option
+from wbdata.commands._options import command_executor, executor_options, ws_option
 
 
 def _ingest_config(config_file: Path | None, **overrides: Any) -> Any:
@@ -35,6 +35,7 @@ def _format_choice() -> click.Choice:
 @ws_option
 @click.option("--format", "format_name", type=_format_choice(), default=None, help="Skip auto-detection.")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes [default: cores].")
+@executor_options
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object per input file on stdout.")
 @click.option(
     "--config",
@@ -93,6 +94,8 @@ def ingest(
     ws_dir: Path,
     format_name: str | None,
     jobs: int | None,
+    executor_kind: str | None,
+    ray_address: str | None,
     as_json: bool,
     config_file: Path | None,
     target_fps: float | None,
@@ -111,9 +114,8 @@ def ingest(
     Instruction precedence: sidecar <capture file>.json > --manifest > --instruction
     (schemas/capture/instructions.yaml). Exit status 1 if any file was rejected (the rest still go in).
     """
-    from tqdm import tqdm
-
     from pipelines.ingest import ingest_paths
+    from pipelines.progress import StageProgress
     from wbdata.capture.instructions import ManifestError, check_annotation, read_manifest
     from wbdata.workspace import Workspace
 
@@ -134,7 +136,10 @@ def ingest(
         fail(str(exc), 2)
     ws = Workspace.init(ws_dir)
     rejected = errors = 0
-    with tqdm(desc="ingest", unit="file", file=sys.stderr, disable=None, leave=False) as bar:
+    with (
+        command_executor(ws.root, executor_kind, ray_address, jobs) as executor,
+        StageProgress("ingest", unit="file") as bar,
+    ):
         for report in ingest_paths(
             ws,
             paths,
@@ -143,7 +148,8 @@ def ingest(
             jobs=jobs,
             instruction=instruction,
             manifest=manifest,
-            progress=bar.update,
+            progress=bar,
+            executor=executor,
         ):
             rejected += report.status == "rejected"
             errors += report.status == "error"

@@ -28,7 +28,7 @@ from typing import Any
 import click
 
 from wbdata.commands._errors import OutputPath, fail
-from wbdata.commands._options import hand_model_option
+from wbdata.commands._options import command_executor, executor_options, hand_model_option
 
 
 def _retarget_file(
@@ -96,22 +96,32 @@ def _report_line(report: Any) -> str:
 
 
 def _retarget_workspace(
-    ws_dir: Path, config_ref: str | None, hand_model: str | None, jobs: int | None, as_json: bool
+    ws_dir: Path,
+    config_ref: str | None,
+    hand_model: str | None,
+    jobs: int | None,
+    as_json: bool,
+    executor_kind: str | None = None,
+    ray_address: str | None = None,
 ) -> int:
-    from tqdm import tqdm
-
+    from pipelines.progress import StageProgress
     from pipelines.retarget import retarget_workspace
     from wbdata.workspace import Workspace
 
     ws = Workspace.open(ws_dir)
     failed = rejected = 0
-    with tqdm(desc="retarget", unit="segment", file=sys.stderr, disable=None, leave=False) as bar:
-
-        def total(n: int) -> None:
-            bar.reset(total=n)
-
+    with (
+        command_executor(ws.root, executor_kind, ray_address, jobs) as executor,
+        StageProgress("retarget", unit="segment") as bar,
+    ):
         for report in retarget_workspace(
-            ws, config_ref, hand_model=hand_model, jobs=jobs, progress=bar.update, on_total=total
+            ws,
+            config_ref,
+            hand_model=hand_model,
+            jobs=jobs,
+            progress=bar,
+            on_total=bar.set_total,
+            executor=executor,
         ):
             failed += report.status == "failed"
             rejected += report.verdict == "reject"
@@ -144,6 +154,7 @@ def _retarget_workspace(
 @click.option(
     "--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws [default: cores]."
 )
+@executor_options
 @click.option("--json", "as_json", is_flag=True, help="One JSON object (the quality report) per segment on stdout.")
 @click.option(
     "--self-collision",
@@ -166,6 +177,8 @@ def retarget(
     config_ref: str | None,
     hand_model: str | None,
     jobs: int | None,
+    executor_kind: str | None,
+    ray_address: str | None,
     as_json: bool,
     self_collision: bool,
     robots_dir: Path | None,
@@ -191,5 +204,5 @@ def retarget(
     if file is not None and output is not None:
         status = _retarget_file(file, output, config_ref, hand_model, as_json, self_collision, robots_dir)
     elif ws_dir is not None:
-        status = _retarget_workspace(ws_dir, config_ref, hand_model, jobs, as_json)
+        status = _retarget_workspace(ws_dir, config_ref, hand_model, jobs, as_json, executor_kind, ray_address)
     sys.exit(status)

@@ -15,7 +15,13 @@ import click
 import numpy as np
 
 from wbdata.commands._errors import OutputPath, check_output_path, handle_errors
-from wbdata.commands._options import gate_options, hand_model_option, profiles_option
+from wbdata.commands._options import (
+    command_executor,
+    executor_options,
+    gate_options,
+    hand_model_option,
+    profiles_option,
+)
 
 if TYPE_CHECKING:
     from wbdata.labels import Labels
@@ -142,6 +148,7 @@ def _label_file(
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary (one line per capture with --ws).")
 @gate_options("Gate map cache directory for FILE [default: $WBDATA_CACHE or ~/.cache/wbdata].")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws.")
+@executor_options
 @hand_model_option("Hand model of the manipulation stream (schemas/hands/).")
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
 @click.option(
@@ -168,6 +175,8 @@ def label_uwbc(
     as_json: bool,
     gate: bool,
     jobs: int | None,
+    executor_kind: str | None,
+    ray_address: str | None,
     hand_model: str | None,
     trust_pickle: bool,
     csv_fps: float | None,
@@ -199,6 +208,7 @@ def label_uwbc(
     if output is not None:
         raise click.UsageError("-o is for FILE; with --ws the labels go into the workspace")
     from pipelines.label import label_workspace
+    from pipelines.progress import StageProgress
     from wbdata.uwbc.profiles import load_profiles
     from wbdata.workspace import Workspace
 
@@ -206,20 +216,26 @@ def label_uwbc(
     ws = Workspace.open(ws_dir)
     names = [p.name for p in load_profiles(profiles_text)]
     failed = 0
-    for report in label_workspace(ws, names, jobs=jobs, gate=gate, hand_model=hand_model, fps=fps):
-        failed += report.status == "failed"
-        if as_json:
-            click.echo(json.dumps(report.as_json()))
-        elif report.status == "failed":
-            click.echo(f"failed     {report.capture_id} {report.path}: {report.reason}")
-        elif report.status == "skipped":
-            click.echo(f"skipped    {report.capture_id} {report.path}: {report.reason}")
-        else:
-            frames = sum(s.get("frames", 0) for s in report.segments)
-            click.echo(
-                f"{report.status:<10} {report.capture_id} {report.path} ({len(report.segments)} segment(s), "
-                f"{frames} frames)"
-            )
+    with (
+        command_executor(ws.root, executor_kind, ray_address, jobs) as executor,
+        StageProgress("label", unit="segment") as bar,
+    ):
+        for report in label_workspace(
+            ws, names, jobs=jobs, gate=gate, hand_model=hand_model, fps=fps, progress=bar, executor=executor
+        ):
+            failed += report.status == "failed"
+            if as_json:
+                click.echo(json.dumps(report.as_json()))
+            elif report.status == "failed":
+                bar.write(f"failed     {report.capture_id} {report.path}: {report.reason}")
+            elif report.status == "skipped":
+                bar.write(f"skipped    {report.capture_id} {report.path}: {report.reason}")
+            else:
+                frames = sum(s.get("frames", 0) for s in report.segments)
+                bar.write(
+                    f"{report.status:<10} {report.capture_id} {report.path} ({len(report.segments)} segment(s), "
+                    f"{frames} frames)"
+                )
     sys.exit(1 if failed else 0)
 
 
