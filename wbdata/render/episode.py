@@ -6,6 +6,7 @@ size and robot directory, so a worker rendering many episodes builds them once.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -75,14 +76,16 @@ def render_files(
     from wbdata.render.scene import load_object_track
     from wbdata.render.video import encode_views
     from wbdata.robot.resample import resample_robot_motion
+    from wbdata.robot.urdf import ROBOTS_ENV
 
     width, height = size if size is not None else (None, None)
+    official = robots_dir if robots_dir is not None else os.environ.get(ROBOTS_ENV) or None  # part of the key
     renderer = shared_renderer(
         None if rig is None else str(rig),
         None if scene is None else str(scene),
         width,
         height,
-        None if robots_dir is None else str(robots_dir),
+        None if official is None else str(official),
     )
     names = renderer.check_cameras(cameras)
     track = load_object_track(object_track) if object_track is not None else None
