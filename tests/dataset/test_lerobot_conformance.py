@@ -74,13 +74,37 @@ def probed(tmp_path_factory):
         "key": VIDEO_KEY,
         "indices": video_indices,
     }
+    rendered = _rendered_version(tmp)
+    query["cameras"] = {"root": str(rendered.path), "repo_id": "wbdata/g1_rendered", "indices": RENDERED_INDICES}
     (tmp / "query.json").write_text(json.dumps(query))
     proc = run_probe(venv, PROBE, [str(version.path), str(tmp / "query.json"), str(tmp / "out.json")], tmp)
     assert proc.returncode == 0, proc.stderr[-4000:]
     out = json.loads((tmp / "out.json").read_text())
     out["write_root"] = query["write_root"]
     out["video_episodes"] = video_eps
+    out["rendered_path"] = str(rendered.path)
     return version, eps, starts, indices, out
+
+
+RENDERED_CAMERAS = ("head", "left_wrist", "right_wrist")
+RENDERED_SIZE = (32, 24)
+RENDERED_LENGTHS = (8, 6)
+RENDERED_INDICES = [0, 5, 7, 8, 13]
+
+
+def _rendered_version(tmp):
+    """Two mocap-like episodes (no recorded video) published with the three rig cameras rendered (api.publish)."""
+    from wbdata import api
+
+    eps = [episode(4 + i, n) for i, n in enumerate(RENDERED_LENGTHS)]
+    return api.publish(
+        eps,
+        name="g1_rendered",
+        version="1.0.0",
+        root=tmp / "reg",
+        render_cameras=RENDERED_CAMERAS,
+        render_size=RENDERED_SIZE,
+    )
 
 
 VIDEO_KEY = "observation.images.head"
@@ -232,3 +256,29 @@ def test_lerobot_decodes_our_video_frames(probed):
         mean = np.asarray(item["mean_rgb"]) * 255
         assert colour_index(mean[None, :]) == want, i
         assert abs(mean[2] - (128, 200)[e]) < 6
+
+
+def test_lerobot_decodes_our_rendered_camera_features(probed):
+    """The rendered views of a published version are camera features to lerobot (VISUAL inputs of a policy) and
+    LeRobotDataset(video_backend="pyav") decodes every one at every frame: (3, H, W) float in [0, 1], the frame we
+    encoded for that index (its per-channel mean equals our own decode of the file)."""
+    from tests.dataset.helpers import decode_video
+    from wbdata.dataset.reader import LeRobotReader
+
+    *_, out = probed
+    cams = out["cameras"]
+    keys = [f"observation.images.{c}" for c in RENDERED_CAMERAS]
+    assert cams["len"] == sum(RENDERED_LENGTHS) and cams["fps"] == FPS and sorted(cams["camera_keys"]) == sorted(keys)
+    assert {k: cams["policy_features"][k] for k in keys} == {k: "FeatureType.VISUAL" for k in keys}
+    reader = LeRobotReader(out["rendered_path"])
+    ours = {k: decode_video(reader.video_file(0, k)[0])[1] for k in keys}
+    width, height = RENDERED_SIZE
+    for i in RENDERED_INDICES:
+        item = cams["items"][str(i)]
+        assert item["episode_index"] == (0 if i < RENDERED_LENGTHS[0] else 1)
+        for key in keys:
+            frame = item[key]
+            assert frame["shape"] == [3, height, width] and frame["dtype"] == "float32"
+            assert frame["std"] > 0.02  # a rendered scene, not a blank frame
+            mean = np.asarray(frame["mean_rgb"]) * 255
+            np.testing.assert_allclose(mean, ours[key][i].reshape(-1, 3).mean(axis=0), atol=1.0, err_msg=f"{key} {i}")
