@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import av
 import numpy as np
@@ -61,8 +61,9 @@ class EncodedViews:
 class _Encoder:
     def __init__(self, path: Path, video: VideoDef, width: int, height: int, rate: Fraction):
         self.container = av.open(str(path), mode="w", format="mp4")
-        self.stream = self.container.add_stream(video.encoder, rate=rate, options=video.encoder_options())
+        self.stream = cast(Any, self.container.add_stream(video.encoder, rate=rate, options=video.encoder_options()))
         self.stream.width, self.stream.height, self.stream.pix_fmt = width, height, video.pix_fmt
+        self.shape = (height, width, 3)
         self.stream.time_base = 1 / rate
         self.pix_fmt = video.pix_fmt
         self.frames = 0
@@ -120,10 +121,10 @@ def encode_views(
                         height, width = rgb.shape[:2]
                         encoders[camera] = _Encoder(tmp, video_def_for(camera), width, height, rate)
                     enc = encoders[camera]
-                    if rgb.shape != (enc.stream.height, enc.stream.width, 3) or rgb.dtype != np.uint8:
+                    if rgb.shape != enc.shape or rgb.dtype != np.uint8:
                         raise RenderError(
                             f"frame {count - 1}: camera '{camera}' image {rgb.shape} {rgb.dtype}, expected "
-                            f"({enc.stream.height}, {enc.stream.width}, 3) uint8"
+                            f"{enc.shape} uint8"
                         )
                     enc.encode(rgb)
                 if on_frame is not None:
