@@ -25,8 +25,9 @@ from typing import Any
 
 from wbdata.render.errors import RenderBackendError
 
-#: Platforms the renderer supports (Linux offscreen).
+#: Platforms the renderer supports (Linux offscreen), and how output names them.
 PLATFORMS = ("egl", "osmesa")
+PLATFORM_NAMES = {"egl": "EGL", "osmesa": "OSMesa"}
 #: glvnd's EGL vendor files: which EGL drivers are installed (NVIDIA's means a GPU-backed EGL).
 EGL_VENDOR_DIRS = (Path("/usr/share/glvnd/egl_vendor.d"), Path("/etc/glvnd/egl_vendor.d"))
 #: What to install when no platform is available (Debian/Ubuntu package names).
@@ -55,7 +56,7 @@ class GLInfo:
 
     def summary(self) -> str:
         kind = "software" if self.software else "GPU"
-        return f"{self.platform.upper()} ({kind}: {self.renderer})"
+        return f"{PLATFORM_NAMES[self.platform]} ({kind}: {self.renderer})"
 
 
 def _egl_vendors() -> list[str]:
