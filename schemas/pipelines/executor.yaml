@@ -26,3 +26,4 @@ stages:
   ingest: {num_cpus: 1, memory_mb: 1024}
   retarget: {num_cpus: 1, memory_mb: 1024}
   label: {num_cpus: 1, memory_mb: 1024}
+  render: {num_cpus: 1, memory_mb: 1536}  # one GL context (EGL/OSMesa), the compiled model, an encoder per camera

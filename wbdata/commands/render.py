@@ -26,6 +26,7 @@ from typing import Any
 import click
 
 from wbdata.commands._errors import fail
+from wbdata.commands._options import command_executor, executor_options
 
 
 class SizeType(click.ParamType):
@@ -100,8 +101,11 @@ def _render_workspace(
     scene: Path | None,
     jobs: int | None,
     as_json: bool,
+    executor_kind: str | None = None,
+    ray_address: str | None = None,
 ) -> int:
     """The render stage on every robot-motion segment of ``ws_dir``; 1 when a segment failed, else 0."""
+    from pipelines.progress import StageProgress
     from pipelines.render import render_workspace
     from wbdata.dataset.rendered import RenderRequest
     from wbdata.errors import WbdataError
@@ -117,11 +121,12 @@ def _render_workspace(
         )
         failed = 0
         backend = None
-        from tqdm import tqdm
-
-        with tqdm(desc="render", unit="segment", file=sys.stderr, disable=None, leave=False) as bar:
+        with (
+            command_executor(ws.root, executor_kind, ray_address, jobs) as executor,
+            StageProgress("render", unit="segment") as bar,
+        ):
             for report in render_workspace(
-                ws, request, fps=fps, jobs=jobs, progress=lambda *_: bar.update(), on_total=lambda n: bar.reset(n)
+                ws, request, fps=fps, jobs=jobs, executor=executor, progress=bar, on_total=bar.set_total
             ):
                 failed += report.status == "failed"
                 backend = backend or report.backend
@@ -193,6 +198,7 @@ def _render_workspace(
 @click.option(
     "--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws [default: cores]."
 )
+@executor_options
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary per segment.")
 def render(
     file: Path | None,
@@ -206,6 +212,8 @@ def render(
     object_track: Path | None,
     ws_dir: Path | None,
     jobs: int | None,
+    executor_kind: str | None,
+    ray_address: str | None,
     as_json: bool,
 ) -> None:
     """Render what the robot's head and wrist cameras see along a robot motion (MuJoCo, offscreen), one mp4 per
@@ -217,7 +225,7 @@ def render(
         if file is not None or out_dir is not None or robots_dir is not None or object_track is not None:
             raise click.UsageError("--ws renders into the workspace: no FILE, -o, --robots or --object-track")
         names = None if cameras is None else [c.strip() for c in cameras.split(",") if c.strip()]
-        sys.exit(_render_workspace(ws_dir, names, size, fps, rig, scene, jobs, as_json))
+        sys.exit(_render_workspace(ws_dir, names, size, fps, rig, scene, jobs, as_json, executor_kind, ray_address))
     if file is None or out_dir is None:
         raise click.UsageError("give FILE and -o OUT_DIR (or --ws WS)")
     if out_dir.exists() and not out_dir.is_dir():
