@@ -86,13 +86,16 @@ def _discard_attempts(task: StageTask) -> None:
 
 def worker_failure(task: StageTask, exc: BaseException, max_retries: int) -> StageResult:
     """The result of a task whose worker (or node) died on every attempt: a WorkerError naming where."""
+    from ray.exceptions import NodeDiedError, OutOfMemoryError, WorkerCrashedError
+
     notes = attempts_of(task)
     where = ", ".join(f"node {n.get('node_ip')} (id {str(n.get('node_id'))[:12]}, pid {n.get('pid')})" for n in notes)
     detail = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    msg = (
-        f"worker died on {len(notes) or 'every'} attempt(s) (Ray max_retries={max_retries})"
-        f"{': ' + where if where else ''}; {type(exc).__name__}: {detail}"
-    )
+    if isinstance(exc, WorkerCrashedError | NodeDiedError | OutOfMemoryError):
+        what = f"worker died on {len(notes)} attempt(s)" if notes else "worker died on every attempt"
+    else:  # e.g. the task could not be deserialised on the worker (wbdata missing or another version there)
+        what = f"Ray could not run the task ({len(notes)} attempt(s) started)"
+    msg = f"{what} (Ray max_retries={max_retries}){': ' + where if where else ''}; {type(exc).__name__}: {detail}"
     err = {"type": "WorkerError", "message": msg, "reason": msg, "frame": None, "field": None, "attempts": notes}
     return StageResult(task, False, {}, err)
 
