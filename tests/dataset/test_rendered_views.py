@@ -5,6 +5,7 @@ episode's recorded video is kept."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import tempfile
 
 import numpy as np
@@ -121,3 +122,30 @@ def test_a_rendered_view_of_another_size_than_the_recorded_one_is_refused(tmp_pa
 def test_a_camera_the_rig_lacks_is_refused(tmp_path):
     with pytest.raises(DatasetError, match="camera 'tail' is not in rig"):
         api.publish([episode(0, 4)], name="bad", version="1.0.0", root=tmp_path / "reg", render_cameras=["tail"])
+
+
+def test_publish_command_renders_cameras_for_an_episodes_directory(tmp_path):
+    from click.testing import CliRunner
+
+    from wbdata.commands.dataset import publish
+
+    episodes_dir = tmp_path / "episodes"
+    episodes_dir.mkdir()
+    ep = episode(0, 6)
+    ep.motion.save(episodes_dir / "walk.npz")
+    ep.labels.save(episodes_dir / "walk.labels.npz")
+    args = ["--episodes", episodes_dir, "--name", "cli", "--root", tmp_path / "reg", "--json"]
+
+    def run(*extra):
+        return CliRunner().invoke(publish, [str(a) for a in (*args, *extra)])
+
+    result = run("--version", "1.0.0", "--render-cameras", "left_wrist,right_wrist", "--render-size", "32x24")
+    assert result.exit_code == 0, result.output
+    reader = LeRobotReader(json.loads(result.output)["path"])
+    for camera in ("left_wrist", "right_wrist"):
+        feat = reader.info["features"][f"observation.images.{camera}"]
+        assert feat["shape"] == [24, 32, 3] and feat["info"]["source"] == "rendered"
+    odd = run("--version", "1.0.1", "--render-cameras", "head", "--render-size", "33x24")
+    assert odd.exit_code == 2 and "even" in odd.stderr
+    alone = run("--version", "1.0.1", "--render-size", "32x24")
+    assert alone.exit_code == 2 and "--render-cameras" in alone.stderr
