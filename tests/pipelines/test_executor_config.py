@@ -42,7 +42,7 @@ def test_bad_settings_name_the_file_or_variable_and_key(tmp_path):
     assert "WBDATA_EXECUTOR" in str(err.value) and "dask" in str(err.value)
 
 
-@pytest.mark.parametrize("command", [["ingest", "x.txt"], ["retarget"], ["label-uwbc"]])
+@pytest.mark.parametrize("command", [["ingest", "x.txt"], ["retarget"], ["label-uwbc"], ["export-native"]])
 def test_batch_commands_have_the_executor_option(command):
     from wbdata.cli import cli
 

@@ -275,6 +275,7 @@ def _labels_for_export(
 )
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary (one line per output).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes with --ws.")
+@executor_options
 @click.option("--trust-pickle", is_flag=True, help="Allow pickle-based inputs (GMR pkl). Only for files you trust.")
 @click.option(
     "--csv-fps",
@@ -290,6 +291,8 @@ def export_native(
     output: Path,
     as_json: bool,
     jobs: int | None,
+    executor_kind: str | None,
+    ray_address: str | None,
     trust_pickle: bool,
     csv_fps: float | None,
 ) -> None:
@@ -336,16 +339,17 @@ def export_native(
     assert ws_dir is not None  # exactly one of FILE and --ws, checked above
     ws = Workspace.open(ws_dir)
     failed = 0
-    for report in label_workspace(ws, [profile.name], jobs=jobs, gate=False):
-        if report.status == "skipped":
-            continue
-        if report.status == "failed":
-            failed += 1
-            click.echo(f"error: {report.capture_id} {report.path}: {report.reason}", err=True)
-            continue
-        for seg in report.segments:
-            labels = Labels.load(seg["labels"])
-            values, valid = labels.uwbc_for(profile.name)
-            out = output / f"{report.capture_id}-seg{seg['segment_index']:03d}.{profile.name}.npz"
-            emit(out, values, valid, labels.fps, {"capture_id": report.capture_id, "labels": seg["labels"]})
+    with command_executor(ws.root, executor_kind, ray_address, jobs) as executor:
+        for report in label_workspace(ws, [profile.name], jobs=jobs, gate=False, executor=executor):
+            if report.status == "skipped":
+                continue
+            if report.status == "failed":
+                failed += 1
+                click.echo(f"error: {report.capture_id} {report.path}: {report.reason}", err=True)
+                continue
+            for seg in report.segments:
+                labels = Labels.load(seg["labels"])
+                values, valid = labels.uwbc_for(profile.name)
+                out = output / f"{report.capture_id}-seg{seg['segment_index']:03d}.{profile.name}.npz"
+                emit(out, values, valid, labels.fps, {"capture_id": report.capture_id, "labels": seg["labels"]})
     sys.exit(1 if failed else 0)
