@@ -73,6 +73,9 @@ def test_the_version_says_each_camera_was_rendered_and_from_what(rendered):
             assert view["source"] == "rendered" and view["camera"] == camera
             assert (view["render"]["width"], view["render"]["height"]) == (WIDTH, HEIGHT)
     assert version.record["summary"]["lineage"]["cameras"] == cameras
+    card = (version.path / "README.md").read_text()
+    assert "rendered video (observation.images.head, observation.images.left_wrist" in card
+    assert f"rig g1_d435i, scene default, {WIDTH}x{HEIGHT} px" in card and "recorded video" not in card
     views = [LeRobotReader(version.path).episode(i) for i in range(len(eps))]
     assert [len(v["frame_index"]) for v in views] == list(LENGTHS)
 

@@ -185,13 +185,25 @@ def _known_issues(
             "no coordination-gate parts (labels made without a gate map): label.gate is 0 and "
             "label.gate_valid False where the gate was not computed"
         )
-    videos = [k for k, ft in reader.features.items() if ft["dtype"] == "video"]
-    if videos:
+    videos = {k: ft.get("info", {}) for k, ft in reader.features.items() if ft["dtype"] == "video"}
+    recorded = [k for k, info in videos.items() if "recorded" in info.get("source", "recorded")]
+    rendered = [k for k, info in videos.items() if "rendered" in info.get("source", "")]
+    if recorded:
         issues.append(
-            f"video ({', '.join(videos)}): h264 re-encodes of the capture's camera video, each frame the "
+            f"recorded video ({', '.join(recorded)}): h264 re-encodes of the capture's camera video, each frame the "
             "source frame nearest in time (no interpolation; lossy)"
         )
-    else:
+    if rendered:
+        render = videos[rendered[0]].get("render", {})
+        issues.append(
+            f"rendered video ({', '.join(rendered)}; meta/info.json features[key].info.source says which episodes): "
+            "what the robot's cameras would see along the motion, rendered with MuJoCo (rig "
+            f"{render.get('rig_name', '?')}, scene {render.get('scene_name', '?')}, "
+            f"{render.get('width', '?')}x{render.get('height', '?')} px, "
+            f"{'official meshes' if render.get('robot_meshes') else 'embedded primitive geometry'}): synthetic "
+            "images of the robot's own body and the scene's props, not of the capture's surroundings"
+        )
+    if not videos:
         issues.append("no video: the dataset holds joint, root and label streams only")
     issues.append(
         "stats.json quantiles (q01..q99) are count-weighted means of per-episode quantiles (LeRobot's "
@@ -440,7 +452,7 @@ def card_fields(
         "lineage": lineage,
         "gate_distribution": gate_distribution_text(reader),
         "videos": ", ".join(
-            f"`{k}` ({ft.get('info', {}).get('video.codec', 'video')})"
+            f"`{k}` ({ft.get('info', {}).get('video.codec', 'video')}, {ft.get('info', {}).get('source', 'recorded')})"
             for k, ft in reader.features.items()
             if ft.get("dtype") == "video"
         )
