@@ -220,7 +220,11 @@ def publish(
             from pipelines.render import workspace_view_lookup
 
             lookup = workspace_view_lookup(render_cache, request)
-        inputs = with_rendered_views(inputs, request, lookup=lookup)
+        from wbdata.dataset.registry import STAGING_DIR
+
+        # renders wait for the writer under the registry's staging directory: a crash leaves them where the next
+        # publish cleans up
+        inputs = with_rendered_views(inputs, request, lookup=lookup, temp_dir=Path(root).absolute() / STAGING_DIR)
     return publish_version(name, version, inputs, root, **options)
 
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import tempfile
 
 import numpy as np
 import pytest
 
 from tests.dataset.helpers import FPS, colour_index, decode_video, episode, expected_source_frames, write_index_video
 from wbdata import api
+from wbdata.dataset import rendered as rendered_views
 from wbdata.dataset.errors import DatasetError
 from wbdata.dataset.reader import LeRobotReader
 
@@ -25,20 +25,25 @@ LENGTHS = (8, 6)
 def rendered(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("rendered")
     eps = [episode(i, n) for i, n in enumerate(LENGTHS)]
-    before = set(tmp.iterdir())
-    tempfile.tempdir = str(tmp)  # where the per-episode renders go while publishing
+    render_dirs = []
+    inner = rendered_views.render_files
+
+    def recorded(motion, out_dir, *args, **kwargs):  # where each episode's views wait for the writer
+        render_dirs.append(out_dir)
+        return inner(motion, out_dir, *args, **kwargs)
+
+    rendered_views.render_files = recorded
     try:
         version = api.publish(
             eps, name="rendered", version="1.0.0", root=tmp / "reg", render_cameras=CAMERAS, render_size=(WIDTH, HEIGHT)
         )
     finally:
-        tempfile.tempdir = None
-    leftovers = [p.name for p in set(tmp.iterdir()) - before if p.name.startswith("wbdata-render-")]
-    return version, eps, leftovers
+        rendered_views.render_files = inner
+    return version, eps, (render_dirs, tmp / "reg" / ".staging")
 
 
 def test_rendered_cameras_are_video_features_of_the_right_shape_rate_and_length(rendered):
-    version, eps, leftovers = rendered
+    version, eps, (render_dirs, staging) = rendered
     reader = LeRobotReader(version.path)
     total = sum(LENGTHS)
     bounds = np.concatenate([[0], np.cumsum(LENGTHS)]) / FPS
@@ -58,7 +63,10 @@ def test_rendered_cameras_are_video_features_of_the_right_shape_rate_and_length(
             assert row[f"videos/{key}/from_timestamp"] == pytest.approx(bounds[i])
             assert row[f"videos/{key}/to_timestamp"] == pytest.approx(bounds[i + 1])
         assert np.asarray(reader.stats[key]["mean"]).shape == (3, 1, 1)
-    assert leftovers == []  # every per-episode render directory was removed
+    # one directory per episode under the registry's staging dir (a crash leaves them to the next publish's clean-up),
+    # each removed once the writer has encoded it
+    assert len(render_dirs) == len(eps) and all(d.parent == staging for d in render_dirs)
+    assert not any(d.exists() for d in render_dirs)
 
 
 def test_the_version_says_each_camera_was_rendered_and_from_what(rendered):
