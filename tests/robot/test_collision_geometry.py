@@ -1,0 +1,279 @@
+"""The embedded capsules (``schemas/robots/unitree_g1_collision.yaml``) and the capsule distance.
+
+- ``capsule_distances_m`` against a brute-force oracle (dense samples of both segments), for random, parallel,
+  collinear and point (sphere) segments;
+- the packaged file: valid, one entry per link with collision geometry, the foot spheres unchanged;
+- against the official meshes (needs the shared directory): every capsule set encloses its link's hull, and over
+  seeded random poses the link-pair capsule distance is never larger than the MuJoCo hull distance and at most the
+  file's ``max_underestimate_m`` smaller for pairs nearer than ``near_m``; the file is what the tool generates.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from tests.shared_data import official_g1
+from wbdata.errors import SchemaError
+from wbdata.robot.collision_geometry import (
+    capsule_distances_m,
+    closest_points_segments,
+    g1_collision_capsules,
+    load_collision_capsules,
+)
+from wbdata.robot.description import g1
+from wbdata.robot.mjcf import build_model
+from wbdata.schema import load_yaml
+
+from .helpers import REPO_TOOLS, random_configurations
+
+ORACLE_SAMPLES = 201
+
+coordinates = st.floats(-0.3, 0.3, allow_nan=False, width=64)
+points = arrays(np.float64, 3, elements=coordinates)
+radii = st.floats(0.0, 0.1, allow_nan=False, width=64)
+
+
+def oracle_m(a0, a1, ra, b0, b1, rb) -> tuple[float, float]:
+    """(sampled min distance - radii, its sampling bound): the exact value lies in [sampled - bound, sampled]."""
+    s = np.linspace(0.0, 1.0, ORACLE_SAMPLES)[:, None]
+    pa, pb = a0 + s * (a1 - a0), b0 + s * (b1 - b0)
+    d = np.linalg.norm(pa[:, None] - pb[None], axis=-1).min()
+    step = (np.linalg.norm(a1 - a0) + np.linalg.norm(b1 - b0)) / (2 * (ORACLE_SAMPLES - 1))
+    return float(d - ra - rb), float(step)
+
+
+def check_against_oracle(a0, a1, ra, b0, b1, rb) -> None:
+    dist, wa, wb = capsule_distances_m(a0[None], a1[None], np.array([ra]), b0[None], b1[None], np.array([rb]))
+    sampled, bound = oracle_m(a0, a1, ra, b0, b1, rb)
+    assert dist[0] <= sampled + 1e-9
+    assert dist[0] >= sampled - bound - 1e-9
+    # witnesses: on each capsule's surface, their separation is the signed distance
+    ca, _ = closest_points_segments(a0[None], a1[None], wa, wa)
+    cb, _ = closest_points_segments(b0[None], b1[None], wb, wb)
+    assert np.linalg.norm(wa[0] - ca[0]) == pytest.approx(ra, abs=1e-9)
+    assert np.linalg.norm(wb[0] - cb[0]) == pytest.approx(rb, abs=1e-9)
+    assert np.linalg.norm(wb[0] - wa[0]) == pytest.approx(abs(dist[0]), abs=1e-9)
+
+
+@settings(max_examples=150, deadline=None)
+@given(points, points, radii, points, points, radii)
+def test_distance_matches_the_oracle(a0, a1, ra, b0, b1, rb):
+    check_against_oracle(a0, a1, ra, b0, b1, rb)
+
+
+@settings(max_examples=100, deadline=None)
+@given(points, points, st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), points, radii, radii)
+def test_parallel_and_collinear_segments(a0, a1, t0, t1, offset, ra, rb):
+    d = a1 - a0
+    b0, b1 = a0 + t0 * d + offset * 0.1, a0 + t1 * d + offset * 0.1  # parallel to a (collinear for offset 0)
+    check_against_oracle(a0, a1, ra, b0, b1, rb)
+    check_against_oracle(a0, a1, ra, a0 + t0 * d, a0 + t1 * d, rb)
+
+
+@settings(max_examples=100, deadline=None)
+@given(points, points, radii, points, radii)
+def test_point_segments_are_spheres(a0, a1, ra, b, rb):
+    check_against_oracle(a0, a1, ra, b, b.copy(), rb)
+    check_against_oracle(b, b.copy(), rb, a0, a1, ra)
+    dist, _, _ = capsule_distances_m(b[None], b[None], rb, a0[None], a0[None], ra)
+    assert dist[0] == pytest.approx(np.linalg.norm(a0 - b) - ra - rb, abs=1e-12)
+
+
+def test_known_answers_and_overlap_sign():
+    a0, a1 = np.array([[0.0, 0.0, 0.0]] * 3), np.array([[1.0, 0.0, 0.0]] * 3)
+    b0 = np.array([[0.5, 0.3, -1.0], [2.0, 0.0, 0.0], [0.5, 0.05, 0.0]])
+    b1 = np.array([[0.5, 0.3, 1.0], [3.0, 0.0, 0.0], [0.5, 0.05, 0.0]])
+    dist, wa, wb = capsule_distances_m(a0, a1, np.array([0.1, 0.1, 0.1]), b0, b1, np.array([0.05, 0.05, 0.05]))
+    np.testing.assert_allclose(dist, [0.15, 0.85, -0.1], atol=1e-12)
+    np.testing.assert_allclose(wa[0], [0.5, 0.1, 0.0], atol=1e-12)
+    np.testing.assert_allclose(wb[0], [0.5, 0.25, 0.0], atol=1e-12)
+    # crossing segments (closest points coincide): depth is the radii, witnesses along a fixed perpendicular
+    dist, wa, wb = capsule_distances_m(a0[:1], a1[:1], 0.1, b0[:1] - [0, 0.3, 0], b1[:1] - [0, 0.3, 0], 0.05)
+    assert dist[0] == pytest.approx(-0.15) and np.all(np.isfinite(wa)) and np.all(np.isfinite(wb))
+
+
+def test_the_packaged_capsules():
+    caps = g1_collision_capsules()
+    description = g1()
+    colliding = [link.name for link in description.links if link.collisions]
+    assert caps.links == tuple(colliding)
+    assert caps.point_a_link_m.shape == caps.point_b_link_m.shape == (len(caps), 3)
+    assert np.all(caps.radius_m > 0) and not caps.radius_m.flags.writeable
+    assert 0 < caps.max_underestimate_m < caps.near_m
+    for side, foot in description.feet.items():  # the foot contact spheres, exactly
+        idx = caps.capsules_of(foot.link)
+        np.testing.assert_array_equal(caps.point_a_link_m[idx], np.array(foot.sphere_centers_m))
+        np.testing.assert_array_equal(caps.point_b_link_m[idx], np.array(foot.sphere_centers_m))
+        np.testing.assert_array_equal(caps.radius_m[idx], foot.radius_m)
+    assert caps.capsules_of("waist_yaw_link").size == 0
+
+
+def test_bad_files_name_the_key(tmp_path):
+    data = load_yaml(g1_collision_capsules().path)
+    bad = dict(data, links=[dict(data["links"][0], capsules=[{"point_a_m": [0, 0], "point_b_m": [0, 0, 0]}])])
+    path = tmp_path / "bad.yaml"
+    import yaml
+
+    path.write_text(yaml.safe_dump(bad))
+    with pytest.raises(SchemaError, match=r"links\[0\]\.capsules\[0\]"):
+        load_collision_capsules(path)
+    path.write_text(yaml.safe_dump(dict(data, links=[data["links"][0], data["links"][0]])))
+    with pytest.raises(SchemaError, match="listed twice"):
+        load_collision_capsules(path)
+
+
+def _fit_tool():
+    spec = importlib.util.spec_from_file_location("fit_collision_capsules", REPO_TOOLS / "fit_collision_capsules.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("fit_collision_capsules", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def meshes():
+    return official_g1("meshes", what="official G1 meshes")
+
+
+def test_capsules_enclose_the_official_hulls(meshes):
+    tool = _fit_tool()
+    caps = g1_collision_capsules()
+    data = load_yaml(caps.path)
+    for entry in data["links"]:
+        link = g1().link(entry["link"])
+        for source in entry["source"]:
+            if source["type"] == "mesh":
+                assert hashlib.sha256((meshes / source["file"]).read_bytes()).hexdigest() == source["sha256"]
+        shape = tool.link_shape(link.collisions, meshes)
+        if shape.hull is None:
+            continue
+        idx = caps.capsules_of(link.name)
+        points = shape.hull.points[shape.hull.vertices]
+        if len(idx) > 1:
+            points = np.concatenate([points, tool.surface_samples(shape.hull, tool.SURFACE_SPACING_M)])
+        inside = np.zeros(len(points), dtype=bool)
+        for c in idx:
+            a, b = caps.point_a_link_m[c], caps.point_b_link_m[c]
+            inside |= tool.segment_distances(points, a, b) <= caps.radius_m[c]
+        assert inside.all(), f"{link.name}: {np.sum(~inside)} hull points outside its capsules"
+
+
+def _link_frames(model: mujoco.MjModel, data: mujoco.MjData, links):
+    """(L, 3), (L, 3, 3) world poses of description links (bodies, or the sites of fused links)."""
+    pos, rot = [], []
+    for name in links:
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if body >= 0:
+            pos.append(data.xpos[body].copy())
+            rot.append(data.xmat[body].reshape(3, 3).copy())
+        else:
+            site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+            pos.append(data.site_xpos[site].copy())
+            rot.append(data.site_xmat[site].reshape(3, 3).copy())
+    return np.array(pos), np.array(rot)
+
+
+def mesh_vs_capsule_distances(official: str, samples: int, seed: int, distmax_m: float):
+    """Per (pose, counted link pair) near each other: (official-geometry distance, capsule distance, both links have
+    one capsule) as arrays, from MuJoCo's mj_geomDistance on the official model and capsule_distances_m."""
+    from wbdata.retarget.collision import excluded_body_pairs
+
+    description = g1()
+    caps = g1_collision_capsules()
+    model = build_model(description, official_dir=official)
+    data = mujoco.MjData(model)
+    excluded = excluded_body_pairs(model)
+    links = caps.links
+    geoms = {
+        link: [g for g in range(model.ngeom) if model.geom(g).name.startswith(f"{link}_collision_")] for link in links
+    }
+    body = {link: int(model.geom_bodyid[geoms[link][0]]) for link in links}
+    pairs = [
+        (i, j)
+        for i in range(len(links))
+        for j in range(i + 1, len(links))
+        if not excluded[body[links[i]], body[links[j]]]
+    ]
+    ca, cb = [], []
+    for i, j in pairs:
+        for a in caps.capsules_of(links[i]):
+            for b in caps.capsules_of(links[j]):
+                ca.append((i, a))
+                cb.append((j, b))
+    ca_link, ca_idx = np.array(ca).T
+    cb_link, cb_idx = np.array(cb).T
+    pair_of = np.array([pairs.index((i, j)) for i, j in zip(ca_link, cb_link)])
+    single = np.array([len(caps.capsules_of(links[i])) == 1 == len(caps.capsules_of(links[j])) for i, j in pairs])
+    root_pos, root_quat, joint_pos = random_configurations(description, samples, seed, mujoco_limits=True)
+    mesh_d, cap_d, one = [], [], []
+    for t in range(samples):
+        data.qpos[:] = np.concatenate([root_pos[t], root_quat[t], joint_pos[t]])
+        mujoco.mj_kinematics(model, data)
+        pos, rot = _link_frames(model, data, links)
+        a0 = pos[ca_link] + np.einsum("pij,pj->pi", rot[ca_link], caps.point_a_link_m[ca_idx])
+        a1 = pos[ca_link] + np.einsum("pij,pj->pi", rot[ca_link], caps.point_b_link_m[ca_idx])
+        b0 = pos[cb_link] + np.einsum("pij,pj->pi", rot[cb_link], caps.point_a_link_m[cb_idx])
+        b1 = pos[cb_link] + np.einsum("pij,pj->pi", rot[cb_link], caps.point_b_link_m[cb_idx])
+        d, _, _ = capsule_distances_m(a0, a1, caps.radius_m[ca_idx], b0, b1, caps.radius_m[cb_idx])
+        per_pair = np.full(len(pairs), np.inf)
+        np.minimum.at(per_pair, pair_of, d)
+        for p in np.flatnonzero(per_pair < distmax_m):
+            i, j = pairs[p]
+            mesh = min(
+                mujoco.mj_geomDistance(model, data, ga, gb, distmax_m + 0.05, None)
+                for ga in geoms[links[i]]
+                for gb in geoms[links[j]]
+            )
+            mesh_d.append(mesh)
+            cap_d.append(per_pair[p])
+            one.append(single[p])
+    return np.array(mesh_d), np.array(cap_d), np.array(one)
+
+
+def _agreement(official: str, samples: int):
+    caps = g1_collision_capsules()
+    check = load_yaml(caps.path)["mesh_distance_check"]
+    mesh, cap, single = mesh_vs_capsule_distances(official, samples, check["seed"], caps.near_m)
+    assert len(mesh) > 100, "too few near pairs to compare"
+    # conservative: separated capsules imply separated meshes; never farther than the meshes (single capsules
+    # also in depth: a capsule enclosing a convex hull overlaps at least as deep)
+    assert np.all(cap[mesh < 0] < 0), "an official-mesh overlap that the capsules miss"
+    held = (mesh >= 0) | single
+    worst = np.max(cap[held] - mesh[held])
+    assert worst <= 1e-6, f"a capsule distance {worst:.3g} m larger than the mesh distance"
+    near = (mesh >= 0) & (mesh < caps.near_m)
+    under = mesh[near] - cap[near]
+    return float(under.max()), int(near.sum()), mesh, cap
+
+
+def test_capsule_distances_agree_with_the_official_meshes(meshes):
+    caps = g1_collision_capsules()
+    worst, count, _, _ = _agreement(str(meshes.parent), 200)
+    assert worst <= caps.max_underestimate_m, (worst, count)
+
+
+@pytest.mark.slow
+def test_capsule_distances_agree_with_the_official_meshes_at_the_stated_sample_count(meshes):
+    caps = g1_collision_capsules()
+    check = load_yaml(caps.path)["mesh_distance_check"]
+    worst, count, _, _ = _agreement(str(meshes.parent), check["samples"])
+    print(f"max underestimate {worst * 1e3:.2f} mm over {count} near pairs")
+    assert worst <= caps.max_underestimate_m <= worst + 0.002, (worst, count)
+
+
+@pytest.mark.slow
+def test_the_file_is_what_the_tool_generates(meshes):
+    tool = _fit_tool()
+    caps = g1_collision_capsules()
+    check = load_yaml(caps.path)["mesh_distance_check"]
+    text = tool.generate(meshes.parent, check)
+    assert text == open(caps.path, encoding="utf-8").read()
