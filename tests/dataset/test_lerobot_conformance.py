@@ -179,6 +179,11 @@ def test_frames_equal_the_input_episodes(probed):
         np.testing.assert_array_equal(state[29:], ep.motion.hand_joint_pos[t].astype(np.float32))
         np.testing.assert_array_equal(np.asarray(item["action.uwbc"]["data"], np.float32)[0], ep.labels.uwbc[t])
         np.testing.assert_array_equal(item["label.uwbc_valid"]["data"], ep.labels.uwbc_valid[t])
+        # LeRobot's action: the manipulation stream, then the 56 slots, 0 where invalid
+        valid = np.concatenate([ep.labels.manipulation_valid[t], ep.labels.uwbc_valid[t]])
+        expected = np.where(valid, np.concatenate([ep.labels.manipulation[t], ep.labels.uwbc[t]]), 0)
+        np.testing.assert_array_equal(np.asarray(item["action"]["data"], np.float32), expected.astype(np.float32))
+        np.testing.assert_array_equal(item["label.action_valid"]["data"], valid)
         obs = ep.observation
         for key, value in (
             ("observation.joint_vel_rad_s", obs.joint_vel_rad_s),
@@ -199,6 +204,7 @@ def test_frames_equal_the_input_episodes(probed):
             ep.motion.root_quat_world_wxyz[t].astype(np.float32),
         )
     assert schema.feature("observation.state").names == tuple(out["features"]["observation.state"]["names"])
+    assert schema.feature("action").names == tuple(out["features"]["action"]["names"])
 
 
 def test_episode_subset_dataloader_and_policy_features(probed):
@@ -217,6 +223,7 @@ def test_episode_subset_dataloader_and_policy_features(probed):
     )
     assert out["policy_features"] == {
         **{k: "FeatureType.STATE" for k in observed},
+        "action": "FeatureType.ACTION",  # the one stock policies train on (PreTrainedConfig.action_feature)
         "action.uwbc": "FeatureType.ACTION",
         "action.manipulation": "FeatureType.ACTION",
     }
