@@ -90,7 +90,7 @@ class RenderReport:
     """The per-segment outcome printed by ``wbdata render --ws WS --json``."""
 
     capture_id: str
-    segment_index: int
+    segment_index: int  # -1: the whole capture (skipped: a human capture not retargeted yet)
     status: str  # done | cached | failed | skipped
     path: str = ""
     artifact_dir: str | None = None
