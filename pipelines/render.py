@@ -9,7 +9,8 @@ the robot model and geometry (official meshes or embedded), and the stage versio
 interrupted run resumes, a changed rig, scene or size makes a new artifact beside the old one.
 
 ``wbdata publish --ws WS --render-cameras ...`` reuses these artifacts (:func:`workspace_view_lookup`) for every
-episode whose motion and request match, and renders the rest on the fly (wbdata/dataset/rendered.py).
+episode whose motion and request (cameras, size, rig, scene; rendered at the motion's own rate) match, and renders
+the rest on the fly (wbdata/dataset/rendered.py).
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ names the one that ran.
 ``wbdata render --ws WS [--cameras ...] [--size WxH] [--fps F] [--rig PATH] [--scene PATH] [--jobs N] [--json]``: the
 render stage (pipelines/render.py) on every robot-motion segment of the workspace (the motion publish publishes),
 in parallel, content-addressed and resumable (a rerun reports its artifacts as cached); ``wbdata publish --ws WS
---render-cameras ...`` reuses them. One line (or JSON object) per segment.
+--render-cameras ...`` reuses those of the same cameras, size, rig and scene made at the motion's own rate (no
+``--fps``). One line (or JSON object) per segment.
 
 Exit status: 0 success; 1 bad input (one line naming file, frame, field) or a failed segment; 2 usage error.
 """
