@@ -160,3 +160,15 @@ def test_publish_command_renders_cameras_for_an_episodes_directory(tmp_path):
     assert odd.exit_code == 2 and "even" in odd.stderr
     alone = run("--version", "1.0.1", "--render-size", "32x24")
     assert alone.exit_code == 2 and "--render-cameras" in alone.stderr
+
+
+def test_a_render_failure_names_the_episode_and_publishes_nothing(tmp_path):
+    from wbdata.render.rig import load_rig
+
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(load_rig().path.read_text().replace("parent: d435_link", "parent: no_such_link"))
+    with pytest.raises(DatasetError, match=r"episode 'capture0000/0': rendering head: .*no_such_link"):
+        api.publish(
+            [episode(0, 4)], name="bad", version="1.0.0", root=tmp_path / "reg", render_cameras=["head"], render_rig=rig
+        )
+    assert not (tmp_path / "reg" / "bad").exists() and not list((tmp_path / "reg" / ".staging").iterdir())
