@@ -101,3 +101,20 @@ def test_publish_cli_action_profile(tmp_path):
     info = json.loads((tmp_path / "reg" / "w" / "1.0.0" / "meta" / "info.json").read_text())
     consumed = int(np.count_nonzero(load_profile("sonic").consumed))
     assert info["features"]["action"]["shape"] == [info["features"]["action.manipulation"]["shape"][0] + consumed]
+
+
+def test_one_dataset_has_one_action_layout():
+    import dataclasses
+
+    from tests.dataset.helpers import episode
+    from wbdata.dataset.columns import resolve_schema
+    from wbdata.dataset.errors import EpisodeInputError
+    from wbdata.dataset.feature_spec import load_feature_spec
+
+    first = dataclasses.replace(episode(0), action_slots=(0, 1, 46))
+    schema = resolve_schema(load_feature_spec(), first)
+    assert schema.feature("action").width == schema.feature("action.manipulation").width + 3
+    with pytest.raises(DatasetError, match="episode 'capture0001/0': action carries UWBC slots .*one action layout"):
+        schema.columns(episode(1))
+    with pytest.raises(EpisodeInputError, match="action_slots: expected distinct ascending UWBC slots in \\[0, 56\\)"):
+        dataclasses.replace(episode(2), action_slots=(3, 1))
