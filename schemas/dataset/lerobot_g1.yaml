@@ -18,9 +18,9 @@
 #                      driver; the URDF names are kept in meta/modality.json.
 #   features[]         per-frame columns besides LeRobot's own (timestamp, frame_index, episode_index, index,
 #                      task_index, which the writer adds). Per feature:
-#     key              column name: `action` (LeRobot's own action key, read by every stock policy), or its first
-#                      dot-separated word is its role: observation / action (inputs and
-#                      targets of a policy, as LeRobot reads them), label or reference (everything else: validity,
+#     key              column name: `action` (LeRobot's own action key: every stock policy trains on the feature
+#                      named exactly `action`), or its first dot-separated word is its role: observation / action
+#                      (inputs and targets of a policy, as LeRobot reads them), label or reference (everything else: validity,
 #                      gate, reference pose; LeRobot treats any key starting with observation/action as model input).
 #     dtype            float32 | bool.
 #     parts            the column's components, concatenated in order. Per part:
@@ -160,6 +160,9 @@ features:
       meta/uwbc.json action), columns named in info.json and sliced in meta/modality.json. 0 where a column is
       invalid (label.action_valid False: a masked or underivable slot, an untracked frame); the same values as
       action.manipulation / action.uwbc elsewhere
+  # action.uwbc / action.manipulation stay for wbdata train (all 56 slots whatever --action-profile). LeRobot types
+  # every key starting with `action` as an action, so a stock policy's checkpoint lists them among its output
+  # features, but policies read only `action` (tests/dataset/test_lerobot_train.py trains ACT and Diffusion).
   - key: action.uwbc
     dtype: float32
     parts:
