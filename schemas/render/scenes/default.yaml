@@ -27,7 +27,7 @@ version: 1
 name: default
 quality:
   multisamples: 4
-  shadow_map_px: 2048
+  shadow_map_px: 1024
 sky:
   rgb_top: [0.55, 0.68, 0.85]
   rgb_bottom: [0.92, 0.94, 0.96]
