@@ -301,8 +301,9 @@ def _training(record: Mapping[str, Any], reader: LeRobotReader) -> str:
         "```",
         "",
         "- `--policy.type=diffusion` trains a Diffusion Policy with the same command.",
-        "- Masked columns: `action` is 0 wherever `label.action_valid` is False (a slot the controller masks or the "
-        "motion cannot provide, an untracked frame). Stock ACT / Diffusion losses have no per-column mask, so they "
+        "- Masked columns: `action` is 0 wherever `label.action_valid` is False (an untracked frame, a slot the "
+        "motion cannot provide there, a residual no labelled profile consumes, an unassigned slot). Stock ACT / "
+        "Diffusion losses have no per-column mask, so they "
         "learn those 0s as targets; binary and categorical residual slots carry identity statistics (not "
         "normalised). To train one controller, publish with `--action-profile PROFILE`: `action` then holds only "
         "the slots it consumes."
