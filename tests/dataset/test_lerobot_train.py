@@ -159,6 +159,7 @@ def test_lerobot_train_runs_the_cards_command(venv, sample_version, policy, tmp_
     losses = {int(s): float(v) for s, v in LOSS.findall(log)}
     assert sorted(losses) == list(range(1, STEPS + 1)), log[-3000:]
     values = [losses[s] for s in sorted(losses)]
+    print(f"{policy}: loss per step {values}")  # shown with pytest -s (CI's log of this step)
     assert all(math.isfinite(v) for v in values), values
     third = STEPS // 3
     first, last = sum(values[:third]) / third, sum(values[-third:]) / third
