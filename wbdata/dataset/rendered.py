@@ -1,9 +1,10 @@
 """Rendered camera views of published episodes: what the G1's head and wrist cameras see along the motion.
 
-``publish(..., render=RenderRequest(cameras, width, height))`` gives every episode a video for each requested
-camera it has no recorded video of (:func:`with_rendered_views`): the render stage's artifact of exactly that motion
-when a lookup finds one (workspace mode, pipelines/render.py), else a fresh render (:func:`wbdata.api.render`) into a
-temporary directory that is removed once the writer has consumed the episode. Frames stream from the renderer to
+``wbdata.api.publish(..., render_cameras=[...], render_size=(W, H))`` (``wbdata publish --render-cameras``) gives
+every episode a video for each requested camera it has no recorded video of (:func:`with_rendered_views`): the
+render stage's artifact of exactly that motion when a lookup finds one (workspace mode, pipelines/render.py), else a
+fresh render (:func:`wbdata.api.render`) into a temporary directory under the registry's staging directory, removed
+once the writer has consumed the episode. Frames stream from the renderer to
 its encoder and from that file to the dataset's encoder, one frame at a time, so no episode's frames are held in
 memory. Each rendered camera is named in the episode's lineage (``rendered_views``: rig, scene, size, with their
 content hashes, and the motion's sha256), from which the writer records per camera whether a version's video is
