@@ -157,3 +157,15 @@ def test_bad_object_track_names_file_and_key(tmp_path):
     save_npz_atomic(path, {"pos_world_m": np.zeros((3, 3)), "quat_world_wxyz": np.zeros((3, 4)), "fps": 30.0}, {})
     with pytest.raises(RenderError, match=r"bad\.npz: key 'quat_world_wxyz': not a unit quaternion at sample 0"):
         load_object_track(path)
+
+
+def test_interleaved_renderers_give_the_images_each_gives_alone(tmp_path):
+    motion = standing_motion(num_frames=3, yaw_rad=np.linspace(0.0, 1.0, 3))
+    other_scene = write_yaml(tmp_path / "scene.yaml", dark_scene([prop("ball", [1.0, 0.0, 0.5], size_m=(0.2,))]))
+    with RobotViewRenderer(width=64, height=48) as a, RobotViewRenderer(scene=other_scene, width=96, height=64) as b:
+        alone_a = [f["head"] for f in a.render(motion, ["head"])]
+        alone_b = [f["head"] for f in b.render(motion, ["head"])]
+        stream_a, stream_b = a.render(motion, ["head"]), b.render(motion, ["head"])
+        for t in range(3):
+            np.testing.assert_array_equal(next(stream_a)["head"], alone_a[t])
+            np.testing.assert_array_equal(next(stream_b)["head"], alone_b[t])

@@ -134,7 +134,8 @@ class _View:
 
 
 class RobotViewRenderer:
-    """Renders a rig's cameras along robot motions (one GL context; models built once per robot description).
+    """Renders a rig's cameras along robot motions (one GL context; models built once per robot description; use
+    it from one thread).
 
     Args:
         rig: a rig (:func:`wbdata.render.rig.load_rig` result, or a path; None: the packaged G1 D435i rig).
@@ -266,8 +267,8 @@ class RobotViewRenderer:
         names = self.check_cameras(cameras)
         if fps is not None:
             motion = resample_robot_motion(motion, fps)
-        self._gl_context.make_current()
         for view, _ in self._frames(motion, object_track, where):
+            self._gl_context.make_current()  # per frame: another renderer may have drawn since the last one
             images = {}
             for name in names:
                 rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
