@@ -169,3 +169,25 @@ def test_interleaved_renderers_give_the_images_each_gives_alone(tmp_path):
         for t in range(3):
             np.testing.assert_array_equal(next(stream_a)["head"], alone_a[t])
             np.testing.assert_array_equal(next(stream_b)["head"], alone_b[t])
+
+
+@pytest.mark.needs_shared("robots/unitree_g1/meshes", what="official G1 meshes")
+def test_official_meshes_draw_the_robot_with_its_visual_meshes(shared_dir):
+    import mujoco
+
+    from wbdata.robot.description import g1
+
+    official = shared_dir / "robots" / "unitree_g1"
+    motion = standing_motion(num_frames=2)
+    with (
+        RobotViewRenderer(width=64, height=48, official_dir=official) as meshes,
+        RobotViewRenderer(width=64, height=48) as embedded,
+    ):
+        model = meshes.build_spec(g1()).compile()
+        is_mesh = model.geom_type == mujoco.mjtGeom.mjGEOM_MESH
+        assert is_mesh.sum() > 20 and not (is_mesh & (model.geom_contype != 0)).any()  # visual meshes only
+        with_meshes = next(meshes.render(motion, ["head"]))["head"]
+        without = next(embedded.render(motion, ["head"]))["head"]
+        assert meshes.info.robot_meshes and not embedded.info.robot_meshes
+    # The hands, in the lower half of the head view at the zero pose, are drawn from the meshes.
+    assert np.abs(with_meshes[24:].astype(int) - without[24:].astype(int)).mean() > 3

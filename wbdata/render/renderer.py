@@ -189,6 +189,12 @@ class RobotViewRenderer:
         """The robot's MjSpec with the rig's cameras and the scene added (what :meth:`render` compiles)."""
         check_rig_for(self.loaded_rig, description)
         spec = build_spec(description, official_dir=self.official_dir)
+        if self.mesh_dir is not None:
+            # The collision meshes duplicate the visual ones and are never drawn; without them MuJoCo computes no
+            # convex hulls at compile time (1.1 s -> 0.13 s for the G1).
+            for geom in list(spec.geoms):
+                if geom.type == mujoco.mjtGeom.mjGEOM_MESH and geom.contype != 0:
+                    spec.delete(geom)
         spec.visual.global_.offwidth, spec.visual.global_.offheight = self.width, self.height
         spec.stat.extent = 1.0  # so the clipping planes below are in metres
         spec.visual.map.znear, spec.visual.map.zfar = ZNEAR_M, ZFAR_M
