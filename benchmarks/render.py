@@ -278,9 +278,11 @@ def main() -> None:
             f"second of motion{versus}, encoding being most of it"
         )
     print(
-        "  EGL with the NVIDIA driver (MUJOCO_GL=egl, chosen automatically when its glvnd vendor file is present)\n"
-        "  rasterises these scenes in well under a millisecond, so each rendering worker is CPU-bound by the figures\n"
-        "  above: run one worker per CPU core against one GPU (each holds its own EGL context)."
+        "  Estimate, not measured: EGL with the NVIDIA driver (MUJOCO_GL=egl; chosen when its glvnd vendor file is\n"
+        "  present) draws the 0.4 M triangles of the official meshes in well under a millisecond (a GPU sustains\n"
+        "  billions of triangles/s) plus a synchronous ~0.1-0.3 ms readback, so a rendering worker becomes CPU-bound\n"
+        "  by the figures above, the encoder first: run one worker per CPU core against one GPU (each holds its own\n"
+        "  EGL context), or move the encoder to NVENC (h264_nvenc in the feature spec's videos[].encoder)."
     )
 
 

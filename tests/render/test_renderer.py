@@ -55,7 +55,7 @@ def test_render_streams_one_dict_of_images_per_frame_at_the_requested_rate(rende
     assert len(images) == 5  # 10 frames at 30 Hz span 0.3 s: 0, 1/15, ..., 4/15 s
     for frame in images:
         assert set(frame) == {"head", "right_wrist"}
-        assert all(im.shape == (64, 96, 3) and im.dtype == np.uint8 for im in frame.values())
+        assert all(im.shape == (64, 96, 3) and im.dtype == np.uint8 and im.flags.c_contiguous for im in frame.values())
     assert renderer.info.gl.platform in ("egl", "osmesa") and renderer.info.gl.renderer
     with pytest.raises(RenderError, match="unknown camera 'nose'"):
         next(renderer.render(motion, ["nose"]))

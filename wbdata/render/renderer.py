@@ -279,7 +279,7 @@ class RobotViewRenderer:
             for name in names:
                 rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
                 view.render(view.model.camera(CAMERA_PREFIX + name).id, rgb)
-                images[name] = np.flipud(rgb)  # OpenGL's rows run bottom-up
+                images[name] = np.ascontiguousarray(rgb[::-1])  # OpenGL's rows run bottom-up
             yield images
 
     def mujoco_camera_pose_world(self, motion: RobotMotion, camera: str) -> tuple[np.ndarray, np.ndarray]:
