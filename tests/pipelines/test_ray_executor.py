@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -28,8 +29,6 @@ from pipelines.retarget import retarget_workspace
 from wbdata.capture.config import IngestConfig
 from wbdata.sample_data import sample_capture_path
 from wbdata.workspace import Workspace
-
-pytest.importorskip("ray")
 
 REPO = Path(__file__).resolve().parents[2]
 RAY = Path(sys.executable).with_name("ray")
@@ -111,7 +110,18 @@ def _wait_for_nodes(address: str, count: int, env: dict[str, str], timeout_s: fl
 def ray_cluster():
     """The address of a head node and one worker node (1 CPU each), both on this machine."""
     temp = Path(tempfile.mkdtemp(prefix="wbray-", dir="/tmp"))  # short: Ray's socket paths must fit AF_UNIX
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(REPO)}
+    # Ray's token authentication with a token of this cluster's own, for the nodes, this driver and the CLI runs
+    # (not whatever ~/.ray/auth_token an earlier local Ray instance left on this machine).
+    token = temp.parent / f"{temp.name}-token"
+    token.write_text(secrets.token_hex(32))
+    auth = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN_PATH": str(token), "RAY_USAGE_STATS_ENABLED": "0"}
+    saved = {k: os.environ.get(k) for k in auth}
+    os.environ.update(auth)
+    if "ray" in sys.modules:  # imported already: its config read the environment then (Ray refreshes it so too)
+        from ray._raylet import Config
+
+        Config.initialize("")
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
     ports = _free_ports(16)
     gcs, head_ports, worker_ports = ports[0], ports[1:8], ports[8:15]
     address = f"127.0.0.1:{gcs}"
@@ -142,8 +152,13 @@ def ray_cluster():
             _stop(worker)
         _stop(head)
         shutil.rmtree(temp, ignore_errors=True)
-        for log in temp.parent.glob(f"{temp.name}-*.log"):
-            log.unlink()
+        for leftover in temp.parent.glob(f"{temp.name}-*"):
+            leftover.unlink()
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def _ray(address: str, **overrides) -> RayExecutor:
