@@ -10,15 +10,17 @@ DIR defaults to ``$WBDATA_SHARED/robots/unitree_g1`` or ``<repo>/../shared/robot
 ``--check`` writes nothing and exits 1 when the generated text differs from the file on disk. Deterministic: no
 random numbers, fixed starts and iteration counts.
 
-Per link with collision geometry in the description (its link frame; fused static links such as head_link keep
-their own frame):
+Per rigid body with collision geometry in the description (the links on fixed joints fused into their parent's, as
+MuJoCo fuses them: head_link and logo_link into torso_link, pelvis_contour_link into pelvis; capsules in the body
+link's frame):
 - a mesh is replaced by its convex hull (what MuJoCo and coal collide); a cylinder by its two rim circles (as
   circumscribed polygons); spheres are kept as zero-length capsules (the foot contact spheres, unchanged).
 - K = 1, 2, 3 capsules are fitted, minimising the capsules' summed volume subject to enclosing the shape: one
   capsule encloses the hull when it encloses the hull's vertices (both are convex); several capsules must cover
   the hull's surface, sampled every ``SURFACE_SPACING_M``, and are widened by ``COVER_MARGIN_M`` (more than the
   sagitta of the sampling at the smallest radius) so the gaps between samples are covered too. A link takes the
-  smallest K whose next K saves less than ``MIN_SAVING`` of the volume (or a fixed K from ``CAPSULES_PER_LINK``).
+  smallest K whose next K saves less than ``MIN_SAVING`` of the volume (or a fixed K from ``CAPSULES_PER_LINK``);
+  several are tried only where one capsule is more than ``POOR_RATIO`` times the shape's volume.
 - measured and written with the fit: the hull volume, the capsules' union volume (grid of ``VOLUME_GRID_M``),
   their ratio, and the max excess: the largest distance from a point of the union's surface to the hull, m.
 The file's ``mesh_distance_check`` (agreement with the official meshes over random poses) is measured by
@@ -43,17 +45,21 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from wbdata.robot.collision_geometry import COLLISION_KIND  # noqa: E402
-from wbdata.robot.description import Geometry, g1  # noqa: E402
+from wbdata.robot.description import g1  # noqa: E402
 
 OUT = REPO / "schemas" / "robots" / "unitree_g1_collision.yaml"
-#: Surface sampling of a hull for multi-capsule fits, m, and the radius margin covering the gaps between samples.
+#: Surface sampling of a hull for multi-capsule fits, m: coarse for the fit, fine for the final radii (each capsule
+#: grown to cover the fine samples nearest to it), and the radius margin covering the gaps between fine samples.
+FIT_SPACING_M = 0.006
 SURFACE_SPACING_M = 0.002
 COVER_MARGIN_M = 5e-4
 #: Several capsules are tried only for links whose single capsule is this much larger than the hull, and a further
 #: capsule is taken only when it cuts the summed volume by at least MIN_SAVING.
-POOR_RATIO = 1.6
+POOR_RATIO = 1.8
 MIN_SAVING = 0.2
 MAX_CAPSULES = 3
+#: Assign / refit rounds of a multi-capsule fit.
+LLOYD_ROUNDS = 3
 #: Links whose capsule count is fixed rather than chosen by MIN_SAVING (none: every link is chosen by the rule).
 CAPSULES_PER_LINK: dict[str, int] = {}
 #: The single-capsule fit's working subset (points), its growth per round (farthest points) and its rounds.
@@ -91,42 +97,66 @@ def rotation_matrix(rpy) -> np.ndarray:
 
 @dataclass
 class Shape:
-    """The official collision shape of one link, in the link frame."""
+    """The official collision shape of one rigid body, in its link's frame: convex parts or spheres."""
 
-    hull: ConvexHull | None  # None: spheres only
+    hulls: list[ConvexHull]  # one per mesh (its convex hull) or cylinder; empty for spheres only
     spheres: list[tuple[np.ndarray, float]]
-    volume_m3: float
+    volume_m3: float  # the parts' summed volume
     sources: list[dict]
 
 
-def link_shape(geoms: tuple[Geometry, ...], mesh_dir: Path) -> Shape:
-    points, spheres, sources = [], [], []
+def rigid_bodies(description) -> dict[str, list[str]]:
+    """Body link -> the links with collision geometry fused into it by fixed joints (itself first), tree order."""
+    parent_joint = {j.child: j for j in description.joints}
+    out: dict[str, list[str]] = {}
+    for link in description.links:
+        if not link.collisions:
+            continue
+        body = link.name
+        while body in parent_joint and parent_joint[body].type == "fixed":
+            body = parent_joint[body].parent
+        out.setdefault(body, []).append(link.name)
+    return out
+
+
+def _link_in_body(description, body: str, link: str) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation, translation) of ``link``'s frame in ``body``'s frame (a chain of fixed joints)."""
+    rot, pos = np.eye(3), np.zeros(3)
+    for joint in description.joint_path(body, link):
+        r, p = rotation_matrix(joint.origin.rpy_rad), np.asarray(joint.origin.xyz_m)
+        rot, pos = rot @ r, rot @ p + pos
+    return rot, pos
+
+
+def body_shape(description, body: str, members: list[str], mesh_dir: Path) -> Shape:
+    hulls, spheres, sources = [], [], []
     volume = 0.0
-    for geom in geoms:
-        rot, pos = rotation_matrix(geom.origin.rpy_rad), np.asarray(geom.origin.xyz_m)
-        if geom.type == "mesh":
-            path = mesh_dir / geom.mesh_file
-            sources.append(
-                {"type": "mesh", "file": geom.mesh_file, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
-            )
-            points.append(read_stl(path).reshape(-1, 3) @ rot.T + pos)
-        elif geom.type == "cylinder":
-            sources.append({"type": "cylinder"})
-            angle = np.arange(CYLINDER_SIDES) * 2 * np.pi / CYLINDER_SIDES
-            rim = geom.radius_m / np.cos(np.pi / CYLINDER_SIDES)
-            circle = np.stack([rim * np.cos(angle), rim * np.sin(angle), np.zeros_like(angle)], axis=1)
-            for z in (-geom.length_m / 2, geom.length_m / 2):
-                points.append((circle + [0.0, 0.0, z]) @ rot.T + pos)
-        elif geom.type == "sphere":
-            sources.append({"type": "sphere"})
-            spheres.append((pos, float(geom.radius_m)))
-            volume += 4 / 3 * np.pi * geom.radius_m**3
-        else:
-            raise SystemExit(f"collision geometry of type {geom.type} is not supported by the fit")
-    if points and spheres:
-        raise SystemExit("a link mixing spheres with other shapes is not supported by the fit")
-    hull = ConvexHull(np.concatenate(points)) if points else None
-    return Shape(hull, spheres, float(hull.volume) if hull is not None else volume, sources)
+    for member in members:
+        body_rot, body_pos = _link_in_body(description, body, member)
+        for geom in description.link(member).collisions:
+            rot = body_rot @ rotation_matrix(geom.origin.rpy_rad)
+            pos = body_rot @ np.asarray(geom.origin.xyz_m) + body_pos
+            if geom.type == "mesh":
+                path = mesh_dir / geom.mesh_file
+                digest = hashlib.sha256(path.read_bytes()).hexdigest()
+                sources.append({"link": member, "type": "mesh", "file": geom.mesh_file, "sha256": digest})
+                hulls.append(ConvexHull(read_stl(path).reshape(-1, 3) @ rot.T + pos))
+            elif geom.type == "cylinder":
+                sources.append({"link": member, "type": "cylinder"})
+                angle = np.arange(CYLINDER_SIDES) * 2 * np.pi / CYLINDER_SIDES
+                rim = geom.radius_m / np.cos(np.pi / CYLINDER_SIDES)
+                circle = np.stack([rim * np.cos(angle), rim * np.sin(angle), np.zeros_like(angle)], axis=1)
+                rims = np.concatenate([circle + [0.0, 0.0, z] for z in (-geom.length_m / 2, geom.length_m / 2)])
+                hulls.append(ConvexHull(rims @ rot.T + pos))
+            elif geom.type == "sphere":
+                sources.append({"link": member, "type": "sphere"})
+                spheres.append((pos, float(geom.radius_m)))
+                volume += 4 / 3 * np.pi * geom.radius_m**3
+            else:
+                raise SystemExit(f"collision geometry of type {geom.type} is not supported by the fit")
+    if hulls and spheres:
+        raise SystemExit(f"{body}: a body mixing spheres with other shapes is not supported by the fit")
+    return Shape(hulls, spheres, volume + sum(float(h.volume) for h in hulls), sources)
 
 
 def segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -188,24 +218,26 @@ def surface_samples(hull: ConvexHull, spacing: float) -> np.ndarray:
 
 
 def fit_many(points: np.ndarray, k: int) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """k capsules covering ``points``: slabs along the principal axis, then assign-to-best-capsule / refit rounds."""
+    """k capsules covering ``points``: equal slabs across the first or the second principal axis (the better), then
+    assign-to-best-capsule / refit rounds."""
     centre = points.mean(axis=0)
     _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    proj = (points - centre) @ vt[0]
-    edges = np.quantile(proj, np.linspace(0, 1, k + 1))
-    labels = np.clip(np.searchsorted(edges, proj, side="right") - 1, 0, k - 1)
     best, best_volume = None, np.inf
-    for _ in range(4):
-        capsules = [fit_one(hull_vertices(points[labels == j])) for j in range(k) if np.any(labels == j)]
-        volume = sum(capsule_volume(r, float(np.linalg.norm(b - a))) for a, b, r in capsules)
-        if volume < best_volume - 1e-12:
-            best, best_volume = capsules, volume
-        # Each point goes to the capsule it pushes out least (distance beyond that capsule's surface).
-        excess = np.stack([segment_distances(points, a, b) - r for a, b, r in capsules], axis=1)
-        new_labels = np.argmin(excess, axis=1)
-        if np.array_equal(new_labels, labels):
-            break
-        labels = new_labels
+    for axis in vt[:2]:
+        proj = (points - centre) @ axis
+        edges = np.quantile(proj, np.linspace(0, 1, k + 1))
+        labels = np.clip(np.searchsorted(edges, proj, side="right") - 1, 0, k - 1)
+        for _ in range(LLOYD_ROUNDS):
+            capsules = [fit_one(hull_vertices(points[labels == j])) for j in range(k) if np.any(labels == j)]
+            volume = sum(capsule_volume(r, float(np.linalg.norm(b - a))) for a, b, r in capsules)
+            if volume < best_volume - 1e-12:
+                best, best_volume = capsules, volume
+            # Each point goes to the capsule it pushes out least (distance beyond that capsule's surface).
+            excess = np.stack([segment_distances(points, a, b) - r for a, b, r in capsules], axis=1)
+            new_labels = np.argmin(excess, axis=1)
+            if np.array_equal(new_labels, labels):
+                break
+            labels = new_labels
     assert best is not None
     return best
 
@@ -215,7 +247,7 @@ def hull_vertices(points: np.ndarray) -> np.ndarray:
     return points[ConvexHull(points).vertices] if len(points) > 4 else points
 
 
-def union_volume(capsules, hull: ConvexHull) -> float:
+def union_volume(capsules) -> float:
     """Volume of the union of the capsules (grid count over their bounding box), m^3."""
     lo = np.min([np.minimum(a, b) - r for a, b, r in capsules], axis=0)
     hi = np.max([np.maximum(a, b) + r for a, b, r in capsules], axis=0)
@@ -280,8 +312,8 @@ def point_triangle_distances(p: np.ndarray, tris: np.ndarray) -> np.ndarray:
     return np.where(inside & (n_norm > 1e-30), np.abs(h), edge)
 
 
-def max_excess(capsules, hull: ConvexHull) -> float:
-    """Largest distance from a point of the capsules' union surface to the hull, m."""
+def max_excess(capsules, hulls: list[ConvexHull]) -> float:
+    """Largest distance from a point of the capsules' union surface to the nearest hull, m."""
     samples = []
     for i, (a, b, r) in enumerate(capsules):
         pts = capsule_surface_samples(a, b, r)
@@ -290,7 +322,19 @@ def max_excess(capsules, hull: ConvexHull) -> float:
         for oa, ob, orad in others:
             keep &= segment_distances(pts, oa, ob) > orad
         samples.append(pts[keep])
-    return float(distance_to_hull(np.concatenate(samples), hull).max())
+    points = np.concatenate(samples)
+    return float(np.min([distance_to_hull(points, hull) for hull in hulls], axis=0).max())
+
+
+def cover(capsules, points: np.ndarray):
+    """The capsules with each radius grown to cover the points that lie least outside it."""
+    excess = np.stack([segment_distances(points, a, b) - r for a, b, r in capsules], axis=1)
+    owner = np.argmin(excess, axis=1)
+    out = []
+    for j, (a, b, r) in enumerate(capsules):
+        mine = excess[owner == j, j]
+        out.append((a, b, r + max(0.0, float(mine.max())) if mine.size else r))
+    return out
 
 
 def check_cover(capsules, points: np.ndarray) -> float:
@@ -299,20 +343,28 @@ def check_cover(capsules, points: np.ndarray) -> float:
     return float(max(0.0, gap.max()))
 
 
-def fit_link(name: str, shape: Shape, max_capsules: int = MAX_CAPSULES):
-    """(capsules, report line fields) for one link."""
-    if shape.hull is None:
+def all_vertices(shape: Shape) -> np.ndarray:
+    return np.concatenate([h.points[h.vertices] for h in shape.hulls])
+
+
+def all_surface_samples(shape: Shape, spacing: float) -> np.ndarray:
+    return np.concatenate([surface_samples(h, spacing) for h in shape.hulls])
+
+
+def fit_body(name: str, shape: Shape, max_capsules: int = MAX_CAPSULES):
+    """(capsules, report line fields) for one rigid body."""
+    if not shape.hulls:
         capsules = [(c.copy(), c.copy(), r) for c, r in shape.spheres]
         return capsules, {"k": len(capsules), "volume": shape.volume_m3, "ratio": 1.0, "excess": 0.0}
-    vertices = shape.hull.points[shape.hull.vertices]
-    candidates = {1: [fit_one(vertices)]}
+    candidates = {1: [fit_one(all_vertices(shape))]}
     a, b, r = candidates[1][0]
     single_ratio = capsule_volume(r, float(np.linalg.norm(b - a))) / shape.volume_m3
     k = CAPSULES_PER_LINK.get(name)
     if single_ratio > POOR_RATIO or (k or 1) > 1:
-        surface = surface_samples(shape.hull, SURFACE_SPACING_M)
+        coarse = all_surface_samples(shape, FIT_SPACING_M)
+        fine = all_surface_samples(shape, SURFACE_SPACING_M)
         for j in range(2, max_capsules + 1):
-            candidates[j] = [(a, b, r + COVER_MARGIN_M) for a, b, r in fit_many(surface, j)]
+            candidates[j] = [(a, b, r + COVER_MARGIN_M) for a, b, r in cover(fit_many(coarse, j), fine)]
     summed = {j: sum(capsule_volume(r, float(np.linalg.norm(b - a))) for a, b, r in c) for j, c in candidates.items()}
     if k is None:
         k = 1
@@ -320,15 +372,15 @@ def fit_link(name: str, shape: Shape, max_capsules: int = MAX_CAPSULES):
             k += 1
     capsules = candidates[k]
     if k > 1:
-        gap = check_cover(capsules, surface_samples(shape.hull, SURFACE_SPACING_M / 2))
+        gap = check_cover(capsules, all_surface_samples(shape, SURFACE_SPACING_M / 2))
         if gap > 0.0:
             raise SystemExit(f"{name}: the capsules leave a point of the hull {gap:.3g} m outside")
-    volume = summed[1] if k == 1 else union_volume(capsules, shape.hull)
+    volume = summed[1] if k == 1 else union_volume(capsules)
     fields = {
         "k": k,
         "volume": volume,
         "ratio": volume / shape.volume_m3,
-        "excess": max_excess(capsules, shape.hull),
+        "excess": max_excess(capsules, shape.hulls),
         "summed": summed,
     }
     return capsules, fields
@@ -361,8 +413,9 @@ def generate(official_dir: Path, check_values: dict, max_capsules: int = MAX_CAP
         "# wbdata/robot/collision_geometry.py; the MuJoCo model without the official directory collides these",
         "# (wbdata/robot/mjcf.py), and so do the self-collision check and the IK avoidance.",
         "#",
-        "# Units: metres. links[]: link (a description link; capsules are in ITS frame), source[] (the official shapes",
-        "# enclosed), fit {hull_volume_m3: the shape's volume; capsule_volume_m3: the capsules' union volume (grid",
+        "# Units: metres. links[]: link (the link of a rigid body: links on fixed joints are fused in, as MuJoCo fuses",
+        "# them; capsules are in this link's frame), source[] (the official shapes enclosed, per description link),",
+        "# fit {hull_volume_m3: the shapes' summed volume; capsule_volume_m3: the capsules' union volume (grid",
         "# estimate); volume_ratio: their ratio; max_excess_m: largest distance from the union's surface to the shape},",
         "# capsules[] {point_a_m, point_b_m: segment end points, radius_m} (a sphere: point_a_m == point_b_m).",
         "# Every hull point is inside the union (the tool checks it), so capsule separation implies mesh separation.",
@@ -379,27 +432,25 @@ def generate(official_dir: Path, check_values: dict, max_capsules: int = MAX_CAP
         "links:",
     ]
     print(f"{'link':28s} {'K':>2s} {'hull cm3':>9s} {'union cm3':>9s} {'ratio':>6s} {'excess mm':>9s}  summed K=1..3")
-    for link in description.links:
-        if not link.collisions:
-            continue
-        shape = link_shape(link.collisions, mesh_dir)
-        capsules, f = fit_link(link.name, shape, max_capsules)
+    for body, members in rigid_bodies(description).items():
+        shape = body_shape(description, body, members, mesh_dir)
+        capsules, f = fit_body(body, shape, max_capsules)
         summed = " ".join(f"{v * 1e6:.1f}" for v in f.get("summed", {}).values())
         print(
-            f"{link.name:28s} {f['k']:2d} {shape.volume_m3 * 1e6:9.1f} {f['volume'] * 1e6:9.1f} {f['ratio']:6.2f} "
+            f"{body:28s} {f['k']:2d} {shape.volume_m3 * 1e6:9.1f} {f['volume'] * 1e6:9.1f} {f['ratio']:6.2f} "
             f"{f['excess'] * 1e3:9.1f}  {summed}"
         )
-        lines.append(f"  - link: {link.name}")
+        lines.append(f"  - link: {body}")
         lines.append("    source:")
-        for s in shape.sources:
-            lines.append("      - {" + ", ".join(f"{k}: {v}" for k, v in s.items()) + "}")
+        for source in shape.sources:
+            lines.append("      - {" + ", ".join(f"{k}: {v}" for k, v in source.items()) + "}")
         lines.append(
             f"    fit: {{hull_volume_m3: {_num(shape.volume_m3)}, capsule_volume_m3: {_num(f['volume'])}, "
             f"volume_ratio: {_num(f['ratio'])}, max_excess_m: {_num(f['excess'])}}}"
         )
         lines.append("    capsules:")
         for a, b, r in capsules:
-            radius = round(np.ceil(r * 1e6) / 1e6 + 1e-6, 6) if shape.hull is not None else r
+            radius = round(np.ceil(r * 1e6) / 1e6 + 1e-6, 6) if shape.hulls else r
             lines.append(f"      - {{point_a_m: {_vec(a)}, point_b_m: {_vec(b)}, radius_m: {_yaml_float(radius)}}}")
     return "\n".join(lines) + "\n"
 

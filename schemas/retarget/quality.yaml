@@ -13,9 +13,6 @@ measure:
   self_penetration_depth_m: 0.01
   # Check every k-th frame for self-collision (1 = every frame; a G1 frame costs ~25-70 us).
   self_collision_stride: 1
-  # What the verdict does when the self-collision check cannot run (no official meshes: set $WBDATA_ROBOTS):
-  # ok (note only), suspect or reject. The report always says that it was not checked.
-  self_collision_unchecked_verdict: suspect
 
 # metric: {suspect: x, reject: y}: a clip whose metric is ABOVE x is suspect, above y rejected (x <= y). Metric names
 # are the keys of QualityReport.metrics(); a metric that could not be measured (e.g. no contact frames) flags nothing.

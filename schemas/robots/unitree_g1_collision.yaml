@@ -4,209 +4,200 @@
 # wbdata/robot/collision_geometry.py; the MuJoCo model without the official directory collides these
 # (wbdata/robot/mjcf.py), and so do the self-collision check and the IK avoidance.
 #
-# Units: metres. links[]: link (a description link; capsules are in ITS frame), source[] (the official shapes
-# enclosed), fit {hull_volume_m3: the shape's volume; capsule_volume_m3: the capsules' union volume (grid
+# Units: metres. links[]: link (the link of a rigid body: links on fixed joints are fused in, as MuJoCo fuses
+# them; capsules are in this link's frame), source[] (the official shapes enclosed, per description link),
+# fit {hull_volume_m3: the shapes' summed volume; capsule_volume_m3: the capsules' union volume (grid
 # estimate); volume_ratio: their ratio; max_excess_m: largest distance from the union's surface to the shape},
 # capsules[] {point_a_m, point_b_m: segment end points, radius_m} (a sphere: point_a_m == point_b_m).
 # Every hull point is inside the union (the tool checks it), so capsule separation implies mesh separation.
 # mesh_distance_check: over `samples` seeded random poses (joints uniform in their limits), for link pairs
 # whose official-mesh distance is below near_m, the capsule distance is never larger than the mesh
-# distance (+1.0e-6) and at most max_underestimate_m smaller (measured by tests/robot/test_collision_geometry.py).
+# distance (+1e-6) and at most max_underestimate_m smaller (measured by tests/robot/test_collision_geometry.py).
 schema: wbdata.robot_collision
 version: 1
 robot: g1_29dof_rev_1_0
 tool: tools/fit_collision_capsules.py
-mesh_distance_check: {max_underestimate_m: 0.077, near_m: 0.05, samples: 2000, seed: 0}
+mesh_distance_check: {max_underestimate_m: 0.082, near_m: 0.05, samples: 2000, seed: 0}
 links:
-  - link: pelvis_contour_link
+  - link: pelvis
     source:
-      - {type: mesh, file: pelvis_contour_link.STL, sha256: 5cc5c2c7a312329e3feeb2b03d3fc09fc29705bd01864f6767e51be959662420}
+      - {link: pelvis_contour_link, type: mesh, file: pelvis_contour_link.STL, sha256: 5cc5c2c7a312329e3feeb2b03d3fc09fc29705bd01864f6767e51be959662420}
     fit: {hull_volume_m3: 0.00130682, capsule_volume_m3: 0.00232204, volume_ratio: 1.77686, max_excess_m: 0.034836}
     capsules:
       - {point_a_m: [-0.000111, 0.005366, -0.072488], point_b_m: [-0.000128, -0.005358, -0.07248], radius_m: 0.079554}
   - link: left_hip_pitch_link
     source:
-      - {type: mesh, file: left_hip_pitch_link.STL, sha256: 4725168105ee768ee31638ef22b53f6be2d7641bfd7cfefe803488d884776fa4}
+      - {link: left_hip_pitch_link, type: mesh, file: left_hip_pitch_link.STL, sha256: 4725168105ee768ee31638ef22b53f6be2d7641bfd7cfefe803488d884776fa4}
     fit: {hull_volume_m3: 0.000565274, capsule_volume_m3: 0.00104011, volume_ratio: 1.84001, max_excess_m: 0.0341034}
     capsules:
-      - {point_a_m: [0.003225, 0.051293, -0.030308], point_b_m: [0.007617, 0.03279, -0.009839], radius_m: 0.056590}
+      - {point_a_m: [0.003225, 0.051293, -0.030308], point_b_m: [0.007617, 0.03279, -0.009839], radius_m: 0.05659}
   - link: left_hip_roll_link
     source:
-      - {type: mesh, file: left_hip_roll_link.STL, sha256: 91f25922ee8a7c3152790051bebad17b4d9cd243569c38fe340285ff93a97acf}
+      - {link: left_hip_roll_link, type: mesh, file: left_hip_roll_link.STL, sha256: 91f25922ee8a7c3152790051bebad17b4d9cd243569c38fe340285ff93a97acf}
     fit: {hull_volume_m3: 0.00102774, capsule_volume_m3: 0.0018254, volume_ratio: 1.77613, max_excess_m: 0.0467226}
     capsules:
       - {point_a_m: [0.037103, 1.1e-05, -0.010212], point_b_m: [0.025901, -0.00017, -0.114078], radius_m: 0.056788}
   - link: left_hip_yaw_link
     source:
-      - {type: mesh, file: left_hip_yaw_link.STL, sha256: a16d88aa6ddac8083aa7ad55ed317bea44b1fa003d314fba88965b7ed0f3b55b}
+      - {link: left_hip_yaw_link, type: mesh, file: left_hip_yaw_link.STL, sha256: a16d88aa6ddac8083aa7ad55ed317bea44b1fa003d314fba88965b7ed0f3b55b}
     fit: {hull_volume_m3: 0.00176843, capsule_volume_m3: 0.00282785, volume_ratio: 1.59907, max_excess_m: 0.0377679}
     capsules:
       - {point_a_m: [0.00077, -0.000237, -0.022079], point_b_m: [-0.072956, -0.002156, -0.176563], radius_m: 0.059883}
   - link: left_knee_link
     source:
-      - {type: mesh, file: left_knee_link.STL, sha256: 8d92b9e3d3a636761150bb8025e32514c4602b91c7028d523ee42b3e632de477}
+      - {link: left_knee_link, type: mesh, file: left_knee_link.STL, sha256: 8d92b9e3d3a636761150bb8025e32514c4602b91c7028d523ee42b3e632de477}
     fit: {hull_volume_m3: 0.00157266, capsule_volume_m3: 0.00344227, volume_ratio: 2.18882, max_excess_m: 0.0497228}
     capsules:
       - {point_a_m: [0.00876, 7.1e-05, 0.005763], point_b_m: [0.010462, 0.00126, -0.263628], radius_m: 0.056391}
   - link: left_ankle_pitch_link
     source:
-      - {type: mesh, file: left_ankle_pitch_link.STL, sha256: d49e3abc6f5b12e532062cd575b87b5ef40cd2a3fc18f54a1ca5bba4f773d51d}
+      - {link: left_ankle_pitch_link, type: mesh, file: left_ankle_pitch_link.STL, sha256: d49e3abc6f5b12e532062cd575b87b5ef40cd2a3fc18f54a1ca5bba4f773d51d}
     fit: {hull_volume_m3: 1.31397e-05, capsule_volume_m3: 3.86744e-05, volume_ratio: 2.94332, max_excess_m: 0.0114945}
     capsules:
       - {point_a_m: [-5.7e-05, 8.7e-05, -0.004243], point_b_m: [-0.007818, 2.6e-05, -0.017459], radius_m: 0.017766}
   - link: left_ankle_roll_link
     source:
-      - {type: sphere}
-      - {type: sphere}
-      - {type: sphere}
-      - {type: sphere}
+      - {link: left_ankle_roll_link, type: sphere}
+      - {link: left_ankle_roll_link, type: sphere}
+      - {link: left_ankle_roll_link, type: sphere}
+      - {link: left_ankle_roll_link, type: sphere}
     fit: {hull_volume_m3: 2.0944e-06, capsule_volume_m3: 2.0944e-06, volume_ratio: 1.0, max_excess_m: 0.0}
     capsules:
-      - {point_a_m: [-0.05, 0.025, -0.03], point_b_m: [-0.05, 0.025, -0.03], radius_m: 0.005000}
-      - {point_a_m: [-0.05, -0.025, -0.03], point_b_m: [-0.05, -0.025, -0.03], radius_m: 0.005000}
-      - {point_a_m: [0.12, 0.03, -0.03], point_b_m: [0.12, 0.03, -0.03], radius_m: 0.005000}
-      - {point_a_m: [0.12, -0.03, -0.03], point_b_m: [0.12, -0.03, -0.03], radius_m: 0.005000}
+      - {point_a_m: [-0.05, 0.025, -0.03], point_b_m: [-0.05, 0.025, -0.03], radius_m: 0.005}
+      - {point_a_m: [-0.05, -0.025, -0.03], point_b_m: [-0.05, -0.025, -0.03], radius_m: 0.005}
+      - {point_a_m: [0.12, 0.03, -0.03], point_b_m: [0.12, 0.03, -0.03], radius_m: 0.005}
+      - {point_a_m: [0.12, -0.03, -0.03], point_b_m: [0.12, -0.03, -0.03], radius_m: 0.005}
   - link: right_hip_pitch_link
     source:
-      - {type: mesh, file: right_hip_pitch_link.STL, sha256: e4f3c99d7f4a7d34eadbef9461fc66e3486cb5442db1ec50c86317d459f1a9c6}
+      - {link: right_hip_pitch_link, type: mesh, file: right_hip_pitch_link.STL, sha256: e4f3c99d7f4a7d34eadbef9461fc66e3486cb5442db1ec50c86317d459f1a9c6}
     fit: {hull_volume_m3: 0.000565273, capsule_volume_m3: 0.00104135, volume_ratio: 1.84221, max_excess_m: 0.0341741}
     capsules:
-      - {point_a_m: [0.00763, -0.033173, -0.009562], point_b_m: [0.003074, -0.051202, -0.03051], radius_m: 0.056600}
+      - {point_a_m: [0.00763, -0.033173, -0.009562], point_b_m: [0.003074, -0.051202, -0.03051], radius_m: 0.0566}
   - link: right_hip_roll_link
     source:
-      - {type: mesh, file: right_hip_roll_link.STL, sha256: 4c254ef66a356f492947f360dd931965477b631e3fcc841f91ccc46d945d54f6}
+      - {link: right_hip_roll_link, type: mesh, file: right_hip_roll_link.STL, sha256: 4c254ef66a356f492947f360dd931965477b631e3fcc841f91ccc46d945d54f6}
     fit: {hull_volume_m3: 0.00102773, capsule_volume_m3: 0.00182489, volume_ratio: 1.77565, max_excess_m: 0.0467425}
     capsules:
       - {point_a_m: [0.036983, 0.000169, -0.010244], point_b_m: [0.025901, 0.00017, -0.114099], radius_m: 0.056785}
   - link: right_hip_yaw_link
     source:
-      - {type: mesh, file: right_hip_yaw_link.STL, sha256: e479c2936ca2057e9eb2f7dff6c189b7419d7b8484dea0b298cbb36a2a6aa668}
+      - {link: right_hip_yaw_link, type: mesh, file: right_hip_yaw_link.STL, sha256: e479c2936ca2057e9eb2f7dff6c189b7419d7b8484dea0b298cbb36a2a6aa668}
     fit: {hull_volume_m3: 0.00176842, capsule_volume_m3: 0.00280874, volume_ratio: 1.58827, max_excess_m: 0.03756}
     capsules:
       - {point_a_m: [0.000769, 0.000259, -0.022434], point_b_m: [-0.069864, 0.00734, -0.174872], radius_m: 0.060021}
   - link: right_knee_link
     source:
-      - {type: mesh, file: right_knee_link.STL, sha256: 63c4008449c9bbe701a6e2b557b7a252e90cf3a5abcf54cee46862b9a69f8ec8}
+      - {link: right_knee_link, type: mesh, file: right_knee_link.STL, sha256: 63c4008449c9bbe701a6e2b557b7a252e90cf3a5abcf54cee46862b9a69f8ec8}
     fit: {hull_volume_m3: 0.00157262, capsule_volume_m3: 0.00344121, volume_ratio: 2.18821, max_excess_m: 0.0498073}
     capsules:
       - {point_a_m: [0.008709, 1.8e-05, 0.005624], point_b_m: [0.011706, -0.000297, -0.262876], radius_m: 0.056448}
   - link: right_ankle_pitch_link
     source:
-      - {type: mesh, file: right_ankle_pitch_link.STL, sha256: 15be426539ec1be70246d4d82a168806db64a41301af8b35c197a33348c787a9}
+      - {link: right_ankle_pitch_link, type: mesh, file: right_ankle_pitch_link.STL, sha256: 15be426539ec1be70246d4d82a168806db64a41301af8b35c197a33348c787a9}
     fit: {hull_volume_m3: 1.31397e-05, capsule_volume_m3: 3.86563e-05, volume_ratio: 2.94194, max_excess_m: 0.0114579}
     capsules:
       - {point_a_m: [-6.5e-05, -5.8e-05, -0.004239], point_b_m: [-0.007809, -5.8e-05, -0.017505], radius_m: 0.017756}
   - link: right_ankle_roll_link
     source:
-      - {type: sphere}
-      - {type: sphere}
-      - {type: sphere}
-      - {type: sphere}
+      - {link: right_ankle_roll_link, type: sphere}
+      - {link: right_ankle_roll_link, type: sphere}
+      - {link: right_ankle_roll_link, type: sphere}
+      - {link: right_ankle_roll_link, type: sphere}
     fit: {hull_volume_m3: 2.0944e-06, capsule_volume_m3: 2.0944e-06, volume_ratio: 1.0, max_excess_m: 0.0}
     capsules:
-      - {point_a_m: [-0.05, 0.025, -0.03], point_b_m: [-0.05, 0.025, -0.03], radius_m: 0.005000}
-      - {point_a_m: [-0.05, -0.025, -0.03], point_b_m: [-0.05, -0.025, -0.03], radius_m: 0.005000}
-      - {point_a_m: [0.12, 0.03, -0.03], point_b_m: [0.12, 0.03, -0.03], radius_m: 0.005000}
-      - {point_a_m: [0.12, -0.03, -0.03], point_b_m: [0.12, -0.03, -0.03], radius_m: 0.005000}
+      - {point_a_m: [-0.05, 0.025, -0.03], point_b_m: [-0.05, 0.025, -0.03], radius_m: 0.005}
+      - {point_a_m: [-0.05, -0.025, -0.03], point_b_m: [-0.05, -0.025, -0.03], radius_m: 0.005}
+      - {point_a_m: [0.12, 0.03, -0.03], point_b_m: [0.12, 0.03, -0.03], radius_m: 0.005}
+      - {point_a_m: [0.12, -0.03, -0.03], point_b_m: [0.12, -0.03, -0.03], radius_m: 0.005}
   - link: torso_link
     source:
-      - {type: mesh, file: torso_link_rev_1_0.STL, sha256: 11ddb46f2098efbbd8816b1d65893632d8e78be936376c7cdcd6771899ccc723}
-    fit: {hull_volume_m3: 0.00706832, capsule_volume_m3: 0.0118712, volume_ratio: 1.6795, max_excess_m: 0.051675}
+      - {link: torso_link, type: mesh, file: torso_link_rev_1_0.STL, sha256: 11ddb46f2098efbbd8816b1d65893632d8e78be936376c7cdcd6771899ccc723}
+      - {link: logo_link, type: mesh, file: logo_link.STL, sha256: 8571a0a19bc4916fa55f91449f51d5fdefd751000054865a842449429d5f155b}
+      - {link: head_link, type: mesh, file: head_link.STL, sha256: 005fb67fbd3eff94aa8bf4a6e83238174e9f91b6721f7111594322f223724411}
+    fit: {hull_volume_m3: 0.0102142, capsule_volume_m3: 0.0175937, volume_ratio: 1.72248, max_excess_m: 0.0637108}
     capsules:
-      - {point_a_m: [0.002274, -5.5e-05, 0.086219], point_b_m: [0.004116, 3.0e-06, 0.228548], radius_m: 0.113448}
-  - link: logo_link
-    source:
-      - {type: mesh, file: logo_link.STL, sha256: 8571a0a19bc4916fa55f91449f51d5fdefd751000054865a842449429d5f155b}
-    fit: {hull_volume_m3: 0.00046991, capsule_volume_m3: 0.00347794, volume_ratio: 7.40129, max_excess_m: 0.064881}
-    capsules:
-      - {point_a_m: [0.031747, -0.00048, 0.272211], point_b_m: [-0.046944, 0.000191, 0.272373], radius_m: 0.077880}
-  - link: head_link
-    source:
-      - {type: mesh, file: head_link.STL, sha256: 005fb67fbd3eff94aa8bf4a6e83238174e9f91b6721f7111594322f223724411}
-    fit: {hull_volume_m3: 0.00267593, capsule_volume_m3: 0.00435687, volume_ratio: 1.62817, max_excess_m: 0.0572038}
-    capsules:
-      - {point_a_m: [0.007327, 0.000238, 0.456226], point_b_m: [-0.006567, 3.5e-05, 0.347897], radius_m: 0.080122}
+      - {point_a_m: [0.008524, 7.7e-05, 0.374349], point_b_m: [-0.00114, -0.000107, 0.082663], radius_m: 0.112571}
   - link: left_shoulder_pitch_link
     source:
-      - {type: cylinder}
+      - {link: left_shoulder_pitch_link, type: cylinder}
     fit: {hull_volume_m3: 0.000141485, capsule_volume_m3: 0.000227087, volume_ratio: 1.60502, max_excess_m: 0.0208514}
     capsules:
       - {point_a_m: [-0.013792, 0.04, -0.01], point_b_m: [0.013792, 0.04, -0.01], radius_m: 0.032061}
   - link: left_shoulder_roll_link
     source:
-      - {type: cylinder}
+      - {link: left_shoulder_roll_link, type: cylinder}
     fit: {hull_volume_m3: 8.48912e-05, capsule_volume_m3: 0.000158519, volume_ratio: 1.86732, max_excess_m: 0.0185756}
     capsules:
       - {point_a_m: [-0.004, 0.006, -0.052996], point_b_m: [-0.004, 0.006, -0.053004], radius_m: 0.033573}
   - link: left_shoulder_yaw_link
     source:
-      - {type: mesh, file: left_shoulder_yaw_link.STL, sha256: 1aa97e9748e924336567992181f78c7cd0652fd52a4afcca3df6b2ef6f9e712e}
+      - {link: left_shoulder_yaw_link, type: mesh, file: left_shoulder_yaw_link.STL, sha256: 1aa97e9748e924336567992181f78c7cd0652fd52a4afcca3df6b2ef6f9e712e}
     fit: {hull_volume_m3: 0.000584575, capsule_volume_m3: 0.000861474, volume_ratio: 1.47368, max_excess_m: 0.0144685}
     capsules:
       - {point_a_m: [0.014551, -0.005376, -0.080626], point_b_m: [0.000194, 0.001266, 0.002232], radius_m: 0.043825}
   - link: left_elbow_link
     source:
-      - {type: mesh, file: left_elbow_link.STL, sha256: fa752198accd104d5c4c3a01382e45165b944fbbc5acce085059223324e5bed3}
+      - {link: left_elbow_link, type: mesh, file: left_elbow_link.STL, sha256: fa752198accd104d5c4c3a01382e45165b944fbbc5acce085059223324e5bed3}
     fit: {hull_volume_m3: 0.000319057, capsule_volume_m3: 0.000543096, volume_ratio: 1.70219, max_excess_m: 0.0264267}
     capsules:
       - {point_a_m: [0.07959, 0.001373, -0.01262], point_b_m: [0.003005, 0.012957, -0.003726], radius_m: 0.036877}
   - link: left_wrist_roll_link
     source:
-      - {type: mesh, file: left_wrist_roll_link.STL, sha256: edc387c9a0ba8c2237e9b296d32531426fabeb6f53e58df45c76106bca74148c}
+      - {link: left_wrist_roll_link, type: mesh, file: left_wrist_roll_link.STL, sha256: edc387c9a0ba8c2237e9b296d32531426fabeb6f53e58df45c76106bca74148c}
     fit: {hull_volume_m3: 0.000127372, capsule_volume_m3: 0.000211142, volume_ratio: 1.65768, max_excess_m: 0.022421}
     capsules:
       - {point_a_m: [0.00873, -0.000233, -6.8e-05], point_b_m: [0.036456, -0.000253, -0.000134], radius_m: 0.031152}
   - link: left_wrist_pitch_link
     source:
-      - {type: mesh, file: left_wrist_pitch_link.STL, sha256: b251d8e05047f695d0f536cd78c11973cfa4e78d08cfe82759336cc3471de3a9}
+      - {link: left_wrist_pitch_link, type: mesh, file: left_wrist_pitch_link.STL, sha256: b251d8e05047f695d0f536cd78c11973cfa4e78d08cfe82759336cc3471de3a9}
     fit: {hull_volume_m3: 0.000233976, capsule_volume_m3: 0.000320926, volume_ratio: 1.37162, max_excess_m: 0.00999404}
     capsules:
       - {point_a_m: [1.0e-06, -0.001, 0.0], point_b_m: [0.046, 0.0, -0.000998], radius_m: 0.033552}
   - link: left_wrist_yaw_link
     source:
-      - {type: mesh, file: left_wrist_yaw_link.STL, sha256: 83f8fb3a726bf9613d65dd14f0f447cb918c3c95b3938042a0c9c09749267d3b}
+      - {link: left_wrist_yaw_link, type: mesh, file: left_wrist_yaw_link.STL, sha256: 83f8fb3a726bf9613d65dd14f0f447cb918c3c95b3938042a0c9c09749267d3b}
     fit: {hull_volume_m3: 0.000128446, capsule_volume_m3: 0.000242969, volume_ratio: 1.89161, max_excess_m: 0.0170633}
     capsules:
       - {point_a_m: [0.012484, 0.000783, 0.001731], point_b_m: [0.012248, 0.000453, -0.001887], radius_m: 0.037822}
   - link: right_shoulder_pitch_link
     source:
-      - {type: cylinder}
+      - {link: right_shoulder_pitch_link, type: cylinder}
     fit: {hull_volume_m3: 0.000141485, capsule_volume_m3: 0.000227087, volume_ratio: 1.60502, max_excess_m: 0.0208514}
     capsules:
       - {point_a_m: [-0.013792, -0.04, -0.01], point_b_m: [0.013792, -0.04, -0.01], radius_m: 0.032061}
   - link: right_shoulder_roll_link
     source:
-      - {type: cylinder}
+      - {link: right_shoulder_roll_link, type: cylinder}
     fit: {hull_volume_m3: 8.48912e-05, capsule_volume_m3: 0.00015852, volume_ratio: 1.86734, max_excess_m: 0.0185764}
     capsules:
       - {point_a_m: [-0.004, -0.006, -0.053005], point_b_m: [-0.004, -0.006, -0.052995], radius_m: 0.033572}
   - link: right_shoulder_yaw_link
     source:
-      - {type: mesh, file: right_shoulder_yaw_link.STL, sha256: a0b76489271da0c72461a344c9ffb0f0c6e64f019ea5014c1624886c442a2fe5}
+      - {link: right_shoulder_yaw_link, type: mesh, file: right_shoulder_yaw_link.STL, sha256: a0b76489271da0c72461a344c9ffb0f0c6e64f019ea5014c1624886c442a2fe5}
     fit: {hull_volume_m3: 0.000584579, capsule_volume_m3: 0.00086183, volume_ratio: 1.47427, max_excess_m: 0.0144759}
     capsules:
       - {point_a_m: [0.014586, 0.005407, -0.080625], point_b_m: [-0.000363, -0.001222, 0.002255], radius_m: 0.043816}
   - link: right_elbow_link
     source:
-      - {type: mesh, file: right_elbow_link.STL, sha256: 1be925d7aa268bb8fddf5362b9173066890c7d32092c05638608126e59d1e2ab}
+      - {link: right_elbow_link, type: mesh, file: right_elbow_link.STL, sha256: 1be925d7aa268bb8fddf5362b9173066890c7d32092c05638608126e59d1e2ab}
     fit: {hull_volume_m3: 0.000319056, capsule_volume_m3: 0.000543037, volume_ratio: 1.70201, max_excess_m: 0.0262232}
     capsules:
       - {point_a_m: [0.002609, -0.01347, -0.004206], point_b_m: [0.07931, -0.001183, -0.012382], radius_m: 0.036858}
   - link: right_wrist_roll_link
     source:
-      - {type: mesh, file: right_wrist_roll_link.STL, sha256: a7ee9212ff5b94d6cb7f52bb1bbf3f352194d5b598acff74f4c77d340c5b344f}
+      - {link: right_wrist_roll_link, type: mesh, file: right_wrist_roll_link.STL, sha256: a7ee9212ff5b94d6cb7f52bb1bbf3f352194d5b598acff74f4c77d340c5b344f}
     fit: {hull_volume_m3: 0.000127373, capsule_volume_m3: 0.000211349, volume_ratio: 1.65929, max_excess_m: 0.0214328}
     capsules:
       - {point_a_m: [0.010055, 0.000231, -5.5e-05], point_b_m: [0.035924, 0.000251, -9.8e-05], radius_m: 0.031489}
   - link: right_wrist_pitch_link
     source:
-      - {type: mesh, file: right_wrist_pitch_link.STL, sha256: d22f8f3b3127f15a63e5be1ee273cd5075786c3142f1c3d9f76cbf43d2a26477}
+      - {link: right_wrist_pitch_link, type: mesh, file: right_wrist_pitch_link.STL, sha256: d22f8f3b3127f15a63e5be1ee273cd5075786c3142f1c3d9f76cbf43d2a26477}
     fit: {hull_volume_m3: 0.000233974, capsule_volume_m3: 0.000320906, volume_ratio: 1.37155, max_excess_m: 0.00999325}
     capsules:
       - {point_a_m: [0.046, 0.0, -0.001], point_b_m: [0.0, 0.001, 0.0], radius_m: 0.033551}
   - link: right_wrist_yaw_link
     source:
-      - {type: mesh, file: right_wrist_yaw_link.STL, sha256: bc9dece2d12509707e0057ba2e48df8f3d56db0c79410212963a25e8a50f61a6}
+      - {link: right_wrist_yaw_link, type: mesh, file: right_wrist_yaw_link.STL, sha256: bc9dece2d12509707e0057ba2e48df8f3d56db0c79410212963a25e8a50f61a6}
     fit: {hull_volume_m3: 0.000128457, capsule_volume_m3: 0.000242141, volume_ratio: 1.885, max_excess_m: 0.0161817}
     capsules:
       - {point_a_m: [0.012421, -0.000944, -0.002659], point_b_m: [0.01248, -0.001098, 0.002266], radius_m: 0.037474}

@@ -1,4 +1,5 @@
-"""Self-collision check (MuJoCo on the official collision meshes): known colliding and free poses, exclusions."""
+"""Self-collision check (MuJoCo on the official collision meshes, or on the embedded capsules by default): known
+colliding and free poses, exclusions, the capsules never missing a mesh overlap."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import pytest
 
 from tests.shared_data import official_g1
 from wbdata.retarget.collision import (
+    EMBEDDED_CAPSULES,
+    OFFICIAL_MESHES,
     SelfCollisionChecker,
-    SelfCollisionUnavailable,
     self_collision_checker,
 )
 from wbdata.robot import g1
@@ -84,7 +86,38 @@ def test_stride_and_every_frame(checker):
     np.testing.assert_array_equal(sparse.depth_m, every.depth_m[[0, 3, 6, 9]])
 
 
-def test_without_meshes_the_check_is_unavailable(monkeypatch):
+@pytest.fixture(scope="module")
+def embedded() -> SelfCollisionChecker:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.delenv("WBDATA_ROBOTS", raising=False)
+        return SelfCollisionChecker()
+
+
+def test_without_meshes_the_check_runs_on_the_embedded_capsules(monkeypatch, embedded):
     monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
-    with pytest.raises(SelfCollisionUnavailable, match="WBDATA_ROBOTS"):
-        self_collision_checker()
+    assert self_collision_checker().geometry == EMBEDDED_CAPSULES == embedded.geometry
+    assert embedded.model.nmesh == 0 and "embedded capsules" in embedded.note
+    # the standing pose is free; the known colliding poses collide
+    assert check(embedded, np.zeros(29)).pair[0] is None
+    inward = pose(left_shoulder_roll=-0.6, right_shoulder_roll=0.6)
+    legs = pose(left_hip_roll=-0.5, right_hip_roll=0.5, left_knee=0.3, right_knee=0.3)
+    result = check(embedded, inward, legs)
+    assert np.all(result.depth_m > 0.01)
+    assert "torso_link" in result.pair[0] and result.pair[1][0].startswith("left_")
+
+
+def test_the_capsules_never_miss_a_mesh_overlap(checker, embedded):
+    """Seeded random poses within the joint ranges: every frame the meshes find penetrating (counted pairs, > 1 mm)
+    the capsules find penetrating at least as deep (the capsules enclose the hulls)."""
+    from ..robot.helpers import random_configurations
+
+    assert checker.geometry == OFFICIAL_MESHES and not checker.rest_overlap_m[~checker.excluded].any()
+    pos, quat, q = random_configurations(g1(), 300, seed=3, mujoco_limits=True)
+    meshes = checker.penetration(pos, quat, q)
+    capsules = embedded.penetration(pos, quat, q, relative_to_rest=False)
+    deep = meshes.depth_m > 0.001
+    assert deep.sum() > 50
+    assert np.all(capsules.depth_m[deep] >= meshes.depth_m[deep] - 1e-6)
+    # relative to the rest pose (the default), the mesh penetrations deeper than 1 cm are still found
+    relative = embedded.penetration(pos, quat, q)
+    assert np.all(relative.depth_m[meshes.depth_m > 0.01] > 0.0)

@@ -142,18 +142,23 @@ def test_self_collision_frames_are_counted(official):
     assert rep.self_penetration_frames == 10 and rep.self_penetration_fraction == pytest.approx(0.2)
     assert rep.self_penetration_max_depth_m > 0.05
     assert rep.self_penetration_pairs == {"left_shoulder_yaw_link|torso_link": 10}
+    assert rep.self_collision_geometry == "official_meshes" and rep.self_collision_note == ""
     assert rep.verdict == "reject" and any("self_penetration_fraction" in r for r in rep.reasons)
     sparse = report(robot_motion(50, q=q), official_dir=official, params={"measure": {"self_collision_stride": 5}})
     assert sparse.self_penetration_frames_checked == 10 and sparse.self_penetration_frames == 2
 
 
-def test_unchecked_self_collision_is_said(monkeypatch):
+def test_self_collision_runs_on_the_embedded_capsules_by_default(monkeypatch):
     monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
-    rep = report(robot_motion())
-    assert rep.self_penetration_frames is None and "WBDATA_ROBOTS" in rep.self_collision_note
-    assert rep.verdict == "suspect" and rep.reasons[-1].startswith("suspect: self-collision not checked")
-    relaxed = report(robot_motion(), params={"measure": {"self_collision_unchecked_verdict": "ok"}})
-    assert relaxed.verdict == "ok" and relaxed.reasons[-1].startswith("note: self-collision not checked")
+    q = np.zeros((50, 29))
+    q[10:20, NAMES.index("left_shoulder_roll_joint")] = -0.6  # upper arm inside the torso in 10 frames
+    rep = report(robot_motion(50, q=q))
+    assert rep.self_collision_geometry == "embedded_capsules" and "embedded capsules" in rep.self_collision_note
+    assert rep.self_penetration_frames == 10 and rep.self_penetration_max_depth_m > 0.05
+    assert rep.self_penetration_pairs == {"left_shoulder_yaw_link|torso_link": 10}
+    assert rep.verdict == "reject" and not any("not checked" in r for r in rep.reasons)
+    free = report(robot_motion())
+    assert free.self_penetration_frames == 0 and free.verdict == "ok", free.reasons
 
 
 def test_joint_limit_hits_jitter_and_ik_convergence():

@@ -21,7 +21,7 @@ def test_quality_params_validation():
         quality_params({"thresholds": {"bogus": {"suspect": 1.0, "reject": 2.0}}})
     with pytest.raises(SchemaError, match=r"thresholds\.ground_float_m\.p95\.reject"):
         quality_params({"thresholds": {"ground_float_m.p95": {"suspect": 0.1, "reject": 0.05}}})
-    with pytest.raises(SchemaError, match=r"measure\.self_collision_unchecked_verdict"):
-        quality_params({"measure": {"self_collision_unchecked_verdict": "maybe"}})
+    with pytest.raises(SchemaError, match=r"measure\.self_collision_stride"):
+        quality_params({"measure": {"self_collision_stride": 0}})
     with pytest.raises(SchemaError, match="unknown key"):
         quality_params({"measures": {}})

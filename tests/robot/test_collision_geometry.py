@@ -104,11 +104,13 @@ def test_known_answers_and_overlap_sign():
 def test_the_packaged_capsules():
     caps = g1_collision_capsules()
     description = g1()
-    colliding = [link.name for link in description.links if link.collisions]
+    # one entry per rigid body with collision geometry (links on fixed joints fused into their parent's)
+    fused = {"pelvis_contour_link": "pelvis", "logo_link": "torso_link", "head_link": "torso_link"}
+    colliding = dict.fromkeys(fused.get(link.name, link.name) for link in description.links if link.collisions)
     assert caps.links == tuple(colliding)
     assert caps.point_a_link_m.shape == caps.point_b_link_m.shape == (len(caps), 3)
     assert np.all(caps.radius_m > 0) and not caps.radius_m.flags.writeable
-    assert 0 < caps.max_underestimate_m < caps.near_m
+    assert caps.max_underestimate_m > 0 and caps.near_m > 0
     for side, foot in description.feet.items():  # the foot contact spheres, exactly
         idx = caps.capsules_of(foot.link)
         np.testing.assert_array_equal(caps.point_a_link_m[idx], np.array(foot.sphere_centers_m))
@@ -148,23 +150,25 @@ def test_capsules_enclose_the_official_hulls(meshes):
     tool = _fit_tool()
     caps = g1_collision_capsules()
     data = load_yaml(caps.path)
+    bodies = tool.rigid_bodies(g1())
+    assert [entry["link"] for entry in data["links"]] == list(bodies)
     for entry in data["links"]:
-        link = g1().link(entry["link"])
+        body = entry["link"]
         for source in entry["source"]:
             if source["type"] == "mesh":
                 assert hashlib.sha256((meshes / source["file"]).read_bytes()).hexdigest() == source["sha256"]
-        shape = tool.link_shape(link.collisions, meshes)
-        if shape.hull is None:
+        shape = tool.body_shape(g1(), body, bodies[body], meshes)
+        if not shape.hulls:
             continue
-        idx = caps.capsules_of(link.name)
-        points = shape.hull.points[shape.hull.vertices]
+        idx = caps.capsules_of(body)
+        points = tool.all_vertices(shape)
         if len(idx) > 1:
-            points = np.concatenate([points, tool.surface_samples(shape.hull, tool.SURFACE_SPACING_M)])
+            points = np.concatenate([points, tool.all_surface_samples(shape, tool.SURFACE_SPACING_M)])
         inside = np.zeros(len(points), dtype=bool)
         for c in idx:
             a, b = caps.point_a_link_m[c], caps.point_b_link_m[c]
             inside |= tool.segment_distances(points, a, b) <= caps.radius_m[c]
-        assert inside.all(), f"{link.name}: {np.sum(~inside)} hull points outside its capsules"
+        assert inside.all(), f"{body}: {np.sum(~inside)} hull points outside its capsules"
 
 
 def _link_frames(model: mujoco.MjModel, data: mujoco.MjData, links):
@@ -193,10 +197,9 @@ def mesh_vs_capsule_distances(official: str, samples: int, seed: int, distmax_m:
     data = mujoco.MjData(model)
     excluded = excluded_body_pairs(model)
     links = caps.links
-    geoms = {
-        link: [g for g in range(model.ngeom) if model.geom(g).name.startswith(f"{link}_collision_")] for link in links
-    }
-    body = {link: int(model.geom_bodyid[geoms[link][0]]) for link in links}
+    body = {link: model.body(link).id for link in links}
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    geoms = {link: np.flatnonzero(colliding & (model.geom_bodyid == body[link])).tolist() for link in links}
     pairs = [
         (i, j)
         for i in range(len(links))

@@ -168,3 +168,30 @@ def test_start_pose_and_meshes(official_dir, monkeypatch):
     assert meshed.nmesh > 0 and collision.sum() > 0 and visual.sum() > 0
     assert np.all(meshed.geom_conaffinity[visual] == 0)
     np.testing.assert_array_equal(meshed.body_mass, plain.body_mass)  # meshes add no mass
+
+
+def test_without_the_official_directory_the_capsules_collide(description, monkeypatch):
+    """Each body with capsules collides exactly them (capsule from/to in the link frame, spheres for points); the
+    official primitive shapes of those links are replaced; other links (Dex3) keep their primitives."""
+    from wbdata.robot.collision_geometry import g1_collision_capsules
+
+    monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
+    model = build_model(description)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    caps = g1_collision_capsules()
+    for link in caps.links:
+        idx = caps.capsules_of(link)
+        geoms = [g for g in range(model.ngeom) if model.geom(g).name.startswith(f"{link}_collision_")]
+        assert len(geoms) == len(idx), link
+        body = model.body(link)
+        for g, c in zip(geoms, idx):
+            assert model.geom_bodyid[g] == body.id and model.geom_contype[g] == 1
+            rot = data.xmat[body.id].reshape(3, 3)
+            a_w, b_w = (data.xpos[body.id] + rot @ p for p in (caps.point_a_link_m[c], caps.point_b_link_m[c]))
+            centre, axis = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)[:, 2]
+            half = model.geom_size[g, 1] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0.0
+            np.testing.assert_allclose(model.geom_size[g, 0], caps.radius_m[c], atol=1e-12)
+            ends = sorted([tuple(centre - half * axis), tuple(centre + half * axis)])
+            np.testing.assert_allclose(ends, sorted([tuple(a_w), tuple(b_w)]), atol=1e-9)
+    assert model.nmesh == 0

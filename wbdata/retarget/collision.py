@@ -1,14 +1,18 @@
-"""Self-penetration of G1 poses, checked with MuJoCo's collision detection on the robot's collision meshes.
+"""Self-penetration of G1 poses, checked with MuJoCo's collision detection.
 
-The MuJoCo model is the one ``wbdata.robot.mjcf`` builds from the embedded description, with the official
-collision meshes (MuJoCo collides their convex hulls, as the official MJCF does). The G1's collision geometry is
-almost all meshes, so the check needs the official description directory (argument or ``$WBDATA_ROBOTS``, see
-``wbdata.robot.urdf.resolve_mesh_dir``); without it :class:`SelfCollisionUnavailable` is raised rather than
-reporting "no collision" from the few primitive shapes.
+The MuJoCo model is the one ``wbdata.robot.mjcf`` builds from the embedded description. Its collision geometry is
+the official one when the official description directory is given (argument or ``$WBDATA_ROBOTS``, see
+``wbdata.robot.urdf.resolve_mesh_dir``: the meshes, which MuJoCo collides as convex hulls, as the official MJCF
+does), else the embedded capsules (``wbdata.robot.collision_geometry``), which enclose the official shapes: they
+never miss an overlap of the meshes, but read near pairs closer (by up to the file's ``max_underestimate_m``) and
+overlaps deeper than the meshes do.
 
 Adjacent bodies are never counted: MuJoCo already skips parent-child pairs, and we also skip a body and its
 nearest ancestor *that has collision geometry* (the torso and the pelvis, whose waist links between them carry no
-geometry, touch by design at the waist joint). Every other pair counts, including the left and right feet.
+geometry, touch by design at the waist joint). Every other pair counts, including the left and right feet. A
+counted pair that already overlaps in the zero pose (none with the official meshes; with the capsules, which are
+fatter, e.g. the upper arm and the torso, 12.5 mm, where the meshes are 7.8 mm apart) is measured by how much
+deeper it overlaps than at rest (``rest_overlap_m``), so that standing is free and the pair is still checked.
 
 Per frame: ``mj_kinematics`` + ``mj_collision`` (about 25 us for the G1), then the deepest penetration among the
 counted pairs. ``stride`` checks every k-th frame only (the result says which frames were checked).
@@ -25,14 +29,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from wbdata.errors import WbdataError
+from wbdata.robot.collision_geometry import g1_collision_capsules
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.mjcf import build_model
-from wbdata.robot.urdf import ROBOTS_ENV, resolve_mesh_dir
+from wbdata.robot.urdf import resolve_mesh_dir
 
-
-class SelfCollisionUnavailable(WbdataError):
-    """The self-collision check cannot run: no official robot directory with the collision meshes."""
+#: Values of :attr:`SelfCollisionChecker.geometry`.
+EMBEDDED_CAPSULES = "embedded_capsules"
+OFFICIAL_MESHES = "official_meshes"
 
 
 @dataclass(frozen=True)
@@ -65,7 +69,7 @@ class SelfPenetration:
         return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
-def _adjacent_body_pairs(model: mujoco.MjModel) -> np.ndarray:
+def excluded_body_pairs(model: mujoco.MjModel) -> np.ndarray:
     """(nbody, nbody) bool: pairs never counted (parent-child, and body-to-nearest-geometric-ancestor)."""
     has_geometry = np.zeros(model.nbody, dtype=bool)
     colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
@@ -82,28 +86,51 @@ def _adjacent_body_pairs(model: mujoco.MjModel) -> np.ndarray:
     return excluded
 
 
+def rest_overlap_m(model: mujoco.MjModel) -> np.ndarray:
+    """(nbody, nbody) overlap depth of each body pair in the zero pose ``model.qpos0``, m (0 where apart)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    out = np.zeros((model.nbody, model.nbody))
+    for geom, dist in zip(data.contact.geom, data.contact.dist):
+        a, b = model.geom_bodyid[geom]
+        out[a, b] = out[b, a] = max(out[a, b], -float(dist))
+    return out
+
+
 class SelfCollisionChecker:
     """MuJoCo self-collision queries on one robot model (build once, query many motions; not thread-safe).
 
     Args:
-        official_dir: the official G1 description directory (with ``meshes/``); None reads ``$WBDATA_ROBOTS``.
+        official_dir: the official G1 description directory (with ``meshes/``); None reads ``$WBDATA_ROBOTS``, and
+            without one the embedded capsules are collided.
         description: the robot (default: the packaged G1 without hands).
 
+    Attributes:
+        geometry: :data:`OFFICIAL_MESHES` or :data:`EMBEDDED_CAPSULES`, what the model collides.
+        note: what to know about that geometry ("" for the official meshes).
+        excluded: (nbody, nbody) bool, the pairs never counted; rest_overlap_m: (nbody, nbody) their zero-pose
+            overlap, m, subtracted from a pair's depth (see the module docstring).
+
     Raises:
-        SelfCollisionUnavailable: no official directory is configured.
         FileNotFoundError: a configured directory lacks the meshes.
     """
 
     def __init__(self, official_dir: str | Path | None = None, description: RobotDescription | None = None):
-        if resolve_mesh_dir(official_dir) is None:
-            raise SelfCollisionUnavailable(
-                f"self-collision check needs the official G1 collision meshes: set ${ROBOTS_ENV} to the official "
-                "robot description directory (holding meshes/)"
+        self.geometry = EMBEDDED_CAPSULES if resolve_mesh_dir(official_dir) is None else OFFICIAL_MESHES
+        self.note = ""
+        if self.geometry == EMBEDDED_CAPSULES:
+            slack = g1_collision_capsules().max_underestimate_m
+            self.note = (
+                "checked on the embedded capsules, which enclose the official collision meshes: an overlap of the "
+                f"meshes is never missed, and distances read up to {slack * 1e3:.0f} mm shorter (set $WBDATA_ROBOTS "
+                "for the meshes)"
             )
         self.description = description or g1()
         self.model = build_model(self.description, official_dir=official_dir)
         self.data = mujoco.MjData(self.model)
-        self.excluded = _adjacent_body_pairs(self.model)
+        self.excluded = excluded_body_pairs(self.model)
+        self.rest_overlap_m = rest_overlap_m(self.model)
         self.body_names = tuple(self.model.body(i).name for i in range(self.model.nbody))
         self.num_joints = len(self.description.actuated_joints)
 
@@ -114,6 +141,7 @@ class SelfCollisionChecker:
         joint_pos_rad: np.ndarray,
         *,
         stride: int = 1,
+        relative_to_rest: bool = True,
     ) -> SelfPenetration:
         """Deepest self-penetration of every ``stride``-th frame.
 
@@ -121,6 +149,7 @@ class SelfCollisionChecker:
             root_pos_world_m: (T, 3) pelvis position, m.
             root_quat_world_wxyz: (T, 4) pelvis orientation, unit wxyz.
             joint_pos_rad: (T, J) joint positions, rad, in the description's actuated (SDK) order.
+            relative_to_rest: subtract each pair's zero-pose overlap (False: the raw overlap depth).
         """
         if stride < 1:
             raise ValueError(f"stride: expected >= 1, got {stride}")
@@ -140,7 +169,7 @@ class SelfCollisionChecker:
         qpos = np.concatenate([pos, quat, q], axis=1)[frames]
         depth = np.zeros(len(frames))
         pairs: list[tuple[str, str] | None] = [None] * len(frames)
-        model, data = self.model, self.data
+        model, data, rest = self.model, self.data, self.rest_overlap_m
         for i, qp in enumerate(qpos):  # MuJoCo's collision pipeline is per pose; each call is ~25 us
             data.qpos[:] = qp
             mujoco.mj_kinematics(model, data)
@@ -152,7 +181,8 @@ class SelfCollisionChecker:
             counted = ~self.excluded[bodies[:, 0], bodies[:, 1]]
             if not counted.any():
                 continue
-            overlap = np.where(counted, -data.contact.dist, -np.inf)
+            overlap = -data.contact.dist - (rest[bodies[:, 0], bodies[:, 1]] if relative_to_rest else 0.0)
+            overlap = np.where(counted, overlap, -np.inf)
             j = int(np.argmax(overlap))
             if overlap[j] > 0.0:
                 depth[i] = overlap[j]
@@ -161,17 +191,12 @@ class SelfCollisionChecker:
 
 
 @lru_cache(maxsize=4)
-def _cached_checker(mesh_dir: Path) -> SelfCollisionChecker:
-    return SelfCollisionChecker(mesh_dir.parent)
+def _cached_checker(mesh_dir: Path | None) -> SelfCollisionChecker:
+    return SelfCollisionChecker(mesh_dir.parent if mesh_dir is not None else None)
 
 
 def self_collision_checker(official_dir: str | Path | None = None) -> SelfCollisionChecker:
-    """A cached :class:`SelfCollisionChecker` of the G1 (building one loads the meshes: ~2 s).
-
-    Raises:
-        SelfCollisionUnavailable: no official directory is configured (argument or ``$WBDATA_ROBOTS``).
+    """A cached :class:`SelfCollisionChecker` of the G1: on the official meshes when an official directory is
+    configured (argument or ``$WBDATA_ROBOTS``; building one loads the meshes: ~2 s), else on the embedded capsules.
     """
-    mesh_dir = resolve_mesh_dir(official_dir)
-    if mesh_dir is None:
-        return SelfCollisionChecker(None)  # raises SelfCollisionUnavailable with the message
-    return _cached_checker(mesh_dir)
+    return _cached_checker(resolve_mesh_dir(official_dir))

@@ -4,8 +4,9 @@ signed distance between capsules.
 The capsules are fitted to the official collision geometry by ``tools/fit_collision_capsules.py`` so that each
 link's capsules ENCLOSE its official collision shape (the convex hull of its mesh, or its primitive): capsule
 separation implies official-geometry separation, so the self-collision check and the IK avoidance run on a fresh
-install with no robot files. A sphere is a capsule of zero length. Capsules are in their link's frame (the frame
-of the description's link, fused static links such as ``head_link`` included).
+install with no robot files. A sphere is a capsule of zero length. Capsules belong to rigid bodies, named by the
+body's link (links on fixed joints are fused into their parent, as MuJoCo fuses them: ``head_link`` and
+``logo_link`` into ``torso_link``, ``pelvis_contour_link`` into ``pelvis``), in that link's frame.
 
 Units: metres. A signed distance is negative when the capsules overlap (its magnitude is the overlap depth along
 the line between the segments' closest points).
@@ -43,8 +44,9 @@ class CapsuleFile(Contract):
 
 
 class SourceShapeFile(Contract):
-    """One official collision shape a link's capsules enclose (as the robot description names it)."""
+    """One official collision shape a body's capsules enclose (as the robot description names it)."""
 
+    link: Name
     type: Annotated[str, Field(pattern="^(mesh|sphere|cylinder)$")]
     file: Name | None = None
     sha256: Sha256 | None = None

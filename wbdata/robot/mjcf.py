@@ -7,8 +7,10 @@ frame. Extra frames (the virtual toes) are sites too. So every description frame
 name. The root gets a free joint named ``description.root_joint`` and starts at ``default_height_m``; revolute
 joints become hinges limited to the official MJCF's ranges (:attr:`Joint.mujoco_position_limits_rad`) with its
 actuator force limits, and one motor each, in actuated-joint order. Inertials are explicit full tensors (MuJoCo
-diagonalises them). Geometry: the primitive collision shapes always; meshes (collision, and visual-only in
-group 1) only with the official directory (argument or ``$WBDATA_ROBOTS``).
+diagonalises them). Collision geometry: with the official directory (argument or ``$WBDATA_ROBOTS``) the
+official one (meshes, which MuJoCo collides as convex hulls, and the primitive shapes), plus visual-only meshes in
+group 1; without it, the embedded capsules of ``wbdata.robot.collision_geometry`` (enclosing the official shapes)
+on every link that has them, and the description's primitive shapes elsewhere (the Dex3 thumb boxes).
 
 qpos layout: [root xyz (m), root quat wxyz, actuated joints in ``description.actuated_joint_names`` order].
 """
@@ -18,7 +20,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
+from wbdata.robot.collision_geometry import CollisionCapsules, g1_collision_capsules
 from wbdata.robot.description import Geometry, Origin, RobotDescription
 from wbdata.robot.urdf import mesh_path, resolve_mesh_dir
 
@@ -55,14 +59,30 @@ def _add_geom(spec: mujoco.MjSpec, body, geom: Geometry, *, visual: bool, mesh_d
         g.contype, g.conaffinity, g.group = 0, 0, VISUAL_GROUP
 
 
+def _add_capsule(body, a_m: np.ndarray, b_m: np.ndarray, radius_m: float, key: str) -> None:
+    if np.array_equal(a_m, b_m):
+        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius_m, 0, 0], pos=list(a_m))
+    else:
+        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[radius_m, 0, 0], fromto=[*a_m, *b_m])
+    g.name = key
+
+
+def embedded_capsules(description: RobotDescription) -> CollisionCapsules | None:
+    """The embedded capsules of ``description``'s robot (the G1's, with or without hands), or None."""
+    capsules = g1_collision_capsules()
+    names = {link.name for link in description.links}
+    return capsules if set(capsules.links) <= names else None
+
+
 def build_spec(description: RobotDescription, *, official_dir: str | Path | None = None) -> mujoco.MjSpec:
     """The MjSpec of ``description`` (compile with ``spec.compile()`` or use :func:`build_model`).
 
     Args:
         official_dir: official description directory for meshes (see ``urdf.resolve_mesh_dir``; None reads
-            ``$WBDATA_ROBOTS``; without one, primitive collision shapes only).
+            ``$WBDATA_ROBOTS``; without one, the embedded capsules, see the module docstring).
     """
     mesh_dir = resolve_mesh_dir(official_dir)
+    capsules = embedded_capsules(description) if mesh_dir is None else None
     spec = mujoco.MjSpec()
     spec.modelname = description.robot
     spec.compiler.degree = False
@@ -83,9 +103,16 @@ def build_spec(description: RobotDescription, *, official_dir: str | Path | None
             body.iquat = [1.0, 0.0, 0.0, 0.0]
             body.fullinertia = [ixx, iyy, izz, ixy, ixz, iyz]
             body.explicitinertial = True
-        for kind, geoms in (("visual", link.visuals), ("collision", link.collisions)):
-            for i, geom in enumerate(geoms):
-                _add_geom(spec, body, geom, visual=kind == "visual", mesh_dir=mesh_dir, key=f"{link_name}_{kind}_{i}")
+        link_capsules = capsules.capsules_of(link_name) if capsules is not None else ()
+        for i, geom in enumerate(link.visuals):
+            _add_geom(spec, body, geom, visual=True, mesh_dir=mesh_dir, key=f"{link_name}_visual_{i}")
+        if len(link_capsules):
+            for i, c in enumerate(link_capsules):
+                a, b, r = capsules.point_a_link_m[c], capsules.point_b_link_m[c], float(capsules.radius_m[c])
+                _add_capsule(body, a, b, r, key=f"{link_name}_collision_{i}")
+        else:
+            for i, geom in enumerate(link.collisions):
+                _add_geom(spec, body, geom, visual=False, mesh_dir=mesh_dir, key=f"{link_name}_collision_{i}")
         bodies[link_name] = body
         return body
 

@@ -12,7 +12,8 @@ contacts, and flags the clip ``ok`` / ``suspect`` / ``reject`` with the threshol
 - ground penetration / float, m: the lowest point of the foot contact spheres below / above z = 0 while planted;
   penetration also over all frames (a swing foot under the floor is an artifact too).
 - self-penetration: frames where two non-adjacent bodies overlap deeper than a threshold (``collision.py``,
-  MuJoCo on the official collision meshes; every ``self_collision_stride``-th frame).
+  MuJoCo on the official collision meshes when the official directory is given, else on the embedded capsules that
+  enclose them; every ``self_collision_stride``-th frame).
 - joint-limit hits: fraction of frames with any joint within epsilon of a position limit.
 - jitter: mean |jerk| of q, rad/s^3 (third finite difference).
 - IK non-convergence: fraction of frames; frames, solve_seconds (the IK loop), frames_per_second.
@@ -33,7 +34,7 @@ import numpy as np
 
 from wbdata.errors import MotionValidationError
 from wbdata.motion import RobotMotion
-from wbdata.retarget.collision import SelfCollisionUnavailable, self_collision_checker
+from wbdata.retarget.collision import self_collision_checker
 from wbdata.retarget.contacts import check_contacts
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.description import RobotDescription, g1
@@ -41,7 +42,7 @@ from wbdata.robot.model import FramePoses, forward_kinematics
 from wbdata.rotations import quat_wxyz_to_matrix, rotation_angle_rad
 
 from .params import QualityParams, quality_params
-from .report import VERDICTS, QualityReport, Stats, judge
+from .report import QualityReport, Stats, judge
 
 
 def keypoint_errors(targets: RetargetTargets, poses: FramePoses, valid: np.ndarray):
@@ -140,7 +141,7 @@ def quality_report(
         ik_converged: (T,) bool, True where the IK converged.
         params: :class:`QualityParams`, overrides ``{"measure": {...}, "thresholds": {...}}``, or None.
         official_dir: official G1 directory with the collision meshes; None reads ``$WBDATA_ROBOTS``. Without one
-            the self-collision check is skipped and the report says so.
+            the self-collision check runs on the embedded capsules (the report says which geometry it used).
 
     Raises:
         MotionValidationError: frame counts / shapes disagree, or a target frame is not a robot frame.
@@ -171,32 +172,23 @@ def quality_report(
         description, robot.joint_pos_rad[valid], p.measure.joint_limit_epsilon_rad
     )
 
-    collision: dict[str, Any] = {
-        "self_penetration_frames": None,
-        "self_penetration_frames_checked": None,
-        "self_penetration_max_depth_m": None,
-        "self_penetration_pairs": {},
-        "self_collision_note": "",
-    }
-    try:
-        checker = self_collision_checker(official_dir)
-    except SelfCollisionUnavailable as exc:
-        collision["self_collision_note"] = f"self-collision not checked: {exc}"
-    else:
-        frames = np.flatnonzero(valid)
-        pen = checker.penetration(
-            robot.root_pos_world_m[frames],
-            robot.root_quat_world_wxyz[frames],
-            robot.joint_pos_rad[frames],
-            stride=p.measure.self_collision_stride,
-        )
-        threshold = p.measure.self_penetration_depth_m
-        collision.update(
-            self_penetration_frames=int(pen.frames_deeper_than(threshold).sum()),
-            self_penetration_frames_checked=len(pen.frame_indices),
-            self_penetration_max_depth_m=float(pen.depth_m.max()) if len(pen.depth_m) else None,
-            self_penetration_pairs=pen.pair_counts(threshold),
-        )
+    checker = self_collision_checker(official_dir)
+    frames = np.flatnonzero(valid)
+    pen = checker.penetration(
+        robot.root_pos_world_m[frames],
+        robot.root_quat_world_wxyz[frames],
+        robot.joint_pos_rad[frames],
+        stride=p.measure.self_collision_stride,
+    )
+    threshold = p.measure.self_penetration_depth_m
+    collision: dict[str, Any] = dict(
+        self_penetration_frames=int(pen.frames_deeper_than(threshold).sum()),
+        self_penetration_frames_checked=len(pen.frame_indices),
+        self_penetration_max_depth_m=float(pen.depth_m.max()) if len(pen.depth_m) else None,
+        self_penetration_pairs=pen.pair_counts(threshold),
+        self_collision_note=checker.note,
+        self_collision_geometry=checker.geometry,
+    )
 
     fields = dict(
         frames=num_frames,
@@ -220,8 +212,4 @@ def quality_report(
     verdict, reasons = judge(unjudged.metrics(), p.thresholds)
     if not valid.any():
         verdict, reasons = "reject", ["reject: no valid frame to measure"]
-    if collision["self_collision_note"]:
-        unchecked = p.measure.self_collision_unchecked_verdict
-        verdict = VERDICTS[max(VERDICTS.index(verdict), VERDICTS.index(unchecked))]
-        reasons.append(f"{'note' if unchecked == 'ok' else unchecked}: {collision['self_collision_note']}")
     return dataclasses.replace(unjudged, verdict=verdict, reasons=reasons)

@@ -19,7 +19,7 @@ from wbdata.retarget.artifact_params import (
 )
 from wbdata.schema import Contract, schemas_root
 
-from .report import Verdict, metric_names
+from .report import metric_names
 
 QUALITY_FILE = "retarget/quality.yaml"
 QUALITY_KIND = "wbdata.retarget_quality"
@@ -31,7 +31,6 @@ class MeasureParams(Contract):
     joint_limit_epsilon_rad: NonNegativeFloat
     self_penetration_depth_m: NonNegativeFloat
     self_collision_stride: PositiveInt
-    self_collision_unchecked_verdict: Verdict
 
 
 class Threshold(Contract):

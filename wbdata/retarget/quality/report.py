@@ -62,7 +62,7 @@ class QualityReport:
 
     Attributes:
         verdict: "ok", "suspect" or "reject".
-        reasons: one readable line per flag (and a note when self-collision was not checked).
+        reasons: one readable line per flag.
         frames: number of frames; fps: their rate, Hz.
         solve_seconds: wall time of the IK loop, s; frames_per_second: frames / solve_seconds.
         keypoint_pos_err_m, keypoint_ori_err_rad: statistics over frames of the per-frame mean error.
@@ -71,10 +71,11 @@ class QualityReport:
         foot_skating_m_s: sole horizontal speed over planted (frame, foot) samples, m/s.
         ground_penetration_m, ground_float_m: lowest sole point below / above z = 0 over planted samples, m.
         ground_penetration_any_frame_max_m: deepest sole point below z = 0 in any frame, m.
-        self_penetration_frames: checked frames deeper than the threshold (None: not checked);
+        self_penetration_frames: checked frames deeper than the threshold;
         self_penetration_frames_checked, self_collision_stride, self_penetration_max_depth_m (m),
         self_penetration_pairs: 'body_a|body_b' -> frames where that pair was the deepest beyond the threshold.
-        self_collision_note: why the check did not run ("" when it ran).
+        self_collision_note: what to know about the geometry checked ("" for the official meshes).
+        self_collision_geometry: "official_meshes" or "embedded_capsules" (``wbdata.retarget.collision``).
         joint_limit_hit_fraction: fraction of frames with a joint within epsilon of a limit;
         joint_limit_hits_by_joint: that fraction per joint (joints that hit at all).
         jitter_mean_abs_jerk_rad_s3: mean |jerk| of q over frames and joints (None for fewer than 4 frames).
@@ -102,6 +103,7 @@ class QualityReport:
     self_penetration_max_depth_m: float | None
     self_penetration_pairs: dict[str, int]
     self_collision_note: str
+    self_collision_geometry: str
     joint_limit_hit_fraction: float | None
     joint_limit_hits_by_joint: dict[str, float]
     jitter_mean_abs_jerk_rad_s3: float | None
