@@ -163,9 +163,10 @@ def write_captures(out: Path, count: int, seed: int, duration_range_s: tuple[flo
 
 
 class RssSampler:
-    """Peak RSS (VmHWM) of every descendant process of this one, sampled every ``period_s``, by pid."""
+    """Peak RSS (VmHWM: the kernel's own high-water mark, so short peaks between samples are not missed) of every
+    descendant process of this one, read every ``period_s``, by pid."""
 
-    def __init__(self, period_s: float = 0.2):
+    def __init__(self, period_s: float = 0.5):
         self.period_s = period_s
         self.peaks: dict[int, tuple[float, str]] = {}
         self._stop = threading.Event()
@@ -180,20 +181,21 @@ class RssSampler:
         self._thread.join()
 
     def _descendants(self) -> list[int]:
-        children: dict[int, list[int]] = {}
-        for entry in os.listdir("/proc"):
-            if entry.isdigit():
-                try:
-                    stat = Path(f"/proc/{entry}/stat").read_text()
-                except OSError:
-                    continue
-                ppid = int(stat[stat.rindex(")") + 2 :].split()[1])
-                children.setdefault(ppid, []).append(int(entry))
+        """This process's descendants, from ``/proc/<pid>/task/<tid>/children`` (only our own tree is read)."""
         out, todo = [], [os.getpid()]
         while todo:
-            for kid in children.get(todo.pop(), []):
-                out.append(kid)
-                todo.append(kid)
+            pid = todo.pop()
+            try:
+                tasks = os.listdir(f"/proc/{pid}/task")
+            except OSError:
+                continue
+            for tid in tasks:
+                try:
+                    kids = [int(k) for k in Path(f"/proc/{pid}/task/{tid}/children").read_text().split()]
+                except OSError:
+                    continue
+                out.extend(kids)
+                todo.extend(kids)
         return out
 
     def _run(self) -> None:
