@@ -3,6 +3,7 @@ colliding and free poses, exclusions, the capsules never missing a mesh overlap.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -121,3 +122,65 @@ def test_the_capsules_never_miss_a_mesh_overlap(checker, embedded):
     # relative to the rest pose (the default), the mesh penetrations deeper than 1 cm are still found
     relative = embedded.penetration(pos, quat, q)
     assert np.all(relative.depth_m[meshes.depth_m > 0.01] > 0.0)
+
+
+def _coal_hulls(meshes, files, *, hull: bool):
+    import coal
+
+    out = {}
+    for link, file in files.items():
+        bvh = coal.MeshLoader().load(str(meshes / file))
+        if hull:
+            bvh.buildConvexHull(True, "Qt")  # qhull: the convex hull MuJoCo collides too
+        else:
+            bvh.buildConvexRepresentation(False)  # the mesh's own points and faces, NOT a hull
+        out[link] = bvh.convex
+    return out
+
+
+def test_coal_and_mujoco_agree_on_hull_distances_only_with_a_real_hull(checker):
+    """The placo/MuJoCo disagreement (e.g. +5 mm vs -9.5 mm): coal's ``buildConvexRepresentation`` wraps ALL mesh
+    vertices with the mesh's own non-convex faces as a Convex, and GJK's hill-climbing support on that adjacency stops
+    at local maxima: coal sees a smaller shape (overlaps missed, distances too large). ``buildConvexHull`` (qhull)
+    gives the hull MuJoCo collides, and the two agree to < 1e-5 m."""
+    import coal
+
+    meshes = official_g1("meshes", what="official G1 meshes")
+    files = {
+        "torso_link": "torso_link_rev_1_0.STL",
+        "left_hip_yaw_link": "left_hip_yaw_link.STL",
+        "left_wrist_yaw_link": "left_wrist_yaw_link.STL",
+        "left_hip_roll_link": "left_hip_roll_link.STL",
+        "left_shoulder_yaw_link": "left_shoulder_yaw_link.STL",
+    }
+    pairs = [("left_hip_yaw_link", "torso_link"), ("left_wrist_yaw_link", "left_hip_roll_link")]
+    pairs += [("left_shoulder_yaw_link", "torso_link")]
+    hulls, raw = _coal_hulls(meshes, files, hull=True), _coal_hulls(meshes, files, hull=False)
+    model, data = checker.model, checker.data
+    geom = {link: [g for g in range(model.ngeom) if model.geom(g).name == f"{link}_collision_0"][0] for link in files}
+    from ..robot.helpers import random_configurations
+
+    pos, quat, q = random_configurations(g1(), 40, seed=0, mujoco_limits=True)
+    worst_hull, worst_raw = 0.0, 0.0
+    request = coal.DistanceRequest()
+    for t in range(len(q)):
+        data.qpos[:] = np.concatenate([pos[t], quat[t], q[t]])
+        mujoco.mj_kinematics(model, data)
+
+        def placement(link):
+            body = model.body(link).id
+            return coal.Transform3s(data.xmat[body].reshape(3, 3).copy(), data.xpos[body].copy())
+
+        for a, b in pairs:
+            mj = mujoco.mj_geomDistance(model, data, geom[a], geom[b], 1.0, None)
+            if mj > 0.05:
+                continue
+            for shapes, name in ((hulls, "hull"), (raw, "raw")):
+                result = coal.DistanceResult()
+                d = coal.distance(shapes[a], placement(a), shapes[b], placement(b), request, result)
+                if name == "hull":
+                    worst_hull = max(worst_hull, abs(d - mj))
+                else:
+                    worst_raw = max(worst_raw, abs(d - mj))
+    assert worst_hull < 1e-5, worst_hull
+    assert worst_raw > 0.01, worst_raw  # the old buildConvexRepresentation path: centimetres off
