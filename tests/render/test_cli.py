@@ -60,3 +60,19 @@ def test_bad_requests_exit_1_or_2_and_write_nothing(tmp_path):
     assert result.exit_code == 2 and "width and height must be even" in result.output
     result = CliRunner().invoke(cli, ["render", str(sample_capture_path()), "-o", str(out)])
     assert result.exit_code == 1 and "retarget it first" in result.output
+
+
+def test_rig_and_scene_by_packaged_name_or_by_a_path_relative_to_the_working_directory(tmp_path, monkeypatch):
+    from wbdata.render.rig import load_rig
+    from wbdata.render.scene import load_scene
+
+    assert load_rig("g1_d435i").rig.name == "g1_d435i" and load_scene("default").name == "default"
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "my_rig.yaml").write_text(load_rig().path.read_text(encoding="utf-8"), encoding="utf-8")
+    standing_motion(num_frames=2).save(tmp_path / "robot.npz")
+    args = ["render", "robot.npz", "-o", "views", "--size", "32x32", "--cameras", "head", "--json"]
+    result = CliRunner().invoke(cli, [*args, "--rig", "my_rig.yaml", "--scene", "default"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output.strip().splitlines()[-1])["rig_path"] == str(tmp_path / "my_rig.yaml")
+    result = CliRunner().invoke(cli, [*args, "--scene", "no_such_scene"])
+    assert result.exit_code == 1 and "no_such_scene.yaml: key '<file>': file not found" in result.output

@@ -47,6 +47,15 @@ class SizeType(click.ParamType):
         return width, height
 
 
+def _contract_ref(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """A rig/scene option: an existing file becomes its absolute path (the renderer reads relative paths below
+    ``schemas/``); anything else is a packaged name or a ``schemas/``-relative path, checked when loaded."""
+    if value is None:
+        return None
+    path = Path(value)
+    return str(path.resolve()) if path.is_file() else value
+
+
 class RenderCommand(click.Command):
     """Appends the GL backend that would render to ``--help`` (computed only when help is shown)."""
 
@@ -98,8 +107,8 @@ def _render_workspace(
     cameras: list[str] | None,
     size: tuple[int, int] | None,
     fps: float | None,
-    rig: Path | None,
-    scene: Path | None,
+    rig: str | None,
+    scene: str | None,
     jobs: int | None,
     as_json: bool,
     executor_kind: str | None = None,
@@ -117,9 +126,7 @@ def _render_workspace(
         ws = Workspace.open(ws_dir)
         names = tuple(cameras) if cameras else load_rig(rig).rig.camera_names
         width, height = size if size is not None else (None, None)
-        request = RenderRequest(
-            names, width, height, rig=None if rig is None else str(rig), scene=None if scene is None else str(scene)
-        )
+        request = RenderRequest(names, width, height, rig=rig, scene=scene)
         failed = 0
         backend = None
         with (
@@ -166,15 +173,15 @@ def _render_workspace(
 )
 @click.option(
     "--rig",
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
     default=None,
-    help="Camera rig YAML [default: schemas/render/rigs/g1_d435i.yaml].",
+    callback=_contract_ref,
+    help="Camera rig: a YAML file, or a packaged rig's name (schemas/render/rigs/) [default: g1_d435i].",
 )
 @click.option(
     "--scene",
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
     default=None,
-    help="Scene YAML [default: schemas/render/scenes/default.yaml].",
+    callback=_contract_ref,
+    help="Scene: a YAML file, or a packaged scene's name (schemas/render/scenes/) [default: default].",
 )
 @click.option(
     "--robots",
@@ -207,8 +214,8 @@ def render(
     cameras: str | None,
     size: tuple[int, int] | None,
     fps: float | None,
-    rig: Path | None,
-    scene: Path | None,
+    rig: str | None,
+    scene: str | None,
     robots_dir: Path | None,
     object_track: Path | None,
     ws_dir: Path | None,

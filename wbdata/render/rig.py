@@ -19,11 +19,13 @@ import pydantic
 from pydantic import Field, PositiveFloat, PositiveInt
 
 from wbdata.errors import SchemaError
+from wbdata.render.paths import contract_path
 from wbdata.robot.description import RobotDescription
-from wbdata.schema import Contract, load_contract, schemas_root
+from wbdata.schema import Contract, load_contract
 
 RIG_KIND = "wbdata.render_rig"
-#: The packaged rig (relative to ``schemas/``).
+#: The packaged rigs' folder and default rig (relative to ``schemas/``).
+RIGS_FOLDER = "render/rigs"
 DEFAULT_RIG = "render/rigs/g1_d435i.yaml"
 
 Name = Annotated[str, Field(min_length=1, pattern=r"^[a-z][a-z0-9_]*$")]
@@ -168,14 +170,14 @@ class LoadedRig:
 
 
 def load_rig(path: str | Path | None = None) -> LoadedRig:
-    """The rig at ``path`` (absolute or relative to ``schemas/``; None: the packaged D435i rig of the G1).
+    """The rig ``path`` names (a packaged name such as ``g1_d435i``, a path absolute or relative to ``schemas/``;
+    None: the packaged D435i rig of the G1; see :func:`wbdata.render.paths.contract_path`).
 
     Raises:
-        SchemaError: a malformed file (names it and the key).
+        SchemaError: a missing or malformed file (names it and the key).
     """
-    path = Path(path) if path is not None else Path(DEFAULT_RIG)
-    rig = load_contract(Rig, path, kind=RIG_KIND)
-    return LoadedRig(rig, path if path.is_absolute() else schemas_root() / path)
+    resolved = contract_path(path, RIGS_FOLDER, DEFAULT_RIG)
+    return LoadedRig(load_contract(Rig, resolved, kind=RIG_KIND), resolved)
 
 
 def check_rig_for(loaded: LoadedRig, description: RobotDescription) -> None:

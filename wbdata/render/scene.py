@@ -25,6 +25,7 @@ from wbdata.capture.resample import resample_uniform
 from wbdata.io import load_npz_safe
 from wbdata.motion import RobotMotion
 from wbdata.render.errors import RenderError
+from wbdata.render.paths import contract_path
 from wbdata.rotations import (
     axis_rotation_matrix,
     heading_rad,
@@ -32,10 +33,11 @@ from wbdata.rotations import (
     quat_multiply_wxyz,
     quat_wxyz_to_matrix,
 )
-from wbdata.schema import Contract, load_contract, schemas_root
+from wbdata.schema import Contract, load_contract
 
 SCENE_KIND = "wbdata.render_scene"
-#: The packaged scene (relative to ``schemas/``).
+#: The packaged scenes' folder and default scene (relative to ``schemas/``).
+SCENES_FOLDER = "render/scenes"
 DEFAULT_SCENE = "render/scenes/default.yaml"
 #: Prefix of the MuJoCo names the scene adds (no clash with the robot's links).
 PREFIX = "scene_"
@@ -149,18 +151,18 @@ class Scene(Contract):
 
 
 def load_scene(path: str | Path | None = None) -> Scene:
-    """The scene at ``path`` (absolute or relative to ``schemas/``; None: the packaged default scene).
+    """The scene ``path`` names (a packaged name such as ``default``, a path absolute or relative to ``schemas/``;
+    None: the packaged default scene; see :func:`wbdata.render.paths.contract_path`).
 
     Raises:
-        SchemaError: a malformed file (names it and the key).
+        SchemaError: a missing or malformed file (names it and the key).
     """
-    return load_contract(Scene, Path(path) if path is not None else Path(DEFAULT_SCENE), kind=SCENE_KIND)
+    return load_contract(Scene, scene_path(path), kind=SCENE_KIND)
 
 
 def scene_path(path: str | Path | None) -> Path:
     """The file :func:`load_scene` reads for ``path``."""
-    path = Path(path) if path is not None else Path(DEFAULT_SCENE)
-    return path if path.is_absolute() else schemas_root() / path
+    return contract_path(path, SCENES_FOLDER, DEFAULT_SCENE)
 
 
 def _add_shape(body, shape: Shape, name: str) -> None:
