@@ -6,6 +6,11 @@
 - against the official meshes (needs the shared directory): every capsule set encloses its link's hull, and over
   seeded random poses the link-pair capsule distance is never larger than the MuJoCo hull distance and at most the
   file's ``max_underestimate_m`` smaller for pairs nearer than ``near_m``; the file is what the tool generates.
+
+Measured with the packaged capsules (one per rigid body; seed 0, 2000 poses, 33712 link-pair samples 0-50 mm apart by
+the meshes): the capsule distance is at most 1e-6 m above the mesh distance (never, observed), and below it by median
+16.5 mm, p95 34 mm, max 81.2 mm: the stated tolerance X = max_underestimate_m = 0.082 m. No mesh overlap (8686
+samples) is missed; overlaps read deeper by median 21 mm, p95 53 mm.
 """
 
 from __future__ import annotations
