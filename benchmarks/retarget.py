@@ -1,28 +1,35 @@
-"""Retargeting benchmark on the real CMU clip: frames/s per core and every quality figure, beside a GMR-style baseline.
+"""Retargeting benchmark on the real CMU clip: frames/s per core and every quality figure, with the IK's
+self-collision avoidance on (the default) and off, beside a GMR-style baseline.
 
 Run: python benchmarks/retarget.py [--clip PATH] [--repeat N] [--baseline-frames N] [--no-baseline] [--no-pico]
-[--self-collision]
+[--no-resampled] [--robots DIR]
 
-- Two cases side by side: the clip as given (CMU 01_01 BVH, 120 Hz) and the same clip delivered as a PICO recording
-  (``tools/human_to_pico.py``: 60 Hz, written to a temporary file) read by the PICO reader at its default 50 Hz,
-  which the smpl24_pico config retargets (``--no-pico`` skips it).
-
+- Three cases: the clip as given (CMU 01_01 BVH, 120 Hz); the same clip resampled to 50 Hz by the BVH reader
+  (``target_fps``; ``--no-resampled`` skips it); the clip delivered as a PICO recording (``tools/human_to_pico.py``:
+  60 Hz, written to a temporary file) read by the PICO reader at its default 50 Hz, which the smpl24_pico config
+  retargets (``--no-pico`` skips it).
+- Each case: ours with the config as packaged (self-collision avoidance on), ours with it off, the baseline.
 - Pinned to one core (``os.sched_setaffinity``) with every BLAS/OpenMP pool at one thread (set before numpy loads),
   so "frames/s" is per core. The IK figure is the IK loop alone (``QualityReport.solve_seconds``, first-frame
   convergence included), best of ``--repeat`` runs; the pipeline figure is the whole ``retarget_motion`` call
-  (targets, contacts, locking, IK, smoothing, quality report).
-- The baseline is a RE-IMPLEMENTATION OF GMR's ALGORITHM from /work/shared/docs/GMR_NOTES.md, not GMR itself:
-  mink FrameTasks (lm_damping 1) on the same G1 model (MuJoCo, built from the embedded description), solved with
-  daqp (``mink.solve_ik``, damping 0.5), ConfigurationLimit only (GMR's velocity limit is off by default), two
-  stages every frame (the config's stage-1 costs, then stage-2), each iterated while its error improves by more
-  than 0.001 (max 10), warm-started from the previous frame, starting from the model's default pose, no temporal
-  smoothing, no contact handling. It tracks the same scaled, offset human targets as ours before our grounding,
-  foot locking and filtering (GMR has none of those). Needs ``pip install mink daqp`` (the ``bench`` extra);
-  skipped with a message otherwise.
+  (targets, contacts, locking, IK, smoothing, quality report). "avoidance cost" is the IK time per frame on minus off.
+- Self-penetration under the OFFICIAL MJCF (``--robots`` or ``$WBDATA_ROBOTS``, else ``../shared/robots/unitree_g1``):
+  the official ``g1_29dof_rev_1_0.xml`` loaded by MuJoCo (its collision geoms: official mesh hulls, shoulder
+  cylinders, foot spheres), every frame, contacts between two robot bodies that are neither parent and child nor a
+  body and its nearest ancestor with collision geometry (the torso and the pelvis meet at the waist by design);
+  depth = -dist. Printed: the fraction of frames deeper than 5 mm, the worst depth, the pairs most often deepest.
+- The baseline is a RE-IMPLEMENTATION OF GMR's ALGORITHM from /work/shared/docs/GMR_NOTES.md, not GMR itself
+  (GMR is not on PyPI): mink FrameTasks (lm_damping 1) on the same G1 model (MuJoCo, built from the embedded
+  description), solved with daqp (``mink.solve_ik``, damping 0.5), ConfigurationLimit only (GMR's velocity limit is
+  off by default), two stages every frame (the config's stage-1 costs, then stage-2), each iterated while its error
+  improves by more than 0.001 (max 10), warm-started from the previous frame, starting from the model's default
+  pose, no temporal smoothing, no contact handling, no self-collision avoidance. It tracks the same scaled, offset
+  human targets as ours before our grounding, foot locking and filtering (GMR has none of those). Needs ``pip install
+  mink daqp`` (the ``bench`` extra); skipped with a message otherwise.
 - "IK steps per warm frame": QP solves per frame after the first (one more solve of the same targets, untimed).
 - Keypoint errors are measured against the targets each method tracked; foot figures use the same human contacts.
-- ``--self-collision`` (off by default: ~30 s more on the CMU clip) adds one line: IK frames/s and the quality
-  report's self-penetration figures without and with the config's self-collision avoidance (needs $WBDATA_ROBOTS).
+
+FIGURES
 """
 
 from __future__ import annotations
@@ -112,6 +119,46 @@ def gmr_style_baseline(targets, config, max_iterations: int = 10, improvement: f
     return qpos[:, :3], quat, qpos[:, 7:], seconds
 
 
+def load_gmr(root: Path):
+    """GMR's ``GeneralMotionRetargeting`` from a GMR source checkout (github.com/YanjieZe/GMR; its package
+    ``__init__`` imports a viewer and torch models the retargeting does not use, so only ``params`` and
+    ``motion_retarget`` are loaded)."""
+    import sys
+    import types
+
+    package = types.ModuleType("general_motion_retargeting")
+    package.__path__ = [str(root / "general_motion_retargeting")]
+    sys.modules.setdefault("general_motion_retargeting", package)
+    sys.path.insert(0, str(root))
+    from general_motion_retargeting.motion_retarget import GeneralMotionRetargeting
+
+    return GeneralMotionRetargeting
+
+
+def gmr_itself(gmr_class, human, max_frames: int | None = None):
+    """GMR itself (its smplx_to_g1 IK config, daqp, damping 0.5) on the human's SMPL-24 joints (our canonical frames
+    are SMPL's, Z-up; names lower-cased to SMPL-X's): (root_pos, root_quat_wxyz, q, seconds of retarget(),
+    seconds of update_targets() alone), each frame warm-started from the previous as GMR does."""
+    from wbdata.skeleton import smpl24
+
+    names = [n.lower() for n in smpl24().joint_names]
+    retargeter = gmr_class("smplx", "unitree_g1", actual_human_height=float(human.subject_height_m))
+    n = min(max_frames or human.num_frames, human.num_frames)
+    pos, quat = human.joint_pos_world_m[:n], human.joint_quat_world_wxyz[:n]
+    frames = [{name: (pos[t, j], quat[t, j]) for j, name in enumerate(names)} for t in range(n)]
+    qpos = np.empty((n, retargeter.model.nq))
+    start = time.perf_counter()
+    for t in range(n):
+        qpos[t] = retargeter.retarget(dict(frames[t]))
+    seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    for t in range(n):
+        retargeter.update_targets(dict(frames[t]))
+    targets_seconds = time.perf_counter() - start
+    quat_root = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
+    return qpos[:, :3], quat_root, qpos[:, 7:], seconds, targets_seconds
+
+
 def limit_violations(q: np.ndarray, fps: float) -> tuple[int, int]:
     """(samples outside the position limits, samples above the speed limits) of a (T, 29) trajectory."""
     from wbdata.retarget.ik import joint_limits
@@ -127,6 +174,59 @@ def fmt(value, spec: str = ".4f") -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+class OfficialSelfPenetration:
+    """Per-frame deepest robot-robot contact under the official G1 MJCF (see the module docstring)."""
+
+    def __init__(self, official_dir: Path):
+        import mujoco
+
+        from wbdata.robot import g1
+
+        self.mujoco = mujoco
+        self.model = mujoco.MjModel.from_xml_path(str(official_dir / "g1_29dof_rev_1_0.xml"))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        names = [m.joint(j).name for j in range(1, m.njnt)]
+        if names != list(g1().actuated_joint_names):
+            raise SystemExit(f"official MJCF joints are not in SDK order: {names}")
+        colliding = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+        has_geometry = np.zeros(m.nbody, dtype=bool)
+        has_geometry[m.geom_bodyid[colliding]] = True
+        self.skip = np.zeros((m.nbody, m.nbody), dtype=bool)
+        self.skip[0, :] = self.skip[:, 0] = True  # the floor (world body)
+        for body in range(1, m.nbody):
+            ancestor = int(m.body_parentid[body])
+            self.skip[body, ancestor] = self.skip[ancestor, body] = True
+            while ancestor > 0 and not has_geometry[ancestor]:
+                ancestor = int(m.body_parentid[ancestor])
+            self.skip[body, ancestor] = self.skip[ancestor, body] = True
+
+    def depths(self, root_pos, root_quat_wxyz, q) -> tuple[np.ndarray, list]:
+        """(T,) deepest counted penetration per frame, m (0: none), and that pair's body names (or None)."""
+        m, d, mj = self.model, self.data, self.mujoco
+        depth = np.zeros(len(q))
+        pairs: list = [None] * len(q)
+        for t in range(len(q)):
+            d.qpos[:3], d.qpos[3:7], d.qpos[7:] = root_pos[t], root_quat_wxyz[t], q[t]
+            mj.mj_kinematics(m, d)
+            mj.mj_collision(m, d)
+            for c in d.contact[: d.ncon]:
+                b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+                if not self.skip[b1, b2] and -c.dist > depth[t]:
+                    depth[t] = -c.dist
+                    pairs[t] = "|".join(sorted((m.body(b1).name, m.body(b2).name)))
+        return depth, pairs
+
+
+def penetration_summary(depth: np.ndarray, pairs: list, threshold_m: float = 0.005) -> dict:
+    deep = depth > threshold_m
+    counts: dict[str, int] = {}
+    for t in np.flatnonzero(deep):
+        counts[pairs[t]] = counts.get(pairs[t], 0) + 1
+    top = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))[:3]
+    return {"fraction": float(deep.mean()), "worst_m": float(depth.max()), "top": top}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clip", type=Path, default=DEFAULT_CLIP)
@@ -136,27 +236,43 @@ def main() -> None:
     parser.add_argument(
         "--no-pico",
         action="store_true",
-        help="skip the second case: the clip delivered as a 60 Hz PICO recording, read at 50 Hz",
+        help="skip the case of the clip delivered as a 60 Hz PICO recording, read at 50 Hz",
     )
     parser.add_argument(
-        "--self-collision",
-        action="store_true",
-        help="also run with the self-collision avoidance on (one extra line; needs $WBDATA_ROBOTS)",
+        "--gmr",
+        type=Path,
+        default=Path(os.environ["GMR_ROOT"]) if os.environ.get("GMR_ROOT") else None,
+        help="a GMR source checkout (github.com/YanjieZe/GMR, with assets/unitree_g1): also time GMR itself "
+        "[default: $GMR_ROOT]",
+    )
+    parser.add_argument("--no-resampled", action="store_true", help="skip the case of the clip resampled to 50 Hz")
+    parser.add_argument(
+        "--robots",
+        type=Path,
+        default=Path(os.environ.get("WBDATA_ROBOTS") or DEFAULT_CLIP.parents[2] / "robots" / "unitree_g1"),
+        help="official G1 directory (g1_29dof_rev_1_0.xml + meshes) for the self-penetration figures",
     )
     args = parser.parse_args()
     pinned = pin_to_one_core()
 
+    from wbdata.capture.config import IngestConfig
     from wbdata.capture.registry import read_capture
     from wbdata.motion import RobotMotion
     from wbdata.retarget import retarget_motion
+    from wbdata.retarget.config import resolve_config, with_self_collision
     from wbdata.retarget.contacts import detect_foot_contacts
+    from wbdata.retarget.ik import PlacoRetargetSolver
     from wbdata.retarget.quality import quality_report
     from wbdata.retarget.retarget import retarget_targets
     from wbdata.retarget.scaling import human_targets
 
     if not args.clip.is_file():
         raise SystemExit(f"clip not found: {args.clip} (set WBDATA_SHARED or pass --clip)")
-    humans = [("", read_capture(args.clip).segments[0])]
+    official = OfficialSelfPenetration(args.robots) if (args.robots / "g1_29dof_rev_1_0.xml").is_file() else None
+    humans = [("BVH", read_capture(args.clip).segments[0])]
+    if not args.no_resampled:
+        fifty = IngestConfig.defaults().with_overrides(target_fps=50.0)
+        humans.append(("BVH", read_capture(args.clip, fifty).segments[0]))
     if not args.no_pico:
         import importlib.util
         import tempfile
@@ -166,122 +282,144 @@ def main() -> None:
         spec.loader.exec_module(tool)
         with tempfile.TemporaryDirectory(prefix="wbdata-bench-pico-") as tmp:
             recording = tool.write_pico(humans[0][1], Path(tmp) / f"trackingData_{args.clip.stem}.txt", decimate=2)
-            humans.append(("PICO ", read_capture(recording).segments[0]))
-    rows = {}
-    reports = {}
+            humans.append(("PICO", read_capture(recording).segments[0]))
+    print(f"{pinned}, 1 thread; self-penetration under {'the official MJCF' if official else 'NOT MEASURED'}")
+    ratios = []
     for prefix, human in humans:
+        label = f"{prefix} {human.fps:g}Hz"
         print(
-            f"{prefix or 'clip '}{args.clip.name}: {human.num_frames} frames at {human.fps:g} fps "
-            f"({human.duration_s:.1f} s, {human.source.get('format')}); {pinned}, 1 thread"
+            f"\n== {label}: {args.clip.name}, {human.num_frames} frames at {human.fps:g} fps "
+            f"({human.duration_s:.1f} s, {human.source.get('format')})"
         )
-        ik_fps, pipeline_fps = [], []
-        for _ in range(max(1, args.repeat)):
-            start = time.perf_counter()
-            robot, report = retarget_motion(human)
-            pipeline_fps.append(human.num_frames / (time.perf_counter() - start))
-            ik_fps.append(report.frames_per_second)
-        config_name = robot.source["retarget"]["config"]
-        from wbdata.retarget.ik import PlacoRetargetSolver
-
-        final_targets, _, used_config, _ = retarget_targets(human)
-        steps = PlacoRetargetSolver(used_config, human.fps).solve(final_targets).iterations[1:].mean()
-        print(
-            f"  ours (placo, config {config_name}): IK {max(ik_fps):,.0f} frames/s per core (best of {len(ik_fps)}; "
-            f"runs {', '.join(f'{v:,.0f}' for v in ik_fps)}), whole pipeline {max(pipeline_fps):,.0f} frames/s"
-        )
-        label = f"{prefix}{human.fps:g}Hz"
-        rows[f"ours {label}"] = (report, limit_violations(robot.joint_pos_rad, robot.fps), max(ik_fps), steps)
-        reports[label] = report
+        packaged = resolve_config(None, human.source)
+        rows = {}
+        for variant, config in (("on", packaged), ("off", with_self_collision(packaged, False))):
+            ik_fps, pipeline_fps = [], []
+            for _ in range(max(1, args.repeat)):
+                start = time.perf_counter()
+                robot, report = retarget_motion(human, config)
+                pipeline_fps.append(human.num_frames / (time.perf_counter() - start))
+                ik_fps.append(report.frames_per_second)
+            final_targets, _, used_config, _ = retarget_targets(human, config)
+            steps = PlacoRetargetSolver(used_config, human.fps).solve(final_targets).iterations[1:].mean()
+            pen = None
+            if official is not None:
+                pen = penetration_summary(
+                    *official.depths(robot.root_pos_world_m, robot.root_quat_world_wxyz, robot.joint_pos_rad)
+                )
+            name = f"ours, avoidance {variant}"
+            print(
+                f"  {name} (placo, config {config.name}): IK {max(ik_fps):,.0f} frames/s per core (best of "
+                f"{len(ik_fps)}; runs {', '.join(f'{v:,.0f}' for v in ik_fps)}), whole pipeline "
+                f"{max(pipeline_fps):,.0f} frames/s"
+            )
+            rows[name] = (report, limit_violations(robot.joint_pos_rad, robot.fps), max(ik_fps), steps, pen)
         if args.no_baseline:
             print("  baseline: skipped (--no-baseline)")
-            continue
-        try:
-            import daqp  # noqa: F401
-            import mink  # noqa: F401
-        except ImportError as exc:
-            print(f"  baseline: skipped ({exc.name} is not installed: pip install mink daqp)")
-            continue
-        _, contacts_ours, config, _ = retarget_targets(human)
-        raw = human_targets(human, config)
-        n = min(args.baseline_frames or raw.num_frames, raw.num_frames)
-        if n < raw.num_frames:
-            raw = type(raw)(
-                raw.frame_names,
-                raw.pos_world_m[:n],
-                raw.quat_world_wxyz[:n],
-                raw.pos_weight,
-                raw.ori_weight,
-                raw.fps,
-                raw.human_frame_names,
+        else:
+            try:
+                import daqp  # noqa: F401
+                import mink  # noqa: F401
+            except ImportError as exc:
+                print(f"  baseline: skipped ({exc.name} is not installed: pip install mink daqp)")
+            else:
+                _, contacts_ours, config, _ = retarget_targets(human, packaged)
+                raw = human_targets(human, config)
+                n = min(args.baseline_frames or raw.num_frames, raw.num_frames)
+                if n < raw.num_frames:
+                    raw = type(raw)(
+                        raw.frame_names,
+                        raw.pos_world_m[:n],
+                        raw.quat_world_wxyz[:n],
+                        raw.pos_weight,
+                        raw.ori_weight,
+                        raw.fps,
+                        raw.human_frame_names,
+                    )
+                feet = [raw.index(config.feet.left_frame), raw.index(config.feet.right_frame)]
+                contacts = detect_foot_contacts(raw.pos_world_m[:, feet], human.fps)
+                root_pos, root_quat, q, seconds = gmr_style_baseline(raw, config)
+                base = RobotMotion(root_pos, root_quat, q, human.fps)
+                base_report = quality_report(
+                    raw, base, contacts, solve_seconds=seconds, ik_converged=np.ones(n, dtype=bool)
+                )
+                pen = penetration_summary(*official.depths(root_pos, root_quat, q)) if official else None
+                rows["GMR-style"] = (base_report, limit_violations(q, human.fps), n / seconds, None, pen)
+                print(
+                    f"  baseline (re-implementation of GMR's algorithm: mink + daqp, 2 stages, <= 10 iterations, no "
+                    f"smoothing): {n / seconds:,.1f} frames/s per core on {n} frames"
+                )
+        if args.gmr is not None:
+            root_pos, root_quat, q, seconds, targets_seconds = gmr_itself(
+                load_gmr(args.gmr), human, args.baseline_frames
             )
-        feet = [raw.index(config.feet.left_frame), raw.index(config.feet.right_frame)]
-        contacts = detect_foot_contacts(raw.pos_world_m[:, feet], human.fps)
-        root_pos, root_quat, q, seconds = gmr_style_baseline(raw, config)
-        base = RobotMotion(root_pos, root_quat, q, human.fps)
-        base_report = quality_report(raw, base, contacts, solve_seconds=seconds, ik_converged=np.ones(n, dtype=bool))
-        rows[f"GMR-style {label}"] = (base_report, limit_violations(q, human.fps), n / seconds, None)
-        print(
-            f"  baseline (re-implementation of GMR's algorithm: mink + daqp, 2 stages, <= 10 iterations, no "
-            f"smoothing): {n / seconds:,.1f} frames/s per core on {n} frames"
-        )
-
-    metrics = [
-        ("IK frames/s per core", lambda r, v, f, s: fmt(f, ",.0f")),
-        ("IK steps per warm frame", lambda r, v, f, s: fmt(s, ".2f")),
-        ("keypoint pos err mean (m)", lambda r, v, f, s: fmt(r.keypoint_pos_err_m.mean)),
-        ("keypoint pos err p95 (m)", lambda r, v, f, s: fmt(r.keypoint_pos_err_m.p95)),
-        ("keypoint pos err max (m)", lambda r, v, f, s: fmt(r.keypoint_pos_err_m.max)),
-        ("keypoint ori err mean (rad)", lambda r, v, f, s: fmt(r.keypoint_ori_err_rad.mean)),
-        ("foot skating mean (m/s)", lambda r, v, f, s: fmt(r.foot_skating_m_s.mean)),
-        ("foot skating p95 (m/s)", lambda r, v, f, s: fmt(r.foot_skating_m_s.p95)),
-        ("planted penetration max (m)", lambda r, v, f, s: fmt(r.ground_penetration_m.max)),
-        ("planted float p95 (m)", lambda r, v, f, s: fmt(r.ground_float_m.p95)),
-        ("planted float max (m)", lambda r, v, f, s: fmt(r.ground_float_m.max)),
-        ("penetration any frame max (m)", lambda r, v, f, s: fmt(r.ground_penetration_any_frame_max_m)),
-        ("jitter mean |jerk| (rad/s^3)", lambda r, v, f, s: fmt(r.jitter_mean_abs_jerk_rad_s3, ",.0f")),
-        ("joint-limit hit fraction", lambda r, v, f, s: fmt(r.joint_limit_hit_fraction, ".3f")),
-        ("position-limit violations", lambda r, v, f, s: str(v[0])),
-        ("speed-limit violations", lambda r, v, f, s: str(v[1])),
-        ("IK non-converged fraction", lambda r, v, f, s: fmt(r.ik_nonconverged_fraction, ".4f")),
-        ("contact fraction", lambda r, v, f, s: fmt(r.contact_fraction, ".3f")),
-        ("verdict", lambda r, v, f, s: r.verdict),
-    ]
-    names = list(rows)
-    print()
-    print(f"{'metric':<32}" + "".join(f"{n:>20}" for n in names))
-    for label, get in metrics:
-        print(f"{label:<32}" + "".join(f"{get(*rows[n]):>20}" for n in names))
-    for label in reports:
-        if f"GMR-style {label}" in rows:
-            ratio = rows[f"ours {label}"][2] / rows[f"GMR-style {label}"][2]
-            print(f"{'IK speed / GMR-style':<32}" + f"{label}: {ratio:.1f}x")
-    print()
-    for label, r in reports.items():
-        print(f"ours {label}, flags: " + ("; ".join(r.reasons) or "none"))
-    if args.self_collision:
-        from wbdata.retarget.config import resolve_config, with_self_collision
-
-        human, report = humans[0][1], next(iter(reports.values()))  # the clip as given
-        _, on = retarget_motion(human, with_self_collision(resolve_config(None, human.source)))
-
-        def penetration(r) -> str:
-            if r.self_penetration_frames is None:
-                return "not checked (set $WBDATA_ROBOTS)"
-            return (
-                f"self-penetrating (quality threshold) {r.self_penetration_fraction:.2%} of checked frames, max "
-                f"{r.self_penetration_max_depth_m * 1000:.1f} mm"
+            n = len(q)
+            pen = penetration_summary(*official.depths(root_pos, root_quat, q)) if official else None
+            rows["GMR itself"] = (None, limit_violations(q, human.fps), n / seconds, None, pen)
+            rows["GMR itself, IK only"] = (None, None, n / (seconds - targets_seconds), None, None)
+            print(
+                f"  GMR itself ({args.gmr}, smplx_to_g1 on our SMPL-24 joints): retarget() {n / seconds:,.1f} "
+                f"frames/s per core, of which update_targets() {targets_seconds / seconds:.0%}: IK alone "
+                f"{n / (seconds - targets_seconds):,.1f} frames/s"
             )
-
-        print(
-            f"self-collision avoidance off: IK {report.frames_per_second:,.0f} frames/s, {penetration(report)}; "
-            f"on: IK {on.frames_per_second:,.0f} frames/s, {penetration(on)}, IK non-converged "
-            f"{on.ik_nonconverged_fraction:.1%}"
-        )
-    if any(n.startswith("GMR-style") for n in rows):
+        print_table(rows)
+        on, off = rows["ours, avoidance on"], rows["ours, avoidance off"]
+        cost_us = (1 / on[2] - 1 / off[2]) * 1e6
+        print(f"{'avoidance cost (IK s/frame on - off)':<40}{cost_us:.1f} us per frame")
+        for reference in ("GMR-style", "GMR itself", "GMR itself, IK only"):
+            if reference in rows:
+                gmr = rows[reference][2]
+                ratios.append((f"{label} / {reference}", on[2] / gmr, off[2] / gmr))
+                print(f"{'IK speed / ' + reference:<40}avoidance on {on[2] / gmr:.1f}x, off {off[2] / gmr:.1f}x")
+        for name, row in rows.items():
+            if row[4] is not None and row[4]["top"]:
+                print(f"  {name}: deepest pairs (frames > 5 mm): " + ", ".join(f"{p} {c}" for p, c in row[4]["top"]))
+        print("  flags (avoidance on): " + ("; ".join(on[0].reasons) or "none"))
+    if ratios:
+        print()
+        for label, r_on, r_off in ratios:
+            print(f"IK speed, {label}: avoidance on {r_on:.1f}x, off {r_off:.1f}x")
         print(
             "baseline: IK convergence is not tracked (GMR stops on error improvement); keypoint errors are against "
             "the raw scaled targets it tracked, ours against the grounded, locked, filtered targets."
         )
+
+
+def print_table(rows: dict) -> None:
+    def pen(key: str, spec: str, scale: float = 1.0):
+        return lambda r, v, f, s, p: "n/a" if p is None else format(p[key] * scale, spec)
+
+    metrics = [
+        ("IK frames/s per core", lambda r, v, f, s, p: fmt(f, ",.0f")),
+        ("IK steps per warm frame", lambda r, v, f, s, p: fmt(s, ".2f")),
+        ("self-pen. frames > 5 mm (official)", pen("fraction", ".2%")),
+        ("self-pen. worst (mm, official)", pen("worst_m", ".1f", 1000.0)),
+        ("keypoint pos err mean (m)", lambda r, v, f, s, p: fmt(r.keypoint_pos_err_m.mean)),
+        ("keypoint pos err p95 (m)", lambda r, v, f, s, p: fmt(r.keypoint_pos_err_m.p95)),
+        ("keypoint pos err max (m)", lambda r, v, f, s, p: fmt(r.keypoint_pos_err_m.max)),
+        ("keypoint ori err mean (rad)", lambda r, v, f, s, p: fmt(r.keypoint_ori_err_rad.mean)),
+        ("foot skating mean (m/s)", lambda r, v, f, s, p: fmt(r.foot_skating_m_s.mean)),
+        ("foot skating p95 (m/s)", lambda r, v, f, s, p: fmt(r.foot_skating_m_s.p95)),
+        ("planted penetration max (m)", lambda r, v, f, s, p: fmt(r.ground_penetration_m.max)),
+        ("planted float p95 (m)", lambda r, v, f, s, p: fmt(r.ground_float_m.p95)),
+        ("penetration any frame max (m)", lambda r, v, f, s, p: fmt(r.ground_penetration_any_frame_max_m)),
+        ("jitter mean |jerk| (rad/s^3)", lambda r, v, f, s, p: fmt(r.jitter_mean_abs_jerk_rad_s3, ",.0f")),
+        ("joint-limit hit fraction", lambda r, v, f, s, p: fmt(r.joint_limit_hit_fraction, ".3f")),
+        ("position-limit violations", lambda r, v, f, s, p: str(v[0])),
+        ("speed-limit violations", lambda r, v, f, s, p: str(v[1])),
+        ("IK non-converged fraction", lambda r, v, f, s, p: fmt(r.ik_nonconverged_fraction, ".4f")),
+        ("verdict", lambda r, v, f, s, p: r.verdict),
+    ]
+    names = list(rows)
+    print(f"{'metric':<40}" + "".join(f"{n:>22}" for n in names))
+    for label, get in metrics:
+        cells = []
+        for n in names:
+            try:
+                cells.append(get(*rows[n]))
+            except (AttributeError, TypeError):  # GMR itself: no quality report (its targets are not ours)
+                cells.append("n/a")
+        print(f"{label:<40}" + "".join(f"{c:>22}" for c in cells))
 
 
 if __name__ == "__main__":

@@ -138,17 +138,9 @@ solver:
     reversal_factor: 4.0
     recovery_factor: 2.0
     max_factor: 1.0e+4
-  self_collision:            # placo self-collision avoidance (see the key list at the top of smpl24_pico.yaml)
-    enabled: false
-    margin_m: 0.015
-    trigger_m: 0.04
+  self_collision:            # avoidance on the embedded capsules (see the key list at the top of smpl24_pico.yaml)
+    enabled: true
+    margin_m: 0.005
+    trigger_m: 0.03
     weight: 1.0e+4
-    excluded_pairs:           # near by design (closer than margin_m in the standing pose): wrist chain, hip roll
-      - [left_elbow_link, left_wrist_pitch_link]
-      - [right_elbow_link, right_wrist_pitch_link]
-      - [left_wrist_roll_link, left_wrist_yaw_link]
-      - [right_wrist_roll_link, right_wrist_yaw_link]
-      - [left_hip_roll_link, pelvis_contour_link]
-      - [pelvis_contour_link, right_hip_roll_link]
-      - [left_hip_roll_link, torso_link]
-      - [right_hip_roll_link, torso_link]
+    excluded_pairs: []

@@ -76,14 +76,16 @@
 #                          delivered as a 50 Hz PICO recording (its height-scaled legs outgrow the G1's): non-converged
 #                          frames 39 % -> 0 % and fewer steps per frame (6.15 -> 5.5 on average), with
 #                          max_iterations_per_frame 16 instead of 8 (only a few frames use more than 8).
-#                        self_collision (optional; absent = off): placo's self-collision avoidance constraint on the
-#                          official collision meshes' convex hulls (needs $WBDATA_ROBOTS or --robots; wbdata/retarget/
-#                          ik.py). enabled: on/off (`wbdata retarget --self-collision` turns it on); margin_m: the
-#                          checked pairs' closest points are kept this far apart (m); trigger_m: a pair is constrained
-#                          once closer than this (m, >= margin_m); weight: 0 = hard constraint, > 0 = soft of this QP
-#                          weight; excluded_pairs: [[link_a, link_b], ...] never checked, besides adjacent bodies (a
-#                          body and its nearest ancestor with geometry, as the MuJoCo check in collision.py). Off, the
-#                          block leaves the config hash and the output unchanged.
+#                        self_collision (optional; absent = off): self-collision avoidance on the robot's embedded
+#                          capsules (which enclose the official collision meshes; wbdata/retarget/avoidance.py), over
+#                          the pairs that can touch (schemas/robots/unitree_g1_collision_pairs.yaml, from
+#                          tools/collision_pairs.py). enabled: on/off (`wbdata retarget --no-self-collision` turns it
+#                          off); margin_m: the capsules of a near pair are kept this far apart (m); trigger_m: a pair
+#                          gets a constraint row once its bounding spheres (per frame) and its capsules (per QP step)
+#                          are closer than this (m, >= margin_m); weight: 0 = hard rows, > 0 = soft rows of this QP
+#                          weight (kept feasible where the targets, the limits and the collision bounds conflict);
+#                          excluded_pairs: [[link_a, link_b], ...] pairs of the pair list never checked (none in the
+#                          packaged configs). Off (or absent), the block leaves the config hash unchanged.
 schema: wbdata.retarget_config
 version: 1
 name: smpl24_pico
@@ -207,17 +209,9 @@ solver:
     reversal_factor: 4.0
     recovery_factor: 2.0
     max_factor: 1.0e+4
-  self_collision:            # placo self-collision avoidance (see the key list at the top of smpl24_pico.yaml)
-    enabled: false
-    margin_m: 0.015
-    trigger_m: 0.04
+  self_collision:            # avoidance on the embedded capsules (see the key list at the top of smpl24_pico.yaml)
+    enabled: true
+    margin_m: 0.005
+    trigger_m: 0.03
     weight: 1.0e+4
-    excluded_pairs:           # near by design (closer than margin_m in the standing pose): wrist chain, hip roll
-      - [left_elbow_link, left_wrist_pitch_link]
-      - [right_elbow_link, right_wrist_pitch_link]
-      - [left_wrist_roll_link, left_wrist_yaw_link]
-      - [right_wrist_roll_link, right_wrist_yaw_link]
-      - [left_hip_roll_link, pelvis_contour_link]
-      - [pelvis_contour_link, right_hip_roll_link]
-      - [left_hip_roll_link, torso_link]
-      - [right_hip_roll_link, torso_link]
+    excluded_pairs: []

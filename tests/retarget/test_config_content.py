@@ -22,9 +22,10 @@ def test_content_hash_ignores_formatting_and_changes_with_content(tmp_path):
 
 def test_with_self_collision_switches_the_option_and_recomputes_the_hash():
     packaged = load_config("smpl24_pico")
-    assert not packaged.solver.self_collision.enabled
-    on = with_self_collision(packaged)
-    assert on.solver.self_collision.enabled and on.sha256 != packaged.sha256
-    assert on.canonical()["solver"]["self_collision"]["margin_m"] == packaged.solver.self_collision.margin_m
-    back = with_self_collision(on, enabled=False)
+    assert packaged.solver.self_collision.enabled  # on by default
+    off = with_self_collision(packaged, enabled=False)
+    assert not off.solver.self_collision.enabled and off.sha256 != packaged.sha256
+    assert "self_collision" not in off.canonical()["solver"]
+    assert packaged.canonical()["solver"]["self_collision"]["margin_m"] == packaged.solver.self_collision.margin_m
+    back = with_self_collision(off)
     assert back.sha256 == packaged.sha256 and back == packaged

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wbdata.errors import RetargetError
-from wbdata.retarget.config import load_config
+from wbdata.retarget.config import load_config, with_self_collision
 from wbdata.retarget.ik import PlacoRetargetSolver, joint_limits
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot import g1
@@ -59,7 +59,9 @@ def fk_targets(config, root_pos, root_quat, q) -> RetargetTargets:
 
 @pytest.fixture(scope="module")
 def config():
-    return load_config("smpl24_pico")
+    # Self-collision avoidance off: these random configurations are not checked for self-contact (the avoidance
+    # would rightly move a colliding one off its targets); the avoidance has its own tests (test_self_collision.py).
+    return with_self_collision(load_config("smpl24_pico"), False)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

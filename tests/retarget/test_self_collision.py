@@ -1,120 +1,200 @@
-"""Self-collision avoidance in the retargeting IK (``solver.self_collision``, placo's constraint).
+"""Self-collision avoidance in the retargeting IK (``solver.self_collision``: embedded capsules, on by default).
 
-Known answers on the PICO sample's bend-and-pick, where the IK without the option drives the left upper arm into the
-left thigh (checked with the independent MuJoCo check of ``collision.py``): with the option the penetrating frames and
-the deepest penetration drop clearly, the limits still hold, and with the option off the output is bit-identical to
-a config that has no ``self_collision`` block at all (the behaviour before the option existed).
+Known answers on targets built from the G1 itself (forward kinematics of a standing pose), so that tracking them
+exactly is possible: a right wrist asked to go into the right hip goes there without the avoidance and is held out
+with it; a motion that comes near nothing is solved bit-identically with and without; outputs are deterministic.
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
+import placo
 import pytest
 
-from tests.retarget.real_clips import SHARED, pico_human
-from tests.shared_data import OFFICIAL_G1_PARTS
-from wbdata.errors import RetargetError, SchemaError
+from wbdata.errors import SchemaError
 from wbdata.retarget.config import load_config, parse_config, with_self_collision
-from wbdata.retarget.ik import PlacoRetargetSolver, joint_limits, self_collision_pairs
-from wbdata.retarget.retarget import retarget_motion, retarget_targets
+from wbdata.retarget.config.loading import packaged_config_names
+from wbdata.retarget.ik import PlacoRetargetSolver, joint_limits
 from wbdata.retarget.targets import RetargetTargets
+from wbdata.robot.collision_geometry import capsule_distances_m, g1_collision_capsules
+from wbdata.robot.collision_pairs import g1_collision_pairs
 from wbdata.robot.description import g1
+from wbdata.robot.urdf import urdf_path
+from wbdata.rotations import matrix_to_quat_wxyz
 from wbdata.schema import load_yaml
 
-OFFICIAL = SHARED.joinpath(*OFFICIAL_G1_PARTS)
-needs_official = pytest.mark.needs_shared("robots/unitree_g1/meshes", what="official G1 meshes")
-#: The PICO sample's frames where the baseline IK puts the left shoulder yaw link into the left hip yaw link.
-STRETCH = slice(270, 330)
-#: Counted penetration: deeper than this, m (the quality report's self_penetration_depth_m is 0.01).
-DEPTH_M = 0.005
-
-
-def _stretch(targets: RetargetTargets, frames: slice) -> RetargetTargets:
-    return dataclasses.replace(
-        targets, pos_world_m=targets.pos_world_m[frames], quat_world_wxyz=targets.quat_world_wxyz[frames]
-    )
+CONFIG = "bvh_cmu_cgspeed"
+FPS = 50.0
+WRIST, HIP = "right_wrist_yaw_link", "right_hip_roll_link"
 
 
 @pytest.fixture(scope="module")
-def stretch_targets():
-    human = pico_human()
-    targets, _contacts, config, _info = retarget_targets(human)
-    return _stretch(targets, STRETCH), config, human.fps
+def robot():
+    return placo.RobotWrapper(str(urdf_path(g1(), geometry=False)), placo.Flags.ignore_collisions)
 
 
-@needs_official
-def test_avoidance_reduces_penetration_and_respects_limits(stretch_targets):
-    from wbdata.retarget.collision import SelfCollisionChecker
+def _standing(robot, config) -> np.ndarray:
+    q = robot.state.q.copy()
+    q[:] = 0.0
+    q[2], q[6] = 0.75, 1.0  # pelvis height; quaternion xyzw identity
+    names = g1().actuated_joint_names
+    for name, value in zip(names, config.solver.initial_joint_pos_rad):
+        q[robot.get_joint_offset(name)] = value
+    return q
 
-    targets, config, fps = stretch_targets
-    checker = SelfCollisionChecker(OFFICIAL)
-    off = PlacoRetargetSolver(config, fps).solve(targets)
-    on = PlacoRetargetSolver(with_self_collision(config), fps, official_dir=OFFICIAL).solve(targets)
-    pen_off = checker.penetration(off.root_pos_world_m, off.root_quat_world_wxyz, off.joint_pos_rad)
-    pen_on = checker.penetration(on.root_pos_world_m, on.root_quat_world_wxyz, on.joint_pos_rad)
-    frames_off = int(np.sum(pen_off.depth_m > DEPTH_M))
-    frames_on = int(np.sum(pen_on.depth_m > DEPTH_M))
-    assert frames_off >= 10, f"the stretch should penetrate without the option ({frames_off} frames)"
-    assert pen_off.depth_m.max() > 0.01
-    assert frames_on <= frames_off // 4, (frames_on, frames_off)
-    assert pen_on.depth_m.max() < 0.5 * pen_off.depth_m.max(), (pen_on.depth_m.max(), pen_off.depth_m.max())
+
+def _targets(robot, config, frames_q: np.ndarray) -> RetargetTargets:
+    """The config's frame poses of each (nq,) configuration of ``frames_q``, as targets."""
+    names = config.frame_names
+    pos = np.empty((len(frames_q), len(names), 3))
+    rot = np.empty((len(frames_q), len(names), 3, 3))
+    for t, q in enumerate(frames_q):
+        robot.state.q = q
+        robot.update_kinematics()
+        for k, name in enumerate(names):
+            transform = robot.get_T_world_frame(name)
+            pos[t, k], rot[t, k] = transform[:3, 3], transform[:3, :3]
+    pos_cost, ori_cost = config.stage_costs(config.num_stages - 1)
+    return RetargetTargets(names, pos, matrix_to_quat_wxyz(rot), pos_cost, ori_cost, FPS)
+
+
+def _pair_distances_m(robot, result, link_a: str, link_b: str) -> np.ndarray:
+    """(T,) the closest capsule distance of two links along an IK result, m."""
+    capsules = g1_collision_capsules()
+    ia, ib = capsules.capsules_of(link_a), capsules.capsules_of(link_b)
+    out = []
+    for t in range(len(result.joint_pos_rad)):
+        robot.state.q = _configuration(robot, result, t)
+        robot.update_kinematics()
+        ends = {}
+        for link, idx in ((link_a, ia), (link_b, ib)):
+            transform = robot.get_T_world_frame(link)
+            r, p = transform[:3, :3], transform[:3, 3]
+            ends[link] = (p + capsules.point_a_link_m[idx] @ r.T, p + capsules.point_b_link_m[idx] @ r.T)
+        a0, a1 = ends[link_a]
+        b0, b1 = ends[link_b]
+        d, _, _ = capsule_distances_m(
+            np.repeat(a0, len(ib), 0),
+            np.repeat(a1, len(ib), 0),
+            np.repeat(capsules.radius_m[ia], len(ib)),
+            np.tile(b0, (len(ia), 1)),
+            np.tile(b1, (len(ia), 1)),
+            np.tile(capsules.radius_m[ib], len(ia)),
+        )
+        out.append(d.min())
+    return np.array(out)
+
+
+#: A right-arm pose (shoulder pitch, roll, yaw, elbow; rad) whose wrist capsule is ~5 cm deep in the right hip roll
+#: link's (found by a grid search over the arm joints from the standing pose).
+INTO_HIP_RAD = {
+    "right_shoulder_pitch_joint": 0.0,
+    "right_shoulder_roll_joint": 0.2,
+    "right_shoulder_yaw_joint": -1.0,
+    "right_elbow_joint": 1.25,
+}
+
+
+@pytest.fixture(scope="module")
+def wrist_into_hip(robot):
+    """Targets of the G1 itself: standing, then the right arm moving (1 s) into a pose with the wrist inside the hip,
+    held for 0.4 s."""
+    config = load_config(CONFIG)
+    standing = _standing(robot, config)
+    frames = np.repeat(standing[None], 70, axis=0)
+    blend = np.clip(np.arange(70) / 50.0, 0.0, 1.0)
+    for name, value in INTO_HIP_RAD.items():
+        i = robot.get_joint_offset(name)
+        frames[:, i] = (1 - blend) * standing[i] + blend * value
+    return config, _targets(robot, config, frames)
+
+
+def test_avoidance_is_on_in_the_packaged_configs():
+    for name in packaged_config_names():
+        sc = load_config(name).solver.self_collision
+        assert sc.enabled and 0 <= sc.margin_m < sc.trigger_m and sc.weight > 0, name
+
+
+def test_a_wrist_asked_into_the_hip_is_pushed_out(robot, wrist_into_hip):
+    config, targets = wrist_into_hip
+    off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
+    on = PlacoRetargetSolver(config, FPS).solve(targets)
+    d_off = _pair_distances_m(robot, off, WRIST, HIP)
+    d_on = _pair_distances_m(robot, on, WRIST, HIP)
+    assert d_off.min() < -0.02, f"without avoidance the wrist should go into the hip (min {d_off.min():.4f} m)"
+    margin = config.solver.self_collision.margin_m
+    assert d_on.min() > margin - 0.003, f"with avoidance: min capsule distance {d_on.min():.4f} m"
+    assert on.converged.mean() >= 0.9
     lower, upper, velocity = joint_limits(g1())
     q = on.joint_pos_rad
     assert np.all(q >= lower - 1e-6) and np.all(q <= upper + 1e-6)
-    step = np.abs(np.diff(q, axis=0))
-    assert np.all(step <= velocity * config.solver.velocity_limit_scale / fps + 1e-6)
+    assert np.all(np.abs(np.diff(q, axis=0)) <= velocity * config.solver.velocity_limit_scale / FPS + 1e-6)
+    # the avoidance moves the right arm and hip (and a little of the rest, the pelvis tilting), the feet stay put
+    names = g1().actuated_joint_names
+    left_arm = [i for i, n in enumerate(names) if n.startswith(("left_shoulder", "left_elbow", "left_wrist"))]
+    assert np.abs(on.joint_pos_rad[:, left_arm] - off.joint_pos_rad[:, left_arm]).max() < 0.1
+    for foot in ("left_ankle_roll_link", "right_ankle_roll_link"):
+        k = config.frame_names.index(foot)
+        error = np.linalg.norm(_frame_positions_m(robot, on, foot) - targets.pos_world_m[:, k], axis=1)
+        assert error.max() < 0.01, (foot, error.max())
+
+
+def _configuration(robot, result, t: int) -> np.ndarray:
+    q = robot.state.q.copy()
+    q[:3] = result.root_pos_world_m[t]
+    w, x, y, z = result.root_quat_world_wxyz[t]
+    q[3:7] = [x, y, z, w]
+    for name, value in zip(g1().actuated_joint_names, result.joint_pos_rad[t]):
+        q[robot.get_joint_offset(name)] = value
+    return q
+
+
+def _frame_positions_m(robot, result, frame: str) -> np.ndarray:
+    out = []
+    for t in range(len(result.joint_pos_rad)):
+        robot.state.q = _configuration(robot, result, t)
+        robot.update_kinematics()
+        out.append(robot.get_T_world_frame(frame)[:3, 3])
+    return np.array(out)
+
+
+def test_output_is_deterministic(wrist_into_hip):
+    config, targets = wrist_into_hip
+    a = PlacoRetargetSolver(config, FPS).solve(targets)
+    b = PlacoRetargetSolver(config, FPS).solve(targets)
+    for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad", "converged", "iterations"):
+        assert getattr(a, field).tobytes() == getattr(b, field).tobytes(), field
+
+
+def test_a_motion_far_from_contact_is_unchanged(robot):
+    """Arms out to the sides, swinging: no pair comes within the trigger, so no row is ever added."""
+    config = load_config(CONFIG)
+    standing = _standing(robot, config)
+    frames = np.repeat(standing[None], 40, axis=0)
+    for name, sign in (("left_shoulder_roll_joint", 1.0), ("right_shoulder_roll_joint", -1.0)):
+        frames[:, robot.get_joint_offset(name)] = sign * (1.2 + 0.2 * np.sin(np.arange(40) / 6.0))
+    targets = _targets(robot, config, frames)
+    on = PlacoRetargetSolver(config, FPS).solve(targets)
+    off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
+    for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad"):
+        assert getattr(on, field).tobytes() == getattr(off, field).tobytes(), field
 
 
 def test_option_off_is_the_config_without_the_block():
-    path = load_config("smpl24_pico").path
+    path = load_config(CONFIG).path
     data = load_yaml(path)
-    assert data["solver"]["self_collision"]["enabled"] is False
+    off = dict(data, solver=dict(data["solver"], self_collision=dict(data["solver"]["self_collision"], enabled=False)))
     without = dict(data, solver={k: v for k, v in data["solver"].items() if k != "self_collision"})
-    with_block, no_block = parse_config(data, path), parse_config(without, path)
-    assert with_block.sha256 == no_block.sha256
-    human = pico_human()
-    a, _ = retarget_motion(human, with_block)
-    b, _ = retarget_motion(human, no_block)
-    for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad"):
-        assert getattr(a, field).tobytes() == getattr(b, field).tobytes()
-    assert a.source == b.source
-    assert "self_collision_avoidance" not in a.source["retarget"]
+    assert parse_config(off, path).sha256 == parse_config(without, path).sha256
+    assert parse_config(off, path).sha256 != parse_config(data, path).sha256
 
 
-def test_option_on_changes_the_hash():
-    config = load_config("smpl24_pico")
-    on = with_self_collision(config)
-    assert on.solver.self_collision.enabled and on.sha256 != config.sha256
-    assert with_self_collision(on, False).sha256 == config.sha256
-
-
-@needs_official
-def test_pairs_exclude_adjacent_and_listed_links():
-    config = with_self_collision(load_config("smpl24_pico"))
-    solver = PlacoRetargetSolver(config, 30.0, official_dir=OFFICIAL)
-    robot = solver.robot
-    geoms = robot.collision_model.geometryObjects
-    link = lambda i: robot.model.frames[int(geoms[i].parentFrame)].name  # noqa: E731
-    pairs = {tuple(sorted((link(a), link(b)))) for a, b in solver.collision_pairs}
-    assert ("left_hip_yaw_link", "left_shoulder_yaw_link") in pairs
-    assert ("left_hip_pitch_link", "pelvis") not in pairs  # parent and child
-    assert ("pelvis", "torso_link") not in pairs  # nearest ancestors with geometry (waist)
-    assert ("left_knee_link", "left_hip_yaw_link") not in pairs
-    for excluded in config.solver.self_collision.excluded_pairs:
-        assert tuple(sorted(excluded)) not in pairs
-    assert len(self_collision_pairs(robot)) > len(solver.collision_pairs)
-
-
-def test_needs_the_official_directory(monkeypatch, tmp_path):
-    monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
-    with pytest.raises(RetargetError, match="WBDATA_ROBOTS.*--robots"):
-        PlacoRetargetSolver(with_self_collision(load_config("smpl24_pico")), 30.0)
+def test_pair_list_covers_the_wrist_and_hip(wrist_into_hip):
+    assert tuple(sorted((WRIST, HIP))) in g1_collision_pairs().link_pairs
 
 
 def test_bad_parameters_name_the_key():
-    config = load_config("smpl24_pico")
+    config = load_config(CONFIG)
     data = load_yaml(config.path)
     bad = dict(
         data,

@@ -2,8 +2,8 @@
 
 Two modes:
 
-- ``wbdata retarget FILE -o OUT.npz [--config NAME|PATH] [--hand-model NAME] [--self-collision [--robots DIR]]
-  [--json]``: any capture file that
+- ``wbdata retarget FILE -o OUT.npz [--config NAME|PATH] [--hand-model NAME] [--no-self-collision]
+  [--robots DIR] [--json]``: any capture file that
   ingest reads (format auto-detected). OUT.npz holds root_pos (T, 3) m, root_quat_wxyz (T, 4), q (T, 29) rad in SDK
   order, joint_names (29,), fps, frame_valid and, with a hand model, hand_q / hand_joint_names. A capture that
   splits into several segments writes ``OUT.seg000.npz``, ``OUT.seg001.npz``, ... instead
@@ -37,7 +37,7 @@ def _retarget_file(
     config_ref: str | None,
     hand_model: str | None,
     as_json: bool,
-    self_collision: bool = False,
+    self_collision: bool | None = None,
     robots_dir: Path | None = None,
 ) -> int:
     """``wbdata.api.retarget`` on every segment of one capture file; 1 when a motion was rejected, else 0."""
@@ -54,8 +54,8 @@ def _retarget_file(
     for index, human in enumerate(humans):
         out_path = api.segment_output(output, index, len(capture.segments))
         config = resolve_config(config_ref, human.source)
-        if self_collision:
-            config = with_self_collision(config)
+        if self_collision is not None:
+            config = with_self_collision(config, self_collision)
         result = api.retarget(human, config, hand_model=hand_model, robots_dir=robots_dir)
         robot, report = result.motion, result.report
         robot.save(out_path)
@@ -157,18 +157,19 @@ def _retarget_workspace(
 @executor_options
 @click.option("--json", "as_json", is_flag=True, help="One JSON object (the quality report) per segment on stdout.")
 @click.option(
-    "--self-collision",
+    "--self-collision/--no-self-collision",
     "self_collision",
-    is_flag=True,
-    help="Avoid self-collisions in the IK (placo constraint on the official collision meshes; FILE mode; "
-    "parameters: the config's solver.self_collision). Needs --robots or $WBDATA_ROBOTS.",
+    default=None,
+    help="Turn the IK's self-collision avoidance (embedded capsules; parameters: the config's "
+    "solver.self_collision) on or off; FILE mode [default: the config's, on in the packaged configs].",
 )
 @click.option(
     "--robots",
     "robots_dir",
     type=click.Path(exists=True, file_okay=False, path_type=Path),
     default=None,
-    help="Official G1 description directory (collision meshes) for --self-collision [default: $WBDATA_ROBOTS].",
+    help="Official G1 description directory (collision meshes) for the quality report's self-collision check; "
+    "FILE mode [default: $WBDATA_ROBOTS].",
 )
 def retarget(
     file: Path | None,
@@ -180,7 +181,7 @@ def retarget(
     executor_kind: str | None,
     ray_address: str | None,
     as_json: bool,
-    self_collision: bool,
+    self_collision: bool | None,
     robots_dir: Path | None,
 ) -> None:
     """Retarget human captures to the Unitree G1 (IK on placo, artifact-free, with a quality report).
@@ -195,10 +196,10 @@ def retarget(
         fail("FILE mode needs -o OUT.npz", 2)
     if ws_dir is not None and output is not None:
         fail("-o is for FILE mode; --ws writes into the workspace", 2)
-    if ws_dir is not None and (self_collision or robots_dir is not None):
+    if ws_dir is not None and (self_collision is not None or robots_dir is not None):
         fail(
-            "--self-collision/--robots are for FILE mode; with --ws use a config whose solver.self_collision.enabled "
-            "is true (and $WBDATA_ROBOTS)",
+            "--self-collision/--no-self-collision/--robots are for FILE mode; with --ws use a config whose "
+            "solver.self_collision.enabled says which (and $WBDATA_ROBOTS)",
             2,
         )
     if file is not None and output is not None:

@@ -36,40 +36,35 @@ prediction, which needs fewer steps on smooth motion: see the config key list) a
 (rescaled to the configured damping) is below ``convergence_tol``. Targets are written into the tasks in place
 (orientation targets through the numpy views placo exposes). Deterministic: same input and config -> identical arrays.
 
-Self-collision avoidance, optional (``solver.self_collision`` of the config, off by default): every stage also holds
-placo's ``AvoidSelfCollisionsConstraint``. At each QP step placo computes the distance of every checked pair of
-collision geometries and, for the pairs closer than ``trigger_m``, bounds the step so that their closest points stay
-``margin_m`` apart (linearised: d + n^T (J_a - J_b) dq >= margin). The geometry is the official collision meshes
-(needs the official description directory: argument or ``$WBDATA_ROBOTS``), replaced by their convex hulls, which is
-what MuJoCo collides (``collision.py``, the quality check) and what makes distances cheap and signed (GJK/EPA on
-hulls: ~10 us a pair, against ~1.4 ms for coal's triangle-mesh distance, which is also 0 for any overlap). Checked
-pairs: all pairs of rigid bodies minus a body and its nearest ancestor with geometry (as ``collision.py``) minus the
-config's ``excluded_pairs``. Off, the solver is the one without the option, operation for operation.
+Self-collision avoidance (``solver.self_collision``, on in the packaged configs): the robot's embedded capsules
+(which enclose the official collision meshes) over its list of capsule pairs that can touch
+(``schemas/robots/unitree_g1_collision_pairs.yaml``). Once per frame, at the warm start (every step of the first
+frame), bounding spheres and then exact segment distances pick the few pairs near contact; only while there are
+some does the stage hold placo's ``AvoidSelfCollisionsConstraint`` over just those pairs, which at each QP step keeps
+those closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
+``wbdata.retarget.avoidance``). A frame with no near pair is solved exactly as without the option.
 
 Frames and units: Z-up world, metres, radians; quaternions wxyz (placo's free-flyer stores xyzw internally).
 """
 
 from __future__ import annotations
 
-import contextlib
 import gc
-import json
-import os
-import sys
-import tempfile
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import placo
 
 from wbdata.errors import RetargetError
+from wbdata.retarget.avoidance import CapsuleAvoidance
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
 from wbdata.retarget.targets import RetargetTargets
+from wbdata.robot.collision_geometry import g1_collision_capsules
+from wbdata.robot.collision_pairs import g1_collision_pairs
 from wbdata.robot.description import RobotDescription, g1
-from wbdata.robot.urdf import ROBOTS_ENV, resolve_mesh_dir, urdf_path
+from wbdata.robot.urdf import urdf_path
 from wbdata.rotations import heading_rad, quat_wxyz_to_matrix, quat_wxyz_to_xyzw, quat_xyzw_to_wxyz
 
 #: The velocity budget of the per-frame box is widened by this much (rad) on each side. Where a box face coincides
@@ -115,87 +110,6 @@ def _urdf(description: RobotDescription) -> str:
     return str(urdf_path(description, geometry=False))
 
 
-def _collision_urdf(description: RobotDescription, official_dir: str | Path | None) -> str:
-    """Path of the URDF with the official collision meshes.
-
-    Raises:
-        RetargetError: no official directory (argument or ``$WBDATA_ROBOTS``).
-    """
-    if resolve_mesh_dir(official_dir) is None:
-        raise RetargetError(
-            f"self-collision avoidance needs the official G1 collision meshes: set ${ROBOTS_ENV} "
-            "(or pass --robots DIR) to the official robot description directory (holding meshes/)"
-        )
-    return str(urdf_path(description, official_dir=official_dir, geometry=True))
-
-
-def self_collision_pairs(
-    robot: placo.RobotWrapper, excluded_links: tuple[tuple[str, str], ...] = ()
-) -> list[tuple[int, int]]:
-    """(geometry index a, geometry index b) pairs of ``robot.collision_model`` to keep apart, a < b.
-
-    A rigid body is a pinocchio joint (links on fixed joints are merged into it, as MuJoCo merges them). Never
-    checked: two geometries of one body, a body and its nearest ancestor that has geometry (touching at their joint
-    by design: the torso and the pelvis, whose waist links carry none), and pairs whose links (the geometries'
-    parent frames, sorted) are in ``excluded_links``.
-    """
-    model, geoms = robot.model, robot.collision_model.geometryObjects
-    body = [int(g.parentJoint) for g in geoms]
-    link = [model.frames[int(g.parentFrame)].name for g in geoms]
-    has_geometry = set(body)
-
-    def geometric_parent(joint: int) -> int:
-        parent = int(model.parents[joint])
-        while parent > 0 and parent not in has_geometry:
-            parent = int(model.parents[parent])
-        return parent
-
-    adjacent = {frozenset((j, geometric_parent(j))) for j in has_geometry}
-    excluded = {tuple(sorted(p)) for p in excluded_links}
-    pairs = []
-    for a in range(len(geoms)):
-        for b in range(a + 1, len(geoms)):
-            if body[a] == body[b] or frozenset((body[a], body[b])) in adjacent:
-                continue
-            if tuple(sorted((link[a], link[b]))) in excluded:
-                continue
-            pairs.append((a, b))
-    return pairs
-
-
-@contextlib.contextmanager
-def _quiet_stderr():
-    """Silence the C++ stderr (fd 2) inside the block: when it loads collision geometry placo prints a warning listing
-    the adjacent links that touch in the zero pose, which reads like an error (those pairs are never checked, see
-    :func:`self_collision_pairs`). Errors still arrive as Python exceptions."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "wb") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-def _convex_hull_geometry(robot: placo.RobotWrapper) -> None:
-    """Replace every mesh collision geometry of ``robot`` by its convex hull (in place; see the module docstring)."""
-    for geom_object in robot.collision_model.geometryObjects:
-        geometry = geom_object.geometry
-        if hasattr(geometry, "buildConvexRepresentation"):  # coal BVH (triangle mesh) models only
-            geometry.buildConvexRepresentation(False)
-            geom_object.geometry = geometry.convex
-
-
-def _load_pairs(robot: placo.RobotWrapper, pairs: list[tuple[int, int]]) -> None:
-    """Make ``pairs`` (geometry indices) the robot's only collision pairs (placo reads them from a JSON file)."""
-    with tempfile.TemporaryDirectory(prefix="wbdata-collisions-") as tmp:
-        path = Path(tmp) / "collisions.json"
-        path.write_text(json.dumps([list(p) for p in pairs]))
-        robot.load_collision_pairs(str(path))
-
-
 def joint_limits(description: RobotDescription) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(J,) lower, upper position limits (rad) and (J,) speed limits (rad/s) of the actuated joints, SDK order."""
     joints = description.actuated_joints
@@ -216,7 +130,7 @@ class _StageSolver:
         dt_s: float,
         q_index: np.ndarray,
         description: RobotDescription,
-        self_collision: SelfCollisionConfig | None = None,
+        collision: SelfCollisionConfig | None = None,
     ):
         self.solver = placo.KinematicsSolver(robot)
         self.solver.enable_joint_limits(True)
@@ -254,14 +168,10 @@ class _StageSolver:
                 dict(zip(description.actuated_joint_names, map(float, config.solver.initial_joint_pos_rad)))
             )
             posture.configure("posture", "soft", config.solver.posture_cost**2)
-        if self_collision is not None and self_collision.enabled:
-            avoid = self.solver.add_avoid_self_collisions_constraint()
-            avoid.self_collisions_margin = self_collision.margin_m
-            avoid.self_collisions_trigger = self_collision.trigger_m
-            if self_collision.weight > 0:
-                avoid.configure("self_collisions", "soft", self_collision.weight)
-            else:
-                avoid.configure("self_collisions", "hard", 1.0)
+        # Self-collision avoidance: placo's constraint, attached only while the robot's collision model holds pairs
+        # (CapsuleAvoidance.select).
+        self.collision_settings = collision
+        self.collision: placo.AvoidSelfCollisionsKinematicsConstraint | None = None
 
     def set_targets(self, pos_world_m: np.ndarray, rot_world: np.ndarray) -> None:
         """Write one frame's (K, 3) positions and (K, 3, 3) rotations into the tasks of this stage."""
@@ -269,6 +179,23 @@ class _StageSolver:
             task.target_world = pos_world_m[k]
         for k, task in self.orientation_tasks:
             task.R_world_frame = rot_world[k]  # (the setter costs half a write into the view placo also returns)
+
+    def set_collision(self, active: bool) -> None:
+        """Attach (``active``) or remove placo's self-collision constraint."""
+        if not active:
+            if self.collision is not None:
+                self.solver.remove_constraint(self.collision)
+                self.collision = None
+            return
+        if self.collision is None and self.collision_settings is not None:
+            settings = self.collision_settings
+            self.collision = self.solver.add_avoid_self_collisions_constraint()
+            self.collision.self_collisions_margin = settings.margin_m
+            self.collision.self_collisions_trigger = settings.trigger_m
+            if settings.weight > 0:
+                self.collision.configure("self_collisions", "soft", settings.weight)
+            else:
+                self.collision.configure("self_collisions", "hard", 1.0)
 
     def step(self) -> np.ndarray:
         """One damped QP step from the current configuration (applied to the robot); returns the step (nv,)."""
@@ -292,16 +219,11 @@ class PlacoRetargetSolver:
         config: RetargetConfig,
         fps: float,
         description: RobotDescription | None = None,
-        *,
-        official_dir: str | Path | None = None,
     ):
         """
-        Args:
-            official_dir: the official G1 description directory (collision meshes), used only when the config's
-                self-collision avoidance is on; None reads ``$WBDATA_ROBOTS``.
-
         Raises:
-            RetargetError: the config is for another robot, or self-collision avoidance is on without the meshes.
+            RetargetError: the config is for another robot, or self-collision avoidance is on for a robot without
+                embedded collision geometry.
         """
         if not np.isfinite(fps) or fps <= 0:
             raise ValueError(f"fps: expected a positive number, got {fps}")
@@ -312,19 +234,21 @@ class PlacoRetargetSolver:
             raise RetargetError(
                 f"config '{config.name}' is for robot '{config.robot}', the model is '{self.description.robot}'"
             )
-        self_collision = config.solver.self_collision
-        if self_collision.enabled:
-            urdf = _collision_urdf(self.description, official_dir)
-            with _quiet_stderr():
-                self.robot = placo.RobotWrapper(urdf)
-            _convex_hull_geometry(self.robot)
-            self.collision_pairs = self_collision_pairs(self.robot, self_collision.excluded_pairs)
-            _load_pairs(self.robot, self.collision_pairs)
-        else:
-            self.robot = placo.RobotWrapper(_urdf(self.description), placo.Flags.ignore_collisions)
-            self.collision_pairs = []
+        self.robot = placo.RobotWrapper(_urdf(self.description), placo.Flags.ignore_collisions)
         names = self.description.actuated_joint_names
         self.q_index = np.array([self.robot.get_joint_offset(n) for n in names])
+        self_collision = config.solver.self_collision
+        self.avoidance: CapsuleAvoidance | None = None
+        if self_collision.enabled:
+            capsules = g1_collision_capsules()
+            if capsules.robot != self.description.robot:
+                raise RetargetError(
+                    f"self-collision avoidance: no collision geometry for robot '{self.description.robot}' "
+                    f"(the embedded capsules are for '{capsules.robot}')"
+                )
+            self.avoidance = CapsuleAvoidance(
+                self.robot, capsules, g1_collision_pairs(), self_collision, self.description, self.q_index
+            )
         self.lower_rad, self.upper_rad, velocity = joint_limits(self.description)
         self.velocity_limit_rad_s = velocity * config.solver.velocity_limit_scale
         for name, v in zip(names, self.velocity_limit_rad_s):
@@ -370,7 +294,7 @@ class PlacoRetargetSolver:
         self.robot.update_kinematics()
 
     def _iterate(
-        self, stage: _StageSolver, max_iterations: int, tol: float, adaptive: bool = False
+        self, stage: _StageSolver, max_iterations: int, tol: float, adaptive: bool = False, reselect: bool = False
     ) -> tuple[int, bool]:
         """Up to ``max_iterations`` QP steps of one stage; (steps taken, converged).
 
@@ -382,14 +306,20 @@ class PlacoRetargetSolver:
         ``recovery_factor`` (down to damping). Since every eigen-component of a damped step shrinks by at most
         lambda / damping when lambda grows, the rescaled step bounds the step the configured damping would take, so
         the criterion keeps its meaning: one more plain step would move nothing by more than ``tol``.
+
+        With self-collision avoidance the near pairs are selected at the first step (every step with ``reselect``:
+        the first frame, which moves far) and each step holds the rows of those closer than the trigger.
         """
         robot = self.robot
         damping = stage.damping
         ratio, previous, previous_sq = 1.0, None, 0.0  # lambda / damping (no effect when damping is 0)
         settings = self.config.solver.adaptive_damping
+        avoidance = self.avoidance
         try:
             for i in range(max_iterations):
                 robot.update_kinematics()
+                if avoidance is not None and (i == 0 or reselect):
+                    stage.set_collision(avoidance.select() > 0)
                 stage.damping = damping * ratio
                 step = stage.step()
                 if abs(step).max() * ratio < tol:
@@ -451,7 +381,7 @@ class PlacoRetargetSolver:
             for stage in self.stages:
                 stage.lm_damping, stage.lm_cost = self.config.solver.first_frame_lm_damping, 0.0
                 stage.set_targets(pos[0], rot[0])
-                n, ok = self._iterate(stage, self.config.solver.first_frame_max_iterations, tol)
+                n, ok = self._iterate(stage, self.config.solver.first_frame_max_iterations, tol, reselect=True)
                 iterations[0] += n
                 stage.lm_damping = 0.0
             converged[0] = ok
@@ -482,6 +412,8 @@ class PlacoRetargetSolver:
             raise RetargetError(f"IK failed at frame {t}: {exc}") from None
         finally:
             self.set_box(lower, upper)  # the model's own limits again
+            for stage in self.stages:
+                stage.set_collision(False)
             if collecting:
                 gc.enable()
         solve_seconds = time.perf_counter() - start
@@ -526,8 +458,6 @@ def solve_targets(
     targets: RetargetTargets,
     config: RetargetConfig,
     description: RobotDescription | None = None,
-    *,
-    official_dir: str | Path | None = None,
 ) -> IkResult:
     """One-shot :class:`PlacoRetargetSolver` (built for ``targets.fps``) over ``targets``."""
-    return PlacoRetargetSolver(config, targets.fps, description, official_dir=official_dir).solve(targets)
+    return PlacoRetargetSolver(config, targets.fps, description).solve(targets)

@@ -213,9 +213,8 @@ def retarget_human(
             ``human.source["format"]`` / ``["skeleton"]``.
         hand_model: a hand model name (``schemas/hands/``) or ``wbdata.robot.hands.HandModel`` to retarget the
             fingers to; None for no fingers (also when the human has no hands).
-        official_dir: the official G1 description directory (collision meshes), needed only when the config's
-            ``solver.self_collision`` is enabled, and by the quality report's self-collision check; None reads
-            ``$WBDATA_ROBOTS``.
+        official_dir: the official G1 description directory (collision meshes) for the quality report's
+            self-collision check; None reads ``$WBDATA_ROBOTS``.
 
     Returns:
         A :class:`RetargetResult`: the RobotMotion (29 joints in SDK order, root = pelvis,
@@ -227,7 +226,7 @@ def retarget_human(
     """
     description = g1()
     targets, contacts, config, info = retarget_targets(human, config, description)
-    ik: IkResult = PlacoRetargetSolver(config, human.fps, description, official_dir=official_dir).solve(targets)
+    ik: IkResult = PlacoRetargetSolver(config, human.fps, description).solve(targets)
     root_pos, root_quat, q = smooth_robot_trajectory(ik, human.fps, description, config.solver.velocity_limit_scale)
     source = {
         "retarget": {

@@ -112,17 +112,17 @@ class FeetConfig:
 
 @dataclass(frozen=True)
 class SelfCollisionConfig:
-    """placo's self-collision avoidance in the IK (``solver.self_collision``; see :mod:`wbdata.retarget.ik`).
+    """Self-collision avoidance in the IK (``solver.self_collision``; see :mod:`wbdata.retarget.avoidance`).
 
     Attributes:
-        enabled: add the constraint to every IK stage (needs the official collision meshes).
-        margin_m: the closest points of a checked pair are kept at least this far apart, m (placo
+        enabled: avoid self-collisions of the robot's embedded capsules (the pairs of its pair list).
+        margin_m: the capsules of a near pair are kept at least this far apart, m (placo
             ``self_collisions_margin``).
         trigger_m: a pair is constrained in a QP step only while its distance is below this, m (placo
-            ``self_collisions_trigger``; >= margin_m).
+            ``self_collisions_trigger``; >= margin_m); pairs are pre-selected per frame within twice this.
         weight: 0 = a hard constraint; > 0 = a soft one of this QP weight (kept feasible where the targets, the
             limits and the collision bounds conflict).
-        excluded_pairs: ((link_a, link_b), ...) link pairs never checked, besides the adjacent ones.
+        excluded_pairs: ((link_a, link_b), ...) link pairs of the robot's pair list never checked.
     """
 
     enabled: bool
