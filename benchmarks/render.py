@@ -203,7 +203,8 @@ def main() -> None:
                         cpu_rate, wall_rate, frames = render_rate(renderer, window, camera)
                         rates[geometry, size, camera] = cpu_rate, wall_rate
                         if camera == "head" and geometry == "embedded":
-                            encode[size] = encode_rate(frames, motion.fps, Path(tmp))
+                            # 4 passes over the frames: x264's start-up (lookahead, threads) is then a small part
+                            encode[size] = encode_rate(frames * 4, motion.fps, Path(tmp))
                     if size == sizes[-1]:
                         floor[geometry] = cpu_floor_ms(renderer, window)
         print(
