@@ -10,46 +10,26 @@ schema: wbdata.robot_collision_pairs
 version: 1
 robot: g1_29dof_rev_1_0
 tool: tools/collision_pairs.py
-geometry_sha256: 5d4ca38e9e1a824300bc44d985e7fffa9de8a035569db010020aca7ea9ac3418
+geometry_sha256: e6dee5c94e81ab5cad686119615251e77a3758afea69a81f30cca16838f8be9b
 sampling: {samples: 4000, seed: 0, reach_m: 0.1, near_at_zero_m: 0.03}
-excluded_adjacent: 36
+excluded_adjacent: 27
 excluded_near_by_design:
   - [left_elbow_link, left_wrist_pitch_link]
   - [left_elbow_link, torso_link]
-  - [left_hip_roll_link, pelvis_contour_link]
+  - [left_hip_roll_link, pelvis]
   - [left_shoulder_pitch_link, left_shoulder_yaw_link]
   - [left_shoulder_roll_link, torso_link]
   - [left_shoulder_yaw_link, torso_link]
   - [left_wrist_roll_link, left_wrist_yaw_link]
-  - [pelvis_contour_link, right_hip_roll_link]
+  - [pelvis, right_hip_roll_link]
   - [right_elbow_link, right_wrist_pitch_link]
   - [right_elbow_link, torso_link]
   - [right_shoulder_pitch_link, right_shoulder_yaw_link]
   - [right_shoulder_roll_link, torso_link]
   - [right_shoulder_yaw_link, torso_link]
   - [right_wrist_roll_link, right_wrist_yaw_link]
-excluded_out_of_reach: 28
+excluded_out_of_reach: 22
 pairs:
-  - {links: [head_link, left_ankle_pitch_link], sampled_min_distance_m: -0.0608}
-  - {links: [head_link, left_ankle_roll_link], sampled_min_distance_m: -0.0421}
-  - {links: [head_link, left_elbow_link], sampled_min_distance_m: -0.1135}
-  - {links: [head_link, left_hip_yaw_link], sampled_min_distance_m: -0.0243}
-  - {links: [head_link, left_knee_link], sampled_min_distance_m: -0.1250}
-  - {links: [head_link, left_shoulder_roll_link], sampled_min_distance_m: -0.0289}
-  - {links: [head_link, left_shoulder_yaw_link], sampled_min_distance_m: -0.1238}
-  - {links: [head_link, left_wrist_pitch_link], sampled_min_distance_m: -0.1100}
-  - {links: [head_link, left_wrist_roll_link], sampled_min_distance_m: -0.1082}
-  - {links: [head_link, left_wrist_yaw_link], sampled_min_distance_m: -0.1071}
-  - {links: [head_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0800}
-  - {links: [head_link, right_ankle_roll_link], sampled_min_distance_m: -0.0689}
-  - {links: [head_link, right_elbow_link], sampled_min_distance_m: -0.1157}
-  - {links: [head_link, right_hip_yaw_link], sampled_min_distance_m: -0.0146}
-  - {links: [head_link, right_knee_link], sampled_min_distance_m: -0.1083}
-  - {links: [head_link, right_shoulder_roll_link], sampled_min_distance_m: -0.0289}
-  - {links: [head_link, right_shoulder_yaw_link], sampled_min_distance_m: -0.1236}
-  - {links: [head_link, right_wrist_pitch_link], sampled_min_distance_m: -0.1128}
-  - {links: [head_link, right_wrist_roll_link], sampled_min_distance_m: -0.1110}
-  - {links: [head_link, right_wrist_yaw_link], sampled_min_distance_m: -0.1139}
   - {links: [left_ankle_pitch_link, left_elbow_link], sampled_min_distance_m: -0.0307}
   - {links: [left_ankle_pitch_link, left_hip_pitch_link], sampled_min_distance_m: -0.0022}
   - {links: [left_ankle_pitch_link, left_hip_roll_link], sampled_min_distance_m: 0.0131}
@@ -59,8 +39,7 @@ pairs:
   - {links: [left_ankle_pitch_link, left_wrist_pitch_link], sampled_min_distance_m: -0.0280}
   - {links: [left_ankle_pitch_link, left_wrist_roll_link], sampled_min_distance_m: -0.0238}
   - {links: [left_ankle_pitch_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0221}
-  - {links: [left_ankle_pitch_link, logo_link], sampled_min_distance_m: -0.0759}
-  - {links: [left_ankle_pitch_link, pelvis_contour_link], sampled_min_distance_m: -0.0703}
+  - {links: [left_ankle_pitch_link, pelvis], sampled_min_distance_m: -0.0703}
   - {links: [left_ankle_pitch_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0076}
   - {links: [left_ankle_pitch_link, right_ankle_roll_link], sampled_min_distance_m: -0.0017}
   - {links: [left_ankle_pitch_link, right_elbow_link], sampled_min_distance_m: -0.0221}
@@ -74,7 +53,7 @@ pairs:
   - {links: [left_ankle_pitch_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0490}
   - {links: [left_ankle_pitch_link, right_wrist_roll_link], sampled_min_distance_m: -0.0360}
   - {links: [left_ankle_pitch_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0127}
-  - {links: [left_ankle_pitch_link, torso_link], sampled_min_distance_m: -0.1163}
+  - {links: [left_ankle_pitch_link, torso_link], sampled_min_distance_m: -0.1197}
   - {links: [left_ankle_roll_link, left_elbow_link], sampled_min_distance_m: -0.0241}
   - {links: [left_ankle_roll_link, left_hip_pitch_link], sampled_min_distance_m: -0.0317}
   - {links: [left_ankle_roll_link, left_hip_roll_link], sampled_min_distance_m: -0.0099}
@@ -85,8 +64,7 @@ pairs:
   - {links: [left_ankle_roll_link, left_wrist_pitch_link], sampled_min_distance_m: -0.0195}
   - {links: [left_ankle_roll_link, left_wrist_roll_link], sampled_min_distance_m: -0.0042}
   - {links: [left_ankle_roll_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0165}
-  - {links: [left_ankle_roll_link, logo_link], sampled_min_distance_m: -0.0613}
-  - {links: [left_ankle_roll_link, pelvis_contour_link], sampled_min_distance_m: -0.0684}
+  - {links: [left_ankle_roll_link, pelvis], sampled_min_distance_m: -0.0684}
   - {links: [left_ankle_roll_link, right_ankle_pitch_link], sampled_min_distance_m: 0.0182}
   - {links: [left_ankle_roll_link, right_ankle_roll_link], sampled_min_distance_m: 0.0137}
   - {links: [left_ankle_roll_link, right_elbow_link], sampled_min_distance_m: -0.0352}
@@ -100,7 +78,7 @@ pairs:
   - {links: [left_ankle_roll_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0300}
   - {links: [left_ankle_roll_link, right_wrist_roll_link], sampled_min_distance_m: -0.0331}
   - {links: [left_ankle_roll_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0216}
-  - {links: [left_ankle_roll_link, torso_link], sampled_min_distance_m: -0.1077}
+  - {links: [left_ankle_roll_link, torso_link], sampled_min_distance_m: -0.1081}
   - {links: [left_elbow_link, left_hip_pitch_link], sampled_min_distance_m: -0.0210}
   - {links: [left_elbow_link, left_hip_roll_link], sampled_min_distance_m: -0.0625}
   - {links: [left_elbow_link, left_hip_yaw_link], sampled_min_distance_m: -0.0790}
@@ -108,8 +86,7 @@ pairs:
   - {links: [left_elbow_link, left_shoulder_pitch_link], sampled_min_distance_m: 0.0635}
   - {links: [left_elbow_link, left_shoulder_roll_link], sampled_min_distance_m: 0.0224}
   - {links: [left_elbow_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0031}
-  - {links: [left_elbow_link, logo_link], sampled_min_distance_m: -0.1074}
-  - {links: [left_elbow_link, pelvis_contour_link], sampled_min_distance_m: 0.0022}
+  - {links: [left_elbow_link, pelvis], sampled_min_distance_m: 0.0022}
   - {links: [left_elbow_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0090}
   - {links: [left_elbow_link, right_ankle_roll_link], sampled_min_distance_m: -0.0220}
   - {links: [left_elbow_link, right_elbow_link], sampled_min_distance_m: -0.0657}
@@ -140,14 +117,13 @@ pairs:
   - {links: [left_hip_pitch_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0624}
   - {links: [left_hip_pitch_link, right_wrist_roll_link], sampled_min_distance_m: -0.0388}
   - {links: [left_hip_pitch_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0785}
-  - {links: [left_hip_pitch_link, torso_link], sampled_min_distance_m: 0.0308}
+  - {links: [left_hip_pitch_link, torso_link], sampled_min_distance_m: 0.0312}
   - {links: [left_hip_roll_link, left_knee_link], sampled_min_distance_m: -0.0098}
   - {links: [left_hip_roll_link, left_shoulder_roll_link], sampled_min_distance_m: 0.0728}
   - {links: [left_hip_roll_link, left_shoulder_yaw_link], sampled_min_distance_m: -0.0187}
   - {links: [left_hip_roll_link, left_wrist_pitch_link], sampled_min_distance_m: -0.0639}
   - {links: [left_hip_roll_link, left_wrist_roll_link], sampled_min_distance_m: -0.0578}
   - {links: [left_hip_roll_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0760}
-  - {links: [left_hip_roll_link, logo_link], sampled_min_distance_m: 0.0476}
   - {links: [left_hip_roll_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0671}
   - {links: [left_hip_roll_link, right_ankle_roll_link], sampled_min_distance_m: -0.0485}
   - {links: [left_hip_roll_link, right_elbow_link], sampled_min_distance_m: -0.0163}
@@ -160,15 +136,14 @@ pairs:
   - {links: [left_hip_roll_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0671}
   - {links: [left_hip_roll_link, right_wrist_roll_link], sampled_min_distance_m: -0.0447}
   - {links: [left_hip_roll_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0822}
-  - {links: [left_hip_roll_link, torso_link], sampled_min_distance_m: -0.0700}
+  - {links: [left_hip_roll_link, torso_link], sampled_min_distance_m: -0.0676}
   - {links: [left_hip_yaw_link, left_shoulder_pitch_link], sampled_min_distance_m: -0.0320}
   - {links: [left_hip_yaw_link, left_shoulder_roll_link], sampled_min_distance_m: -0.0729}
   - {links: [left_hip_yaw_link, left_shoulder_yaw_link], sampled_min_distance_m: -0.0928}
   - {links: [left_hip_yaw_link, left_wrist_pitch_link], sampled_min_distance_m: -0.0770}
   - {links: [left_hip_yaw_link, left_wrist_roll_link], sampled_min_distance_m: -0.0769}
   - {links: [left_hip_yaw_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0698}
-  - {links: [left_hip_yaw_link, logo_link], sampled_min_distance_m: -0.1054}
-  - {links: [left_hip_yaw_link, pelvis_contour_link], sampled_min_distance_m: 0.0003}
+  - {links: [left_hip_yaw_link, pelvis], sampled_min_distance_m: 0.0003}
   - {links: [left_hip_yaw_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0360}
   - {links: [left_hip_yaw_link, right_ankle_roll_link], sampled_min_distance_m: -0.0609}
   - {links: [left_hip_yaw_link, right_elbow_link], sampled_min_distance_m: -0.0506}
@@ -182,15 +157,14 @@ pairs:
   - {links: [left_hip_yaw_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0651}
   - {links: [left_hip_yaw_link, right_wrist_roll_link], sampled_min_distance_m: -0.0659}
   - {links: [left_hip_yaw_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0725}
-  - {links: [left_hip_yaw_link, torso_link], sampled_min_distance_m: -0.1285}
+  - {links: [left_hip_yaw_link, torso_link], sampled_min_distance_m: -0.1275}
   - {links: [left_knee_link, left_shoulder_pitch_link], sampled_min_distance_m: -0.0801}
   - {links: [left_knee_link, left_shoulder_roll_link], sampled_min_distance_m: -0.0865}
   - {links: [left_knee_link, left_shoulder_yaw_link], sampled_min_distance_m: -0.0874}
   - {links: [left_knee_link, left_wrist_pitch_link], sampled_min_distance_m: -0.0834}
   - {links: [left_knee_link, left_wrist_roll_link], sampled_min_distance_m: -0.0652}
   - {links: [left_knee_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0850}
-  - {links: [left_knee_link, logo_link], sampled_min_distance_m: -0.1290}
-  - {links: [left_knee_link, pelvis_contour_link], sampled_min_distance_m: -0.0909}
+  - {links: [left_knee_link, pelvis], sampled_min_distance_m: -0.0909}
   - {links: [left_knee_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0656}
   - {links: [left_knee_link, right_ankle_roll_link], sampled_min_distance_m: -0.0413}
   - {links: [left_knee_link, right_elbow_link], sampled_min_distance_m: -0.0931}
@@ -204,7 +178,7 @@ pairs:
   - {links: [left_knee_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0811}
   - {links: [left_knee_link, right_wrist_roll_link], sampled_min_distance_m: -0.0756}
   - {links: [left_knee_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0817}
-  - {links: [left_knee_link, torso_link], sampled_min_distance_m: -0.1537}
+  - {links: [left_knee_link, torso_link], sampled_min_distance_m: -0.1632}
   - {links: [left_shoulder_pitch_link, left_wrist_pitch_link], sampled_min_distance_m: 0.0001}
   - {links: [left_shoulder_pitch_link, left_wrist_roll_link], sampled_min_distance_m: 0.0417}
   - {links: [left_shoulder_pitch_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0156}
@@ -220,7 +194,6 @@ pairs:
   - {links: [left_shoulder_roll_link, left_wrist_pitch_link], sampled_min_distance_m: -0.0032}
   - {links: [left_shoulder_roll_link, left_wrist_roll_link], sampled_min_distance_m: 0.0216}
   - {links: [left_shoulder_roll_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0181}
-  - {links: [left_shoulder_roll_link, logo_link], sampled_min_distance_m: -0.0250}
   - {links: [left_shoulder_roll_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0106}
   - {links: [left_shoulder_roll_link, right_ankle_roll_link], sampled_min_distance_m: -0.0139}
   - {links: [left_shoulder_roll_link, right_elbow_link], sampled_min_distance_m: -0.0626}
@@ -235,8 +208,7 @@ pairs:
   - {links: [left_shoulder_yaw_link, left_wrist_pitch_link], sampled_min_distance_m: 0.0045}
   - {links: [left_shoulder_yaw_link, left_wrist_roll_link], sampled_min_distance_m: 0.0035}
   - {links: [left_shoulder_yaw_link, left_wrist_yaw_link], sampled_min_distance_m: -0.0042}
-  - {links: [left_shoulder_yaw_link, logo_link], sampled_min_distance_m: -0.1217}
-  - {links: [left_shoulder_yaw_link, pelvis_contour_link], sampled_min_distance_m: 0.0560}
+  - {links: [left_shoulder_yaw_link, pelvis], sampled_min_distance_m: 0.0560}
   - {links: [left_shoulder_yaw_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0286}
   - {links: [left_shoulder_yaw_link, right_ankle_roll_link], sampled_min_distance_m: -0.0340}
   - {links: [left_shoulder_yaw_link, right_elbow_link], sampled_min_distance_m: -0.0796}
@@ -250,8 +222,7 @@ pairs:
   - {links: [left_shoulder_yaw_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0710}
   - {links: [left_shoulder_yaw_link, right_wrist_roll_link], sampled_min_distance_m: -0.0703}
   - {links: [left_shoulder_yaw_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0766}
-  - {links: [left_wrist_pitch_link, logo_link], sampled_min_distance_m: -0.1109}
-  - {links: [left_wrist_pitch_link, pelvis_contour_link], sampled_min_distance_m: -0.0595}
+  - {links: [left_wrist_pitch_link, pelvis], sampled_min_distance_m: -0.0595}
   - {links: [left_wrist_pitch_link, right_ankle_pitch_link], sampled_min_distance_m: 0.0209}
   - {links: [left_wrist_pitch_link, right_ankle_roll_link], sampled_min_distance_m: 0.0003}
   - {links: [left_wrist_pitch_link, right_elbow_link], sampled_min_distance_m: -0.0590}
@@ -265,9 +236,8 @@ pairs:
   - {links: [left_wrist_pitch_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0558}
   - {links: [left_wrist_pitch_link, right_wrist_roll_link], sampled_min_distance_m: -0.0514}
   - {links: [left_wrist_pitch_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0657}
-  - {links: [left_wrist_pitch_link, torso_link], sampled_min_distance_m: -0.1404}
-  - {links: [left_wrist_roll_link, logo_link], sampled_min_distance_m: -0.1071}
-  - {links: [left_wrist_roll_link, pelvis_contour_link], sampled_min_distance_m: -0.0412}
+  - {links: [left_wrist_pitch_link, torso_link], sampled_min_distance_m: -0.1457}
+  - {links: [left_wrist_roll_link, pelvis], sampled_min_distance_m: -0.0412}
   - {links: [left_wrist_roll_link, right_ankle_pitch_link], sampled_min_distance_m: 0.0176}
   - {links: [left_wrist_roll_link, right_ankle_roll_link], sampled_min_distance_m: 0.0025}
   - {links: [left_wrist_roll_link, right_elbow_link], sampled_min_distance_m: -0.0597}
@@ -281,9 +251,8 @@ pairs:
   - {links: [left_wrist_roll_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0506}
   - {links: [left_wrist_roll_link, right_wrist_roll_link], sampled_min_distance_m: -0.0433}
   - {links: [left_wrist_roll_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0645}
-  - {links: [left_wrist_roll_link, torso_link], sampled_min_distance_m: -0.1307}
-  - {links: [left_wrist_yaw_link, logo_link], sampled_min_distance_m: -0.1117}
-  - {links: [left_wrist_yaw_link, pelvis_contour_link], sampled_min_distance_m: -0.0689}
+  - {links: [left_wrist_roll_link, torso_link], sampled_min_distance_m: -0.1369}
+  - {links: [left_wrist_yaw_link, pelvis], sampled_min_distance_m: -0.0689}
   - {links: [left_wrist_yaw_link, right_ankle_pitch_link], sampled_min_distance_m: 0.0125}
   - {links: [left_wrist_yaw_link, right_ankle_roll_link], sampled_min_distance_m: -0.0071}
   - {links: [left_wrist_yaw_link, right_elbow_link], sampled_min_distance_m: -0.0641}
@@ -297,27 +266,16 @@ pairs:
   - {links: [left_wrist_yaw_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0551}
   - {links: [left_wrist_yaw_link, right_wrist_roll_link], sampled_min_distance_m: -0.0464}
   - {links: [left_wrist_yaw_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0523}
-  - {links: [left_wrist_yaw_link, torso_link], sampled_min_distance_m: -0.1433}
-  - {links: [logo_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0908}
-  - {links: [logo_link, right_ankle_roll_link], sampled_min_distance_m: -0.0690}
-  - {links: [logo_link, right_elbow_link], sampled_min_distance_m: -0.1137}
-  - {links: [logo_link, right_hip_roll_link], sampled_min_distance_m: 0.0627}
-  - {links: [logo_link, right_hip_yaw_link], sampled_min_distance_m: -0.0629}
-  - {links: [logo_link, right_knee_link], sampled_min_distance_m: -0.1091}
-  - {links: [logo_link, right_shoulder_roll_link], sampled_min_distance_m: -0.0254}
-  - {links: [logo_link, right_shoulder_yaw_link], sampled_min_distance_m: -0.1215}
-  - {links: [logo_link, right_wrist_pitch_link], sampled_min_distance_m: -0.1099}
-  - {links: [logo_link, right_wrist_roll_link], sampled_min_distance_m: -0.1074}
-  - {links: [logo_link, right_wrist_yaw_link], sampled_min_distance_m: -0.1012}
-  - {links: [pelvis_contour_link, right_ankle_pitch_link], sampled_min_distance_m: -0.0939}
-  - {links: [pelvis_contour_link, right_ankle_roll_link], sampled_min_distance_m: -0.0700}
-  - {links: [pelvis_contour_link, right_elbow_link], sampled_min_distance_m: -0.0208}
-  - {links: [pelvis_contour_link, right_hip_yaw_link], sampled_min_distance_m: -0.0015}
-  - {links: [pelvis_contour_link, right_knee_link], sampled_min_distance_m: -0.1077}
-  - {links: [pelvis_contour_link, right_shoulder_yaw_link], sampled_min_distance_m: 0.0454}
-  - {links: [pelvis_contour_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0852}
-  - {links: [pelvis_contour_link, right_wrist_roll_link], sampled_min_distance_m: -0.0641}
-  - {links: [pelvis_contour_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0820}
+  - {links: [left_wrist_yaw_link, torso_link], sampled_min_distance_m: -0.1454}
+  - {links: [pelvis, right_ankle_pitch_link], sampled_min_distance_m: -0.0939}
+  - {links: [pelvis, right_ankle_roll_link], sampled_min_distance_m: -0.0700}
+  - {links: [pelvis, right_elbow_link], sampled_min_distance_m: -0.0208}
+  - {links: [pelvis, right_hip_yaw_link], sampled_min_distance_m: -0.0015}
+  - {links: [pelvis, right_knee_link], sampled_min_distance_m: -0.1077}
+  - {links: [pelvis, right_shoulder_yaw_link], sampled_min_distance_m: 0.0454}
+  - {links: [pelvis, right_wrist_pitch_link], sampled_min_distance_m: -0.0852}
+  - {links: [pelvis, right_wrist_roll_link], sampled_min_distance_m: -0.0641}
+  - {links: [pelvis, right_wrist_yaw_link], sampled_min_distance_m: -0.0820}
   - {links: [right_ankle_pitch_link, right_elbow_link], sampled_min_distance_m: -0.0234}
   - {links: [right_ankle_pitch_link, right_hip_pitch_link], sampled_min_distance_m: 0.0005}
   - {links: [right_ankle_pitch_link, right_hip_roll_link], sampled_min_distance_m: 0.0146}
@@ -327,7 +285,7 @@ pairs:
   - {links: [right_ankle_pitch_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0136}
   - {links: [right_ankle_pitch_link, right_wrist_roll_link], sampled_min_distance_m: -0.0121}
   - {links: [right_ankle_pitch_link, right_wrist_yaw_link], sampled_min_distance_m: 0.0020}
-  - {links: [right_ankle_pitch_link, torso_link], sampled_min_distance_m: -0.1158}
+  - {links: [right_ankle_pitch_link, torso_link], sampled_min_distance_m: -0.1197}
   - {links: [right_ankle_roll_link, right_elbow_link], sampled_min_distance_m: -0.0098}
   - {links: [right_ankle_roll_link, right_hip_pitch_link], sampled_min_distance_m: -0.0321}
   - {links: [right_ankle_roll_link, right_hip_roll_link], sampled_min_distance_m: -0.0010}
@@ -338,7 +296,7 @@ pairs:
   - {links: [right_ankle_roll_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0249}
   - {links: [right_ankle_roll_link, right_wrist_roll_link], sampled_min_distance_m: -0.0005}
   - {links: [right_ankle_roll_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0205}
-  - {links: [right_ankle_roll_link, torso_link], sampled_min_distance_m: -0.1104}
+  - {links: [right_ankle_roll_link, torso_link], sampled_min_distance_m: -0.1117}
   - {links: [right_elbow_link, right_hip_pitch_link], sampled_min_distance_m: -0.0156}
   - {links: [right_elbow_link, right_hip_roll_link], sampled_min_distance_m: -0.0763}
   - {links: [right_elbow_link, right_hip_yaw_link], sampled_min_distance_m: -0.0851}
@@ -352,7 +310,7 @@ pairs:
   - {links: [right_hip_pitch_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0628}
   - {links: [right_hip_pitch_link, right_wrist_roll_link], sampled_min_distance_m: -0.0382}
   - {links: [right_hip_pitch_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0781}
-  - {links: [right_hip_pitch_link, torso_link], sampled_min_distance_m: 0.0283}
+  - {links: [right_hip_pitch_link, torso_link], sampled_min_distance_m: 0.0252}
   - {links: [right_hip_roll_link, right_knee_link], sampled_min_distance_m: -0.0089}
   - {links: [right_hip_roll_link, right_shoulder_pitch_link], sampled_min_distance_m: 0.0993}
   - {links: [right_hip_roll_link, right_shoulder_roll_link], sampled_min_distance_m: 0.0757}
@@ -360,21 +318,21 @@ pairs:
   - {links: [right_hip_roll_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0783}
   - {links: [right_hip_roll_link, right_wrist_roll_link], sampled_min_distance_m: -0.0792}
   - {links: [right_hip_roll_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0774}
-  - {links: [right_hip_roll_link, torso_link], sampled_min_distance_m: -0.0648}
+  - {links: [right_hip_roll_link, torso_link], sampled_min_distance_m: -0.0638}
   - {links: [right_hip_yaw_link, right_shoulder_pitch_link], sampled_min_distance_m: -0.0486}
   - {links: [right_hip_yaw_link, right_shoulder_roll_link], sampled_min_distance_m: -0.0423}
   - {links: [right_hip_yaw_link, right_shoulder_yaw_link], sampled_min_distance_m: -0.0962}
   - {links: [right_hip_yaw_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0843}
   - {links: [right_hip_yaw_link, right_wrist_roll_link], sampled_min_distance_m: -0.0819}
   - {links: [right_hip_yaw_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0705}
-  - {links: [right_hip_yaw_link, torso_link], sampled_min_distance_m: -0.1034}
+  - {links: [right_hip_yaw_link, torso_link], sampled_min_distance_m: -0.1021}
   - {links: [right_knee_link, right_shoulder_pitch_link], sampled_min_distance_m: -0.0687}
   - {links: [right_knee_link, right_shoulder_roll_link], sampled_min_distance_m: -0.0819}
   - {links: [right_knee_link, right_shoulder_yaw_link], sampled_min_distance_m: -0.0972}
   - {links: [right_knee_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0555}
   - {links: [right_knee_link, right_wrist_roll_link], sampled_min_distance_m: -0.0529}
   - {links: [right_knee_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0566}
-  - {links: [right_knee_link, torso_link], sampled_min_distance_m: -0.1661}
+  - {links: [right_knee_link, torso_link], sampled_min_distance_m: -0.1662}
   - {links: [right_shoulder_pitch_link, right_wrist_pitch_link], sampled_min_distance_m: -0.0025}
   - {links: [right_shoulder_pitch_link, right_wrist_roll_link], sampled_min_distance_m: 0.0417}
   - {links: [right_shoulder_pitch_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0101}
@@ -384,6 +342,6 @@ pairs:
   - {links: [right_shoulder_yaw_link, right_wrist_pitch_link], sampled_min_distance_m: 0.0026}
   - {links: [right_shoulder_yaw_link, right_wrist_roll_link], sampled_min_distance_m: 0.0046}
   - {links: [right_shoulder_yaw_link, right_wrist_yaw_link], sampled_min_distance_m: -0.0030}
-  - {links: [right_wrist_pitch_link, torso_link], sampled_min_distance_m: -0.1469}
-  - {links: [right_wrist_roll_link, torso_link], sampled_min_distance_m: -0.1419}
-  - {links: [right_wrist_yaw_link, torso_link], sampled_min_distance_m: -0.1366}
+  - {links: [right_wrist_pitch_link, torso_link], sampled_min_distance_m: -0.1456}
+  - {links: [right_wrist_roll_link, torso_link], sampled_min_distance_m: -0.1424}
+  - {links: [right_wrist_yaw_link, torso_link], sampled_min_distance_m: -0.1396}
