@@ -17,6 +17,7 @@ time (``wbdata.render.backend``); it also renders one camera per scene update, w
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -156,6 +157,8 @@ class RobotViewRenderer:
         height: int | None = None,
         official_dir: str | Path | None = None,
     ):
+        self._gl_context: Any = None
+        self._views: dict[tuple[str, bool], _View] = {}
         self.loaded_rig = rig if isinstance(rig, LoadedRig) else load_rig(rig)
         self.rig = self.loaded_rig.rig
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
@@ -175,7 +178,6 @@ class RobotViewRenderer:
             self.height,
             self.mesh_dir is not None,
         )
-        self._views: dict[tuple[str, bool], _View] = {}
 
     @property
     def camera_names(self) -> tuple[str, ...]:
@@ -307,6 +309,12 @@ class RobotViewRenderer:
         self._views.clear()
         self._gl_context.free()
         self._gl_context = None
+
+    def __del__(self) -> None:
+        # Free the MuJoCo contexts while our GL context is current, before it goes (a dropped renderer, e.g. the
+        # process cache's previous one, would otherwise free them in any order).
+        with contextlib.suppress(Exception):
+            self.close()
 
     def __enter__(self) -> RobotViewRenderer:
         return self
