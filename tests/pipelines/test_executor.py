@@ -111,3 +111,25 @@ def _alive(pid):
     except OSError:
         return False
     return stat[stat.rindex(")") + 2 :].split()[0] != "Z"
+
+
+def exit_on_three(inputs, config, out_dir):
+    """A stage whose worker process dies (as if killed) on task 3."""
+    if config["i"] == 3:
+        os._exit(1)
+    return {"i": config["i"]}
+
+
+def test_a_dead_pool_worker_fails_tasks_as_data_and_every_task_gets_a_result(tmp_path):
+    ws = Workspace.init(tmp_path / "ws")
+    stage = Stage("exit", 1, exit_on_three)
+    tasks = []
+    for i in range(12):  # more than the pool keeps in flight: some are submitted after the pool broke
+        config = {"i": i}
+        key = stage.artifact_key([], config)
+        tasks.append(StageTask(stage, key, {}, config, ws.artifact_dir("exit", key), ws.staging_dir))
+    results = list(LocalExecutor(jobs=2).map(iter(tasks)))
+    assert sorted(r.task.config["i"] for r in results) == list(range(12))
+    failed = {r.task.config["i"]: r.error for r in results if not r.ok}
+    assert 3 in failed and all(e["type"] == "WorkerError" for e in failed.values())
+    assert all(r.summary == {"i": r.task.config["i"]} for r in results if r.ok)
