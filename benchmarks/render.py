@@ -13,7 +13,7 @@ Run: python benchmarks/render.py [--frames 60] [--sizes 224x224 320x176] [--clip
   scene update + rasterisation + readback; encoding excluded), with the embedded geometry and, when the official
   G1 directory is found ($WBDATA_ROBOTS or ../shared), with the official meshes; then encode frames/s of the video
   writer alone (libx264 as the feature spec says) on those frames.
-- Scene quality at one size: the default scene (4x MSAA, 1024 px shadow map) against no MSAA and no shadows.
+- Scene quality at one size: the default scene (4x MSAA, no shadows) against no MSAA, and with the sun's shadows.
 - Pipeline: retarget and label cost in core-seconds per second of motion beside the 3-camera rig's (render +
   encode through ``api.render``), and the ratio.
 - GPU: the CPU-side floor of a frame (posing, ``mjv_updateScene``, encoding: what is left when rasterisation moves to
@@ -222,15 +222,14 @@ def main() -> None:
         size = sizes[-1]
         default = load_scene()
         print(f"\nscene quality, head camera, {size[0]}x{size[1]}, embedded geometry (frames per CPU-second, wall)")
-        for label, quality in (
-            ("default (4x MSAA, 1024 px shadows)", None),
-            ("4x MSAA, 2048 px shadows", {"shadow_map_px": 2048}),
-            ("no MSAA, 1024 px shadows", {"multisamples": 0}),
-            ("no MSAA, no shadows", {"multisamples": 0, "shadow_map_px": 0}),
+        sun_shadows = [light.model_copy(update={"castshadow": light.name == "sun"}) for light in default.lights]
+        for label, quality, lights in (
+            ("default (4x MSAA, no shadows)", {}, default.lights),
+            ("no MSAA, no shadows", {"multisamples": 0}, default.lights),
+            ("4x MSAA, sun shadows 1024 px", {}, sun_shadows),
+            ("4x MSAA, sun shadows 2048 px", {"shadow_map_px": 2048}, sun_shadows),
         ):
-            scene = default
-            if quality is not None:
-                scene = default.model_copy(update={"quality": default.quality.model_copy(update=quality)})
+            scene = default.model_copy(update={"quality": default.quality.model_copy(update=quality), "lights": lights})
             with RobotViewRenderer(scene=scene, width=size[0], height=size[1]) as renderer:
                 cpu_rate, wall_rate, _ = render_rate(renderer, window, "head")
                 print(f"  {label:<36} {cpu_rate:7.1f} ({wall_rate:5.1f})")

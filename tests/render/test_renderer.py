@@ -20,7 +20,7 @@ from .conftest import default_rig_data, default_scene_data, standing_motion, wri
 def dark_scene(props: list[dict]) -> dict:
     """A black world lit only by a full-ambient headlight: a white prop renders white, everything else near black."""
     data = default_scene_data()
-    data["quality"] = {"multisamples": 0, "shadow_map_px": 0}
+    data["quality"] = {"multisamples": 0, "shadow_map_px": 0, "shadow_extent_m": 4.0}
     data["sky"] = {"rgb_top": [0.0, 0.0, 0.0], "rgb_bottom": [0.0, 0.0, 0.0]}
     data["headlight"] = {"ambient": [1.0, 1.0, 1.0], "diffuse": [0.0, 0.0, 0.0], "specular": [0.0, 0.0, 0.0]}
     data["ground"].update(rgb1=[0.05, 0.05, 0.05], rgb2=[0.05, 0.05, 0.05], reflectance=0.0)

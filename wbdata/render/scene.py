@@ -59,6 +59,7 @@ class Sky(Contract):
 class Quality(Contract):
     multisamples: Annotated[int, Field(ge=0, le=16)]
     shadow_map_px: Annotated[int, Field(ge=0, le=8192)]
+    shadow_extent_m: PositiveFloat
 
 
 class Headlight(Contract):
@@ -83,6 +84,7 @@ class Light(Contract):
     diffuse: RGB
     specular: RGB
     castshadow: bool
+    follow: Literal["world", "robot"]
 
     @pydantic.field_validator("dir")
     @classmethod
@@ -175,6 +177,9 @@ def add_scene(spec: mujoco.MjSpec, scene: Scene, *, tracked_object: bool = False
     """Add ``scene``'s sky, headlight, ground, lights and props (and the tracked object's body) to ``spec``."""
     spec.visual.quality.offsamples = scene.quality.multisamples
     spec.visual.quality.shadowsize = scene.quality.shadow_map_px
+    # A directional light's shadow map covers +-shadowclip * stat.extent around the light; the renderer sets
+    # stat.extent to 1 m (wbdata.render.renderer), so this is the half-size in metres.
+    spec.visual.map.shadowclip = scene.quality.shadow_extent_m
     spec.visual.headlight.ambient = list(scene.headlight.ambient)
     spec.visual.headlight.diffuse = list(scene.headlight.diffuse)
     spec.visual.headlight.specular = list(scene.headlight.specular)
@@ -207,7 +212,7 @@ def add_scene(spec: mujoco.MjSpec, scene: Scene, *, tracked_object: bool = False
     ground.material = PREFIX + "ground"
     ground.contype = ground.conaffinity = 0
     for light in scene.lights:
-        spec.worldbody.add_light(
+        added = spec.worldbody.add_light(
             name=PREFIX + light.name,
             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
             if light.type == "directional"
@@ -218,6 +223,8 @@ def add_scene(spec: mujoco.MjSpec, scene: Scene, *, tracked_object: bool = False
             specular=list(light.specular),
             castshadow=light.castshadow,
         )
+        if light.follow == "robot":  # keeps its offset from the robot's centre of mass (props are massless)
+            added.mode = mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
     for prop in scene.props:
         if prop.frame == "world":
             body = spec.worldbody.add_body(name=PREFIX + prop.name, pos=list(prop.pos_m), quat=list(prop.quat_wxyz))

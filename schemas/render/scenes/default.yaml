@@ -6,7 +6,9 @@
 # Keys
 #   name               scene id.
 #   quality            multisamples: MSAA samples of the offscreen buffer (0 = none; each sample costs software
-#                      rendering time); shadow_map_px: shadow map size (0 = no shadows).
+#                      rendering time); shadow_map_px: shadow map size (0 = no shadows); shadow_extent_m: half-size
+#                      of a directional light's shadow map around the light, m (larger: coarser shadows; beyond it
+#                      nothing casts a shadow, so a light that casts shadows should follow the robot).
 #   sky                skybox gradient, rgb_top -> rgb_bottom (0..1).
 #   headlight          MuJoCo's light at the camera: ambient, diffuse, specular (0..1 RGB); lights the whole view
 #                      evenly so nothing is black where the scene lights do not reach.
@@ -14,7 +16,8 @@
 #                      in rgb1 / rgb2 (0..1), and reflectance (0..1) of its material.
 #   lights[]           name; type directional | spot; pos_m (world, m; a directional light's position only matters
 #                      for its shadow map); dir (world direction it shines in, need not be unit); diffuse / specular
-#                      (0..1 RGB); castshadow.
+#                      (0..1 RGB); castshadow; follow: world (fixed) or robot (keeps its offset from the robot's
+#                      centre of mass, so its shadows stay around the robot wherever the motion goes).
 #   props[]            name; type box (size_m: full edge lengths x y z) | cylinder (size_m: [radius, full height]) |
 #                      sphere (size_m: [radius]); frame: world (pos_m / quat_wxyz in the world) or motion_start (in
 #                      the motion's start frame: the first frame's pelvis projected on the ground, x = its heading,
@@ -28,6 +31,7 @@ name: default
 quality:
   multisamples: 4
   shadow_map_px: 1024
+  shadow_extent_m: 4.0
 sky:
   rgb_top: [0.55, 0.68, 0.85]
   rgb_bottom: [0.92, 0.94, 0.96]
@@ -48,7 +52,8 @@ lights:
     dir: [-0.4, 0.25, -1.0]
     diffuse: [0.6, 0.6, 0.58]
     specular: [0.15, 0.15, 0.15]
-    castshadow: true
+    castshadow: false  # MuJoCo's shadow maps show acne on the hand meshes a wrist camera sees up close
+    follow: robot
   - name: fill
     type: directional
     pos_m: [0.0, 0.0, 6.0]
@@ -56,6 +61,7 @@ lights:
     diffuse: [0.2, 0.2, 0.22]
     specular: [0.0, 0.0, 0.0]
     castshadow: false
+    follow: world
 props:
   - name: table
     type: box
