@@ -211,8 +211,8 @@ class RobotViewRenderer:
             model = self.build_spec(description, tracked_object=tracked_object).compile()
             scene_body = np.array([model.body(i).name.startswith(PREFIX) for i in range(model.nbody)])
             is_scene = scene_body[model.geom_bodyid] | (model.geom_bodyid == 0)
-            # With the official meshes the robot is drawn by its visual meshes; its collision geoms (the same
-            # meshes again, and primitives inside them) are hidden. Without them every robot geom is drawn.
+            # With the official meshes the robot is drawn by its visual meshes and its remaining collision
+            # primitives (inside those meshes) are hidden; without them every robot geom is drawn.
             visual_meshes = (model.geom_type == mujoco.mjtGeom.mjGEOM_MESH) & (model.geom_contype == 0)
             robot_shown = visual_meshes if visual_meshes[~is_scene].any() else np.ones(model.ngeom, dtype=bool)
             model.geom_group[:] = np.where(is_scene, SCENE_GROUP, np.where(robot_shown, SHOWN_GROUP, HIDDEN_GROUP))
