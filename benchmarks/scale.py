@@ -222,6 +222,25 @@ class RssSampler:
         return max(workers, default=0.0)
 
 
+def _spin(seconds: float) -> float:
+    """Burn ``seconds`` of this process's CPU time; returns it."""
+    start = time.process_time()
+    while time.process_time() - start < seconds:
+        pass
+    return time.process_time() - start
+
+
+def effective_cores(processes: int, cpu_s: float = 1.0) -> float:
+    """How many cores ``processes`` CPU-bound processes actually get now: their CPU seconds / the wall time (the
+    machine's other load shows here: on an idle machine it equals ``processes`` up to the core count)."""
+    import multiprocessing
+
+    start = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(processes) as pool:
+        used = sum(pool.map(_spin, [cpu_s] * processes))
+    return used / (time.perf_counter() - start)
+
+
 def _frames(reports: list[Any], stage: str) -> int:
     if stage == "label":
         return sum(s.get("frames", 0) for r in reports for s in r.segments)
@@ -429,6 +448,8 @@ def main() -> None:
     if args.publish_counts is None:
         args.publish_counts = [50, 500] if args.quick else [100, 1000]
     print(f"machine: {os.cpu_count()} CPUs, load {_load()}; captures {args.captures}, seed {args.seed}")
+    cores = ", ".join(f"{n} -> {effective_cores(n):.2f}" for n in sorted(set(args.workers)))
+    print(f"effective cores CPU-bound processes get now (processes -> cores; scaling is bounded by this): {cores}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         start = time.perf_counter()
