@@ -296,6 +296,35 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
     return out
 
 
+def _tiny_stage(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> dict[str, Any]:
+    return {"i": config["i"]}
+
+
+def driver_memory_case(kind: str, count: int, tmp: Path) -> dict[str, Any]:
+    """``count`` tiny tasks, generated lazily, through one executor: the driver's peak RSS must not grow with the
+    count (bounded in flight, results streamed), and the per-task overhead of the executor."""
+    from pipelines.executor_config import executor_settings, make_executor
+    from pipelines.stage import Stage, StageTask
+
+    stage = Stage("tiny", 1, _tiny_stage)
+
+    def tasks():
+        for i in range(count):
+            config = {"i": i}
+            key = stage.artifact_key([], config)
+            yield StageTask(stage, key, {}, config, tmp / "a" / key[:2] / key, tmp / "staging", root=tmp)
+
+    with make_executor(executor_settings(executor=kind, environ={}), jobs=2) as executor:
+        if kind == "ray":
+            executor._connect()
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        start = time.perf_counter()
+        ok = sum(1 for r in executor.map(tasks()) if r.ok)
+        seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"executor": kind, "tasks": count, "ok": ok, "seconds": seconds, "rss_before_mb": before, "rss_mb": after}
+
+
 def publish_case(count: int, frames: int, changed: int, tmp: Path) -> dict[str, Any]:
     """Publish ``count`` synthetic episodes (10 distinct ones cycled under new ids: one in memory at a time), then a
     second version with ``changed`` of them replaced, and time ``diff_versions`` between the two."""
@@ -433,11 +462,19 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="4 captures of 20-25 s, publish 50 and 500 episodes")
     parser.add_argument("--case", nargs=4, metavar=("EXECUTOR", "WORKERS", "CAPTURES", "GATE"), help=argparse.SUPPRESS)
     parser.add_argument("--publish-case", nargs=3, type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--memory-case", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--task-counts", type=int, nargs="*", default=[300, 3000], help="tiny tasks per driver-memory case; none: skip"
+    )
     args = parser.parse_args()
     if args.case:
         kind, workers, captures, gate = args.case
         with tempfile.TemporaryDirectory() as tmp:
             print(json.dumps(run_case(kind, int(workers), Path(captures), Path(gate), Path(tmp))))
+        return
+    if args.memory_case:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(json.dumps(driver_memory_case(args.memory_case[0], int(args.memory_case[1]), Path(tmp))))
         return
     if args.publish_case:
         with tempfile.TemporaryDirectory() as tmp:
@@ -479,6 +516,18 @@ def main() -> None:
                     + ", ".join(f"{s} {v['frames']} frames {v['seconds']:.1f} s {v['statuses']}" for s, v in r["stages"].items())
                 )  # fmt: skip
         summarise(results)
+    memory = []
+    if args.task_counts:
+        print(f"\ndriver memory vs number of tasks (tiny tasks generated lazily, 2 workers; load {_load()}):")
+        for kind in args.executors:
+            for count in args.task_counts:
+                m = _subprocess(["--memory-case", kind, str(count)])
+                memory.append(m)
+                print(
+                    f"  {kind:<5} {m['tasks']:>6} tasks ({m['ok']} ok): {m['seconds']:6.1f} s, "
+                    f"{m['tasks'] / m['seconds']:,.0f} tasks/s; driver peak RSS {m['rss_before_mb']:.0f} MB before, "
+                    f"{m['rss_mb']:.0f} MB after"
+                )
     cases: list[dict[str, Any]] = []
     if args.publish_counts:
         print(f"\npublish at scale ({args.publish_frames} frames per episode, no video; load {_load()}):")
@@ -500,7 +549,8 @@ def main() -> None:
                 f"15K-episode publish projected at {DEMO_FRAMES / (b['frames'] / b['seconds']) / 60:.1f} min on one core"
             )
     if args.json is not None:
-        args.json.write_text(json.dumps({"load": _load(), "pipeline": results, "publish": cases}, indent=1))
+        figures = {"load": _load(), "pipeline": results, "driver_memory": memory, "publish": cases}
+        args.json.write_text(json.dumps(figures, indent=1))
 
 
 if __name__ == "__main__":
