@@ -17,7 +17,6 @@ time (``wbdata.render.backend``); it also renders one camera per scene update, w
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -313,8 +312,10 @@ class RobotViewRenderer:
     def __del__(self) -> None:
         # Free the MuJoCo contexts while our GL context is current, before it goes (a dropped renderer, e.g. the
         # process cache's previous one, would otherwise free them in any order).
-        with contextlib.suppress(Exception):
+        try:  # not contextlib.suppress: at interpreter exit module globals may already be gone
             self.close()
+        except Exception:
+            pass
 
     def __enter__(self) -> RobotViewRenderer:
         return self
