@@ -141,6 +141,6 @@ solver:
   self_collision:            # avoidance on the embedded capsules (see the key list at the top of smpl24_pico.yaml)
     enabled: true
     margin_m: 0.005
-    trigger_m: 0.03
+    trigger_m: 0.02
     weight: 1.0e+4
     excluded_pairs: []

@@ -81,8 +81,9 @@
 #                          the pairs that can touch (schemas/robots/unitree_g1_collision_pairs.yaml, from
 #                          tools/collision_pairs.py). enabled: on/off (`wbdata retarget --no-self-collision` turns it
 #                          off); margin_m: the capsules of a near pair are kept this far apart (m); trigger_m: a pair
-#                          gets a constraint row once its bounding spheres (per frame) and its capsules (per QP step)
-#                          are closer than this (m, >= margin_m); weight: 0 = hard rows, > 0 = soft rows of this QP
+#                          is checked in a frame when its capsules are closer than twice this at the warm start, and
+#                          gets a constraint row at a QP step while closer than this (m, >= margin_m); weight: 0 =
+#                          hard rows, > 0 = soft rows of this QP
 #                          weight (kept feasible where the targets, the limits and the collision bounds conflict);
 #                          excluded_pairs: [[link_a, link_b], ...] pairs of the pair list never checked (none in the
 #                          packaged configs). Off (or absent), the block leaves the config hash unchanged.
@@ -212,6 +213,6 @@ solver:
   self_collision:            # avoidance on the embedded capsules (see the key list at the top of smpl24_pico.yaml)
     enabled: true
     margin_m: 0.005
-    trigger_m: 0.03
+    trigger_m: 0.02
     weight: 1.0e+4
     excluded_pairs: []

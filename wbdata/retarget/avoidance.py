@@ -63,14 +63,15 @@ class CapsuleAvoidance:
         self.capsule_link = np.array([link_index[capsules.link_names[c]] for c in used], dtype=np.int64)
         point_a, point_b, radius = capsules.point_a_link_m[used], capsules.point_b_link_m[used], capsules.radius_m[used]
         bound_radius = 0.5 * np.linalg.norm(point_b - point_a, axis=1) + radius
-        self.pair_bound_m = bound_radius[self.pair_a] + bound_radius[self.pair_b] + self.select_m
+        self.pair_bound_sq_m2 = (bound_radius[self.pair_a] + bound_radius[self.pair_b] + self.select_m) ** 2
         self.pair_radius_m = radius[self.pair_a] + radius[self.pair_b]
         model, geometry_model = robot.model, robot.collision_model
         # MuJoCo's forward kinematics: qpos = [xyz, quat wxyz, joints in the description's (SDK) order]; each
         # capsule in the frame of its pinocchio joint, which is the MuJoCo body of that joint's child link.
         self._mj_model = build_model(description)
         self._mj_data = mujoco.MjData(self._mj_model)
-        self._q_index = q_index
+        # placo's q = [xyz, quat xyzw, joints at q_index] -> MuJoCo's qpos = [xyz, quat wxyz, joints in SDK order]
+        self._qpos_from_q = np.concatenate([[0, 1, 2, 6, 3, 4, 5], q_index]).astype(np.int64)
         joint_body = {}
         for j in range(1, model.njoints):
             name = model.names[j]
@@ -83,9 +84,9 @@ class CapsuleAvoidance:
         frames = [model.frames[model.getFrameId(capsules.link_names[c])] for c in used]
         self.capsule_body = np.array([joint_body[int(f.parentJoint)] for f in frames], dtype=np.int64)
         in_joint = [f.placement for f in frames]
-        self.point_a_body_m = np.array([m.act(p) for m, p in zip(in_joint, point_a)])
-        self.point_b_body_m = np.array([m.act(p) for m, p in zip(in_joint, point_b)])
-        self.centre_body_m = 0.5 * (self.point_a_body_m + self.point_b_body_m)
+        a_body = np.array([m.act(p) for m, p in zip(in_joint, point_a)])
+        b_body = np.array([m.act(p) for m, p in zip(in_joint, point_b)])
+        self.points_body_m = np.stack([a_body, b_body, 0.5 * (a_body + b_body)], axis=1)  # (C, 3, 3): a, b, centre
         if geometry_model.ngeoms:
             raise ValueError("CapsuleAvoidance: the robot's collision model already holds geometry")
         for k, c in enumerate(used):
@@ -106,30 +107,24 @@ class CapsuleAvoidance:
     def num_pairs(self) -> int:
         return len(self.pair_a)
 
-    def _poses(self) -> tuple[np.ndarray, np.ndarray]:
-        """(C, 3) positions and (C, 3, 3) rotations (body -> world) of each capsule's body in the robot's current
-        configuration."""
-        q, data = self.robot.state.q, self._mj_data
-        data.qpos[:3] = q[:3]
-        data.qpos[3] = q[6]  # placo's free-flyer quaternion is xyzw
-        data.qpos[4:7] = q[3:6]
-        data.qpos[7:] = q[self._q_index]
+    def _capsule_points_world_m(self) -> np.ndarray:
+        """(C, 3, 3) world end point a, end point b and centre of every capsule, robot's current configuration, m."""
+        data = self._mj_data
+        data.qpos[:] = self.robot.state.q[self._qpos_from_q]
         mujoco.mj_kinematics(self._mj_model, data)
-        return data.xpos[self.capsule_body], data.xmat[self.capsule_body].reshape(-1, 3, 3)
+        rot = data.xmat[self.capsule_body].reshape(-1, 3, 3)
+        return data.xpos[self.capsule_body][:, None, :] + self.points_body_m @ rot.transpose(0, 2, 1)
 
     def select(self) -> int:
         """Make the pairs near contact in the robot's current configuration the collision model's pairs (see the
         module docstring); how many."""
-        pos, rot = self._poses()
-        centre = pos + np.einsum("cij,cj->ci", rot, self.centre_body_m)
-        gap = np.linalg.norm(centre[self.pair_a] - centre[self.pair_b], axis=1)
-        near = np.flatnonzero(gap < self.pair_bound_m)
+        points = self._capsule_points_world_m()
+        between = points[self.pair_a, 2] - points[self.pair_b, 2]
+        near = np.flatnonzero(np.einsum("ij,ij->i", between, between) < self.pair_bound_sq_m2)
         if len(near):
-            a, b = self.pair_a[near], self.pair_b[near]
-            end_0 = pos + np.einsum("cij,cj->ci", rot, self.point_a_body_m)
-            end_1 = pos + np.einsum("cij,cj->ci", rot, self.point_b_body_m)
-            distance = segment_distances_m(end_0[a], end_1[a], end_0[b], end_1[b]) - self.pair_radius_m[near]
-            near = near[distance < self.select_m]
+            ends_a, ends_b = points[self.pair_a[near]], points[self.pair_b[near]]
+            distance = segment_distances_m(ends_a[:, 0], ends_a[:, 1], ends_b[:, 0], ends_b[:, 1])
+            near = near[distance - self.pair_radius_m[near] < self.select_m]
         if not np.array_equal(near, self.near):
             geometry_model = self.robot.collision_model
             geometry_model.removeAllCollisionPairs()
@@ -143,21 +138,24 @@ def segment_distances_m(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.n
     """(N,) distances between the segments [p0, p1] and [q0, q1] ((N, 3) each, m).
 
     The closest-point parameters of Ericson (Real-Time Collision Detection 5.1.9) with one re-clamp, written for
-    the per-frame selection's few pairs: about a third of the numpy calls of
-    ``wbdata.robot.collision_geometry.closest_points_segments`` (which also returns the points and handles every
-    degenerate case separately); a point segment (a sphere) is a segment of length ~0 here (its parameter is 0).
+    the per-frame selection's few pairs: every dot product from one batched Gram matrix, about a fifth of the numpy
+    calls of ``wbdata.robot.collision_geometry.closest_points_segments`` (which also returns the points and treats
+    each degenerate case apart); a point segment (a sphere) is a segment of length ~0 here (its parameter is 0).
     """
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = np.maximum(np.einsum("ij,ij->i", d1, d1), 1e-18)
-    e = np.maximum(np.einsum("ij,ij->i", d2, d2), 1e-18)
-    b = np.einsum("ij,ij->i", d1, d2)
-    c = np.einsum("ij,ij->i", d1, r)
-    f = np.einsum("ij,ij->i", d2, r)
-    denom = a * e - b * b
-    s = np.clip(np.divide(b * f - c * e, denom, out=np.zeros_like(denom), where=denom > 1e-12 * a * e), 0.0, 1.0)
-    t = np.clip((b * s + f) / e, 0.0, 1.0)
-    s = np.clip((b * t - c) / a, 0.0, 1.0)
-    return np.linalg.norm(r + s[:, None] * d1 - t[:, None] * d2, axis=1)
+    vectors = np.stack([p1 - p0, q1 - q0, p0 - q0], axis=1)  # (N, 3 vectors, 3): d1, d2, r
+    gram = vectors @ vectors.transpose(0, 2, 1)
+    a = np.maximum(gram[:, 0, 0], 1e-18)
+    e = np.maximum(gram[:, 1, 1], 1e-18)
+    b, c, f = gram[:, 0, 1], gram[:, 0, 2], gram[:, 1, 2]
+    # (np.minimum/np.maximum: np.clip costs several times more on small arrays. Parallel segments, denom ~ 0: any
+    # first s in [0, 1] gives the right distance after the clamped t and the re-clamped s.)
+    denom = np.maximum(a * e - b * b, 1e-30)
+    s = np.minimum(np.maximum((b * f - c * e) / denom, 0.0), 1.0)
+    t = np.minimum(np.maximum((b * s + f) / e, 0.0), 1.0)
+    s = np.minimum(np.maximum((b * t - c) / a, 0.0), 1.0)
+    # |r + s d1 - t d2|^2 from the Gram matrix
+    squared = gram[:, 2, 2] + s * s * a + t * t * e + 2.0 * (s * c - t * f - s * t * b)
+    return np.sqrt(np.maximum(squared, 0.0))
 
 
 def _coal_capsule(radius_m: float, length_m: float):
