@@ -12,8 +12,8 @@ stages. A capture to a published version in five lines (the README's "Python API
     api.publish([labelled], name="walks", version="1.0.0", root="datasets")
     dataset = api.open_version("walks@1.0.0", "datasets")
 
-``wbdata`` re-exports these names except ``retarget`` and ``qa``, whose names are those of the subpackages
-``wbdata.retarget`` and ``wbdata.qa`` (see ``wbdata/__init__.py``).
+``wbdata`` re-exports these names except ``retarget``, ``qa`` and ``render``, whose names are those of the
+subpackages ``wbdata.retarget``, ``wbdata.qa`` and ``wbdata.render`` (see ``wbdata/__init__.py``).
 
 Conventions: Z-up world, metres, radians, seconds; quaternions wxyz; robot joints in Unitree SDK order.
 """
