@@ -210,3 +210,29 @@ def test_bad_parameters_name_the_key():
     )
     with pytest.raises(SchemaError, match=r"solver\.self_collision\.trigger_m"):
         parse_config(bad, config.path)
+
+
+def test_the_cli_switch_turns_the_avoidance_off(tmp_path):
+    """``wbdata retarget FILE --no-self-collision``: the recorded config has it off (another hash), the default on."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from wbdata.motion import RobotMotion
+    from wbdata.sample_data import sample_capture_path
+
+    repo = Path(__file__).resolve().parents[2]
+    sources = {}
+    for flag in ("--self-collision", "--no-self-collision"):
+        out = tmp_path / f"{flag.strip('-')}.npz"
+        done = subprocess.run(
+            [sys.executable, "-m", "wbdata.cli", "retarget", str(sample_capture_path()), "-o", str(out), flag],
+            capture_output=True,
+            text=True,
+            cwd=repo,
+        )
+        assert done.returncode in (0, 1), done.stderr
+        sources[flag] = RobotMotion.load(out).source["retarget"]
+    on, off = sources["--self-collision"], sources["--no-self-collision"]
+    assert on["self_collision_avoidance"] is True and "self_collision_avoidance" not in off
+    assert on["config_sha256"] == load_config(on["config_path"]).sha256 != off["config_sha256"]
