@@ -10,8 +10,8 @@ measure:
   joint_limit_epsilon_rad: 0.01
   # A checked frame self-penetrates when two non-adjacent bodies overlap deeper than this, m. MuJoCo collides the
   # convex hulls of the collision meshes, which overstate concave parts by a few millimetres: 1 cm is a real overlap.
-  # Without the official meshes the embedded capsules are checked: they enclose the hulls (an overlap is never
-  # missed) and read deeper (median ~2 cm), each pair measured beyond its zero-pose overlap (wbdata/retarget/collision.py).
+  # Without the official meshes the embedded convex hulls are checked: they enclose the official hulls (an overlap is
+  # never missed) and read at most ~4 mm deeper (median 1 mm; schemas/robots/unitree_g1_collision_hulls.npz).
   self_penetration_depth_m: 0.01
   # Check every k-th frame for self-collision (1 = every frame; a G1 frame costs ~25-70 us).
   self_collision_stride: 1

@@ -1,5 +1,5 @@
-"""Self-collision check (MuJoCo on the official collision meshes, or on the embedded capsules by default): known
-colliding and free poses, exclusions, the capsules never missing a mesh overlap."""
+"""Self-collision check (MuJoCo on the official collision meshes, or on the embedded hulls by default): known
+colliding and free poses, exclusions, the embedded hulls never missing a mesh overlap."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from tests.shared_data import official_g1
 from wbdata.retarget.collision import (
-    EMBEDDED_CAPSULES,
+    EMBEDDED_HULLS,
     OFFICIAL_MESHES,
     SelfCollisionChecker,
     self_collision_checker,
@@ -94,10 +94,10 @@ def embedded() -> SelfCollisionChecker:
         return SelfCollisionChecker()
 
 
-def test_without_meshes_the_check_runs_on_the_embedded_capsules(monkeypatch, embedded):
+def test_without_meshes_the_check_runs_on_the_embedded_hulls(monkeypatch, embedded):
     monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
-    assert self_collision_checker().geometry == EMBEDDED_CAPSULES == embedded.geometry
-    assert embedded.model.nmesh == 0 and "embedded capsules" in embedded.note
+    assert self_collision_checker().geometry == EMBEDDED_HULLS == embedded.geometry
+    assert embedded.model.nmesh > 0 and "embedded convex hulls" in embedded.note
     # the standing pose is free; the known colliding poses collide
     assert check(embedded, np.zeros(29)).pair[0] is None
     inward = pose(left_shoulder_roll=-0.6, right_shoulder_roll=0.6)
@@ -107,21 +107,32 @@ def test_without_meshes_the_check_runs_on_the_embedded_capsules(monkeypatch, emb
     assert "torso_link" in result.pair[0] and result.pair[1][0].startswith("left_")
 
 
-def test_the_capsules_never_miss_a_mesh_overlap(checker, embedded):
-    """Seeded random poses within the joint ranges: every frame the meshes find penetrating (counted pairs, > 1 mm)
-    the capsules find penetrating at least as deep (the capsules enclose the hulls)."""
+def _zero_pose_contacts(checker: SelfCollisionChecker) -> int:
+    """Contacts of counted body pairs in the zero pose."""
+    data = mujoco.MjData(checker.model)
+    mujoco.mj_kinematics(checker.model, data)
+    mujoco.mj_collision(checker.model, data)
+    bodies = checker.model.geom_bodyid[data.contact.geom[: data.ncon]]
+    return int(np.sum(~checker.excluded[bodies[:, 0], bodies[:, 1]]))
+
+
+def test_the_embedded_hulls_never_miss_a_mesh_overlap(checker, embedded):
+    """No counted pair touches in the zero pose (meshes or hulls); over seeded random poses within the joint ranges,
+    every frame the meshes find penetrating the hulls find penetrating at least as deep, and at most the two hull
+    margins deeper (the hulls enclose the official hulls)."""
+    from wbdata.robot.collision_geometry import g1_collision_hulls
+
     from ..robot.helpers import random_configurations
 
-    assert checker.geometry == OFFICIAL_MESHES and not checker.rest_overlap_m[~checker.excluded].any()
+    assert checker.geometry == OFFICIAL_MESHES and _zero_pose_contacts(checker) == 0 == _zero_pose_contacts(embedded)
     pos, quat, q = random_configurations(g1(), 300, seed=3, mujoco_limits=True)
     meshes = checker.penetration(pos, quat, q)
-    capsules = embedded.penetration(pos, quat, q, relative_to_rest=False)
+    hulls = embedded.penetration(pos, quat, q)
     deep = meshes.depth_m > 0.001
     assert deep.sum() > 50
-    assert np.all(capsules.depth_m[deep] >= meshes.depth_m[deep] - 1e-6)
-    # relative to the rest pose (the default), the mesh penetrations deeper than 1 cm are still found
-    relative = embedded.penetration(pos, quat, q)
-    assert np.all(relative.depth_m[meshes.depth_m > 0.01] > 0.0)
+    # MuJoCo's contact depth agrees with the exact distance to < 1 mm (measured: 0.6 mm max), hence the 1 mm slack
+    assert np.all(hulls.depth_m[deep] >= meshes.depth_m[deep] - 1e-3)
+    assert np.all(hulls.depth_m <= meshes.depth_m + 2 * g1_collision_hulls().max_margin_m + 1e-3)
 
 
 def _coal_hulls(meshes, files, *, hull: bool):

@@ -148,12 +148,12 @@ def test_self_collision_frames_are_counted(official):
     assert sparse.self_penetration_frames_checked == 10 and sparse.self_penetration_frames == 2
 
 
-def test_self_collision_runs_on_the_embedded_capsules_by_default(monkeypatch):
+def test_self_collision_runs_on_the_embedded_hulls_by_default(monkeypatch):
     monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
     q = np.zeros((50, 29))
     q[10:20, NAMES.index("left_shoulder_roll_joint")] = -0.6  # upper arm inside the torso in 10 frames
     rep = report(robot_motion(50, q=q))
-    assert rep.self_collision_geometry == "embedded_capsules" and "embedded capsules" in rep.self_collision_note
+    assert rep.self_collision_geometry == "embedded_hulls" and "embedded convex hulls" in rep.self_collision_note
     assert rep.self_penetration_frames == 10 and rep.self_penetration_max_depth_m > 0.05
     assert rep.self_penetration_pairs == {"left_shoulder_yaw_link|torso_link": 10}
     assert rep.verdict == "reject" and not any("not checked" in r for r in rep.reasons)

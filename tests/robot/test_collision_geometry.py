@@ -25,14 +25,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from scipy.spatial import ConvexHull
 
 from tests.shared_data import official_g1
 from wbdata.errors import SchemaError
 from wbdata.robot.collision_geometry import (
     capsule_distances_m,
     closest_points_segments,
+    coal_convex,
     g1_collision_capsules,
+    g1_collision_hulls,
     load_collision_capsules,
+    load_collision_hulls,
 )
 from wbdata.robot.description import g1
 from wbdata.robot.mjcf import build_model
@@ -41,6 +45,8 @@ from wbdata.schema import load_yaml
 from .helpers import REPO_TOOLS, random_configurations
 
 ORACLE_SAMPLES = 201
+#: Rounding slack, m: closest points nearer than 1e-9 m are taken as touching (collision_geometry._EPS_M).
+TOL_M = 1e-8
 
 coordinates = st.floats(-0.3, 0.3, allow_nan=False, width=64)
 points = arrays(np.float64, 3, elements=coordinates)
@@ -59,14 +65,14 @@ def oracle_m(a0, a1, ra, b0, b1, rb) -> tuple[float, float]:
 def check_against_oracle(a0, a1, ra, b0, b1, rb) -> None:
     dist, wa, wb = capsule_distances_m(a0[None], a1[None], np.array([ra]), b0[None], b1[None], np.array([rb]))
     sampled, bound = oracle_m(a0, a1, ra, b0, b1, rb)
-    assert dist[0] <= sampled + 1e-9
-    assert dist[0] >= sampled - bound - 1e-9
+    assert dist[0] <= sampled + TOL_M
+    assert dist[0] >= sampled - bound - TOL_M
     # witnesses: on each capsule's surface, their separation is the signed distance
     ca, _ = closest_points_segments(a0[None], a1[None], wa, wa)
     cb, _ = closest_points_segments(b0[None], b1[None], wb, wb)
-    assert np.linalg.norm(wa[0] - ca[0]) == pytest.approx(ra, abs=1e-9)
-    assert np.linalg.norm(wb[0] - cb[0]) == pytest.approx(rb, abs=1e-9)
-    assert np.linalg.norm(wb[0] - wa[0]) == pytest.approx(abs(dist[0]), abs=1e-9)
+    assert np.linalg.norm(wa[0] - ca[0]) == pytest.approx(ra, abs=TOL_M)
+    assert np.linalg.norm(wb[0] - cb[0]) == pytest.approx(rb, abs=TOL_M)
+    assert np.linalg.norm(wb[0] - wa[0]) == pytest.approx(abs(dist[0]), abs=TOL_M)
 
 
 @settings(max_examples=150, deadline=None)
@@ -285,3 +291,188 @@ def test_the_file_is_what_the_tool_generates(meshes):
     check = load_yaml(caps.path)["mesh_distance_check"]
     text = tool.generate(meshes.parent, check)
     assert text == open(caps.path, encoding="utf-8").read()
+
+
+def test_the_packaged_hulls():
+    hulls = g1_collision_hulls()
+    description = g1()
+    # one hull per official collision mesh, on the body it is fused into (the capsule file's bodies)
+    fused = {"pelvis_contour_link": "pelvis", "logo_link": "torso_link", "head_link": "torso_link"}
+    meshes = [(fused.get(link.name, link.name), g.mesh_file) for link in description.links for g in link.collisions]
+    meshes = [(body, file) for body, file in meshes if file is not None]
+    assert [(h.body, h.mesh_file) for h in hulls.hulls] == meshes
+    assert set(hulls.bodies) <= set(g1_collision_capsules().links)
+    assert len(hulls.hulls_of("torso_link")) == 3 and hulls.hulls_of("left_ankle_roll_link") == ()
+    for hull in hulls.hulls:
+        assert hull.vertices_link_m.shape[1:] == (3,) and 4 <= len(hull.vertices_link_m) <= 512
+        assert not hull.vertices_link_m.flags.writeable and 0 < hull.margin_m <= 0.0025
+    check = hulls.check
+    assert 0 < check["check_median_m"] <= check["check_p95_m"] <= check["check_max_m"] <= check["check_tolerance_m"]
+
+
+def test_bad_hull_files_name_the_array(tmp_path):
+    with np.load(g1_collision_hulls().path, allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    path = tmp_path / "bad.npz"
+    np.savez(path, **{k: v for k, v in arrays.items() if k != "excess_m"})
+    with pytest.raises(SchemaError, match="excess_m.*missing"):
+        load_collision_hulls(path)
+    np.savez(path, **dict(arrays, vertex_offset=arrays["vertex_offset"][:-1]))
+    with pytest.raises(SchemaError, match="vertex_offset"):
+        load_collision_hulls(path)
+    np.savez(path, **dict(arrays, excess_m=-arrays["excess_m"]))
+    with pytest.raises(SchemaError, match="excess_m"):
+        load_collision_hulls(path)
+    path.write_bytes(b"not an npz")
+    with pytest.raises(SchemaError, match="npz"):
+        load_collision_hulls(path)
+
+
+def _hull_tool():
+    _fit_tool()  # the hull tool imports the capsule tool's mesh helpers
+    spec = importlib.util.spec_from_file_location("fit_collision_hulls", REPO_TOOLS / "fit_collision_hulls.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("fit_collision_hulls", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_hulls_enclose_the_official_hulls_within_their_margins(meshes):
+    tool = _hull_tool()
+    hulls = g1_collision_hulls()
+    description = g1()
+    for body, members in tool.rigid_bodies(description).items():
+        official = tool.body_meshes(description, body, members, meshes)
+        mine = hulls.hulls_of(body)
+        assert [(h.link, h.mesh_file, h.mesh_sha256) for h in mine] == [(m, f, d) for m, f, d, _ in official]
+        for hull, (_, _, _, reference) in zip(mine, official):
+            planes = ConvexHull(hull.vertices_link_m).equations
+            outside = reference.points[reference.vertices] @ planes[:, :3].T + planes[:, 3]
+            assert outside.max() <= 0.0, f"{body} {hull.mesh_file}: an official hull vertex outside"
+            excess = tool.distance_to_hull(hull.vertices_link_m, reference).max()
+            assert excess <= hull.margin_m + 1e-9 and excess > 0.5 * hull.margin_m, (body, excess, hull.margin_m)
+
+
+def _counted_geom_pairs(model: mujoco.MjModel) -> dict[tuple[int, int], list[tuple[int, int]]]:
+    """(body a, body b) -> its colliding geom pairs, for the body pairs the self-collision check counts."""
+    from wbdata.retarget.collision import excluded_body_pairs
+
+    excluded = excluded_body_pairs(model)
+    geoms = np.flatnonzero((model.geom_contype != 0) | (model.geom_conaffinity != 0))
+    out: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for i, a in enumerate(geoms):
+        for b in geoms[i + 1 :]:
+            ba, bb = sorted((int(model.geom_bodyid[a]), int(model.geom_bodyid[b])))
+            if not excluded[ba, bb]:
+                out.setdefault((ba, bb), []).append((int(a), int(b)))
+    return out
+
+
+def hull_vs_mesh_distances(official: str, samples: int, seed: int, near_m: float):
+    """(official distance, embedded distance, margins of the two bodies' hulls) per (pose, counted body pair) whose
+    official distance is below ``near_m``: MuJoCo's mj_geomDistance (exact for convex shapes) on the official model
+    and on the embedded one, min over the pair's geoms."""
+    description = g1()
+    official_model = build_model(description, official_dir=official)
+    embedded_model = build_model(description, official_dir=None)
+    pairs, official_pairs = _counted_geom_pairs(embedded_model), _counted_geom_pairs(official_model)
+    assert pairs.keys() == official_pairs.keys()
+    hulls = g1_collision_hulls()
+    margin = np.zeros(embedded_model.nbody)
+    for hull in hulls.hulls:
+        body = embedded_model.body(hull.body).id
+        margin[body] = max(margin[body], hull.margin_m)
+    reach = near_m + 2 * hulls.max_margin_m  # an official pair within near_m is within this on the hulls
+    embedded_data, official_data = mujoco.MjData(embedded_model), mujoco.MjData(official_model)
+    root_pos, root_quat, joint_pos = random_configurations(description, samples, seed, mujoco_limits=True)
+    rows = []
+    for t in range(samples):
+        for model, data in ((embedded_model, embedded_data), (official_model, official_data)):
+            data.qpos[:] = np.concatenate([root_pos[t], root_quat[t], joint_pos[t]])
+            mujoco.mj_kinematics(model, data)
+        for key, geoms in pairs.items():
+            mine = min(mujoco.mj_geomDistance(embedded_model, embedded_data, a, b, reach, None) for a, b in geoms)
+            if mine >= reach:
+                continue
+            theirs = min(
+                mujoco.mj_geomDistance(official_model, official_data, a, b, reach, None) for a, b in official_pairs[key]
+            )
+            if theirs < near_m:
+                rows.append((theirs, mine, margin[key[0]] + margin[key[1]]))
+    return np.array(rows).T
+
+
+@pytest.fixture(scope="module")
+def hull_agreement(meshes):
+    check = g1_collision_hulls().check
+    return hull_vs_mesh_distances(
+        str(meshes.parent), int(check["check_samples"]), int(check["check_seed"]), check["check_near_m"]
+    )
+
+
+def test_hull_distances_agree_with_the_official_meshes(hull_agreement):
+    """At the file's stated sample count (2000 poses, ~2 s): never farther than the meshes (the hulls enclose them),
+    at most the two margins and the stated tolerance nearer; no official overlap missed; the stated figures are
+    what is measured."""
+    check = g1_collision_hulls().check
+    official, mine, margins = hull_agreement
+    assert len(official) > 10000, "too few near pairs to compare"
+    error = official - mine
+    assert error.min() >= -1e-6, f"an embedded distance {-error.min():.3g} m larger than the official one"
+    assert np.all(error <= margins + 1e-6)
+    assert error.max() <= check["check_tolerance_m"]
+    assert np.all(mine[official < 0] < 0), "an official overlap the embedded hulls miss"
+    measured = {"check_median_m": np.median(error), "check_p95_m": np.percentile(error, 95), "check_max_m": error.max()}
+    for key, value in measured.items():
+        assert check[key] == pytest.approx(value, abs=5e-5), (key, value)
+
+
+def test_coal_convex_matches_mujoco_on_the_hulls():
+    """coal's GJK on coal_convex(vertices) and MuJoCo's mj_geomDistance on the same hulls agree (< 1e-5 m)."""
+    import coal
+
+    hulls = g1_collision_hulls()
+    model = build_model(g1(), official_dir=None)
+    data = mujoco.MjData(model)
+    convex = {i: coal_convex(h.vertices_link_m) for i, h in enumerate(hulls.hulls)}
+    geom_of = {
+        i: model.geom(f"{h.body}_collision_hull_{hulls.hulls_of(h.body).index(h)}").id
+        for i, h in enumerate(hulls.hulls)
+    }
+    pairs = [
+        (hulls.hulls.index(hulls.hulls_of(a)[0]), hulls.hulls.index(hulls.hulls_of(b)[0]))
+        for a, b in (
+            ("left_wrist_yaw_link", "left_hip_roll_link"),
+            ("right_wrist_pitch_link", "right_hip_pitch_link"),
+            ("left_elbow_link", "torso_link"),
+            ("left_knee_link", "right_knee_link"),
+        )
+    ]
+    root_pos, root_quat, joint_pos = random_configurations(g1(), 200, seed=1, mujoco_limits=True)
+    compared = 0
+    for t in range(len(joint_pos)):
+        data.qpos[:] = np.concatenate([root_pos[t], root_quat[t], joint_pos[t]])
+        mujoco.mj_kinematics(model, data)
+        for i, j in pairs:
+            theirs = mujoco.mj_geomDistance(model, data, geom_of[i], geom_of[j], 0.1, None)
+            if theirs >= 0.1:
+                continue
+            transforms = []
+            for k in (i, j):
+                body = model.body(hulls.hulls[k].body).id
+                transforms.append(coal.Transform3s(data.xmat[body].reshape(3, 3).copy(), data.xpos[body].copy()))
+            request, result = coal.DistanceRequest(), coal.DistanceResult()
+            mine = coal.distance(convex[i], transforms[0], convex[j], transforms[1], request, result)
+            assert mine == pytest.approx(theirs, abs=1e-5), (hulls.hulls[i].body, hulls.hulls[j].body, t)
+            compared += 1
+    assert compared > 50
+
+
+@pytest.mark.slow
+def test_the_hull_file_is_what_the_tool_generates(meshes):
+    tool = _hull_tool()
+    hulls = g1_collision_hulls()
+    with np.load(hulls.path, allow_pickle=False) as npz:
+        stored = {k: npz[k] for k in npz.files}
+    check = {k: stored[k].item() for k in tool.DEFAULT_CHECK}
+    assert tool.same(tool.generate(meshes.parent, check, verbose=False), stored)

@@ -160,7 +160,7 @@ def test_start_pose_and_meshes(official_dir, monkeypatch):
     monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
     plain = build_model(g1())
     np.testing.assert_array_equal(plain.qpos0[:7], [0.0, 0.0, 0.793, 1.0, 0.0, 0.0, 0.0])
-    assert plain.nmesh == 0
+    assert not np.any(plain.geom_group == 1)  # no visual meshes; the meshes are the embedded collision hulls
     monkeypatch.setenv("WBDATA_ROBOTS", str(official_dir))
     meshed = build_model(g1())
     collision = (meshed.geom_contype != 0) & (meshed.geom_type == mujoco.mjtGeom.mjGEOM_MESH)
@@ -170,28 +170,34 @@ def test_start_pose_and_meshes(official_dir, monkeypatch):
     np.testing.assert_array_equal(meshed.body_mass, plain.body_mass)  # meshes add no mass
 
 
-def test_without_the_official_directory_the_capsules_collide(description, monkeypatch):
-    """Each body with capsules collides exactly them (capsule from/to in the link frame, spheres for points); the
-    official primitive shapes of those links are replaced; other links (Dex3) keep their primitives."""
-    from wbdata.robot.collision_geometry import g1_collision_capsules
+def test_without_the_official_directory_the_embedded_hulls_collide(description, monkeypatch):
+    """Each body with hulls collides exactly them (meshes from the stored vertices, in the body frame), beside the
+    description's primitive shapes (shoulder cylinders, foot spheres, Dex3 thumb boxes); no official mesh."""
+    from wbdata.robot.collision_geometry import g1_collision_hulls
 
     monkeypatch.delenv("WBDATA_ROBOTS", raising=False)
     model = build_model(description)
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    caps = g1_collision_capsules()
-    for link in caps.links:
-        idx = caps.capsules_of(link)
-        geoms = [g for g in range(model.ngeom) if model.geom(g).name.startswith(f"{link}_collision_")]
-        assert len(geoms) == len(idx), link
-        body = model.body(link)
-        for g, c in zip(geoms, idx):
+    hulls = g1_collision_hulls()
+    assert model.nmesh == len(hulls)
+    for body_name in hulls.bodies:
+        mine = hulls.hulls_of(body_name)
+        geoms = [g for g in range(model.ngeom) if model.geom(g).name.startswith(f"{body_name}_collision_hull_")]
+        assert len(geoms) == len(mine), body_name
+        body = model.body(body_name)
+        rot = data.xmat[body.id].reshape(3, 3)
+        for g, hull in zip(geoms, mine):
             assert model.geom_bodyid[g] == body.id and model.geom_contype[g] == 1
-            rot = data.xmat[body.id].reshape(3, 3)
-            a_w, b_w = (data.xpos[body.id] + rot @ p for p in (caps.point_a_link_m[c], caps.point_b_link_m[c]))
-            centre, axis = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)[:, 2]
-            half = model.geom_size[g, 1] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0.0
-            np.testing.assert_allclose(model.geom_size[g, 0], caps.radius_m[c], atol=1e-12)
-            ends = sorted([tuple(centre - half * axis), tuple(centre + half * axis)])
-            np.testing.assert_allclose(ends, sorted([tuple(a_w), tuple(b_w)]), atol=1e-9)
-    assert model.nmesh == 0
+            mesh = model.geom_dataid[g]
+            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            # MuJoCo stores mesh vertices in the geom frame (centred, aligned): back to the world, then the body frame
+            local = model.mesh_vert[start : start + count].astype(np.float64)
+            world = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
+            in_body = (world - data.xpos[body.id]) @ rot
+            expected = np.sort(hull.vertices_link_m.astype(np.float32).astype(np.float64), axis=0)
+            np.testing.assert_allclose(np.sort(in_body, axis=0), expected, atol=1e-6)
+    for link in description.links:
+        for geom in link.collisions:
+            if geom.type != "mesh":
+                assert any(model.geom(g).name.startswith(f"{link.name}_collision_") for g in range(model.ngeom))

@@ -3,16 +3,14 @@
 The MuJoCo model is the one ``wbdata.robot.mjcf`` builds from the embedded description. Its collision geometry is
 the official one when the official description directory is given (argument or ``$WBDATA_ROBOTS``, see
 ``wbdata.robot.urdf.resolve_mesh_dir``: the meshes, which MuJoCo collides as convex hulls, as the official MJCF
-does), else the embedded capsules (``wbdata.robot.collision_geometry``), which enclose the official shapes: they
-never miss an overlap of the meshes, but read near pairs closer (by up to the file's ``max_underestimate_m``) and
-overlaps deeper than the meshes do.
+does), else the embedded convex hulls (``wbdata.robot.collision_geometry``), which enclose the official hulls and
+reach at most a few mm (each hull's ``margin_m``) outside them: they never miss an overlap of the meshes and read
+an overlap at most the two margins deeper.
 
 Adjacent bodies are never counted: MuJoCo already skips parent-child pairs, and we also skip a body and its
 nearest ancestor *that has collision geometry* (the torso and the pelvis, whose waist links between them carry no
-geometry, touch by design at the waist joint). Every other pair counts, including the left and right feet. A
-counted pair that already overlaps in the zero pose (none with the official meshes; with the capsules, which are
-fatter, e.g. the upper arm and the torso, 12.5 mm, where the meshes are 7.8 mm apart) is measured by how much
-deeper it overlaps than at rest (``rest_overlap_m``), so that standing is free and the pair is still checked.
+geometry, touch by design at the waist joint). Every other pair counts, including the left and right feet; none
+of them overlaps in the zero pose, on the meshes or on the embedded hulls (tests/retarget/test_collision.py).
 
 Per frame: ``mj_kinematics`` + ``mj_collision`` (about 25 us for the G1), then the deepest penetration among the
 counted pairs. ``stride`` checks every k-th frame only (the result says which frames were checked).
@@ -29,13 +27,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from wbdata.robot.collision_geometry import g1_collision_capsules
+from wbdata.robot.collision_geometry import g1_collision_hulls
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.mjcf import build_model
 from wbdata.robot.urdf import resolve_mesh_dir
 
 #: Values of :attr:`SelfCollisionChecker.geometry`.
-EMBEDDED_CAPSULES = "embedded_capsules"
+EMBEDDED_HULLS = "embedded_hulls"
 OFFICIAL_MESHES = "official_meshes"
 
 
@@ -86,51 +84,37 @@ def excluded_body_pairs(model: mujoco.MjModel) -> np.ndarray:
     return excluded
 
 
-def rest_overlap_m(model: mujoco.MjModel) -> np.ndarray:
-    """(nbody, nbody) overlap depth of each body pair in the zero pose ``model.qpos0``, m (0 where apart)."""
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    mujoco.mj_collision(model, data)
-    out = np.zeros((model.nbody, model.nbody))
-    for geom, dist in zip(data.contact.geom, data.contact.dist):
-        a, b = model.geom_bodyid[geom]
-        out[a, b] = out[b, a] = max(out[a, b], -float(dist))
-    return out
-
-
 class SelfCollisionChecker:
     """MuJoCo self-collision queries on one robot model (build once, query many motions; not thread-safe).
 
     Args:
         official_dir: the official G1 description directory (with ``meshes/``); None reads ``$WBDATA_ROBOTS``, and
-            without one the embedded capsules are collided.
+            without one the embedded hulls are collided.
         description: the robot (default: the packaged G1 without hands).
 
     Attributes:
-        geometry: :data:`OFFICIAL_MESHES` or :data:`EMBEDDED_CAPSULES`, what the model collides.
+        geometry: :data:`OFFICIAL_MESHES` or :data:`EMBEDDED_HULLS`, what the model collides.
         note: what to know about that geometry ("" for the official meshes).
-        excluded: (nbody, nbody) bool, the pairs never counted; rest_overlap_m: (nbody, nbody) their zero-pose
-            overlap, m, subtracted from a pair's depth (see the module docstring).
+        excluded: (nbody, nbody) bool, the pairs never counted.
 
     Raises:
         FileNotFoundError: a configured directory lacks the meshes.
     """
 
     def __init__(self, official_dir: str | Path | None = None, description: RobotDescription | None = None):
-        self.geometry = EMBEDDED_CAPSULES if resolve_mesh_dir(official_dir) is None else OFFICIAL_MESHES
+        self.geometry = EMBEDDED_HULLS if resolve_mesh_dir(official_dir) is None else OFFICIAL_MESHES
         self.note = ""
-        if self.geometry == EMBEDDED_CAPSULES:
-            slack = g1_collision_capsules().max_underestimate_m
+        if self.geometry == EMBEDDED_HULLS:
+            slack = g1_collision_hulls().max_margin_m
             self.note = (
-                "checked on the embedded capsules, which enclose the official collision meshes: an overlap of the "
-                f"meshes is never missed, and distances read up to {slack * 1e3:.0f} mm shorter (set $WBDATA_ROBOTS "
-                "for the meshes)"
+                "checked on the embedded convex hulls, which enclose the official collision meshes' hulls: an overlap "
+                f"of the meshes is never missed, and depths read at most {2 * slack * 1e3:.0f} mm deeper (set "
+                "$WBDATA_ROBOTS for the meshes)"
             )
         self.description = description or g1()
         self.model = build_model(self.description, official_dir=official_dir)
         self.data = mujoco.MjData(self.model)
         self.excluded = excluded_body_pairs(self.model)
-        self.rest_overlap_m = rest_overlap_m(self.model)
         self.body_names = tuple(self.model.body(i).name for i in range(self.model.nbody))
         self.num_joints = len(self.description.actuated_joints)
 
@@ -141,7 +125,6 @@ class SelfCollisionChecker:
         joint_pos_rad: np.ndarray,
         *,
         stride: int = 1,
-        relative_to_rest: bool = True,
     ) -> SelfPenetration:
         """Deepest self-penetration of every ``stride``-th frame.
 
@@ -149,7 +132,6 @@ class SelfCollisionChecker:
             root_pos_world_m: (T, 3) pelvis position, m.
             root_quat_world_wxyz: (T, 4) pelvis orientation, unit wxyz.
             joint_pos_rad: (T, J) joint positions, rad, in the description's actuated (SDK) order.
-            relative_to_rest: subtract each pair's zero-pose overlap (False: the raw overlap depth).
         """
         if stride < 1:
             raise ValueError(f"stride: expected >= 1, got {stride}")
@@ -169,7 +151,7 @@ class SelfCollisionChecker:
         qpos = np.concatenate([pos, quat, q], axis=1)[frames]
         depth = np.zeros(len(frames))
         pairs: list[tuple[str, str] | None] = [None] * len(frames)
-        model, data, rest = self.model, self.data, self.rest_overlap_m
+        model, data = self.model, self.data
         for i, qp in enumerate(qpos):  # MuJoCo's collision pipeline is per pose; each call is ~25 us
             data.qpos[:] = qp
             mujoco.mj_kinematics(model, data)
@@ -181,8 +163,7 @@ class SelfCollisionChecker:
             counted = ~self.excluded[bodies[:, 0], bodies[:, 1]]
             if not counted.any():
                 continue
-            overlap = -data.contact.dist - (rest[bodies[:, 0], bodies[:, 1]] if relative_to_rest else 0.0)
-            overlap = np.where(counted, overlap, -np.inf)
+            overlap = np.where(counted, -data.contact.dist, -np.inf)
             j = int(np.argmax(overlap))
             if overlap[j] > 0.0:
                 depth[i] = overlap[j]
@@ -197,6 +178,6 @@ def _cached_checker(mesh_dir: Path | None) -> SelfCollisionChecker:
 
 def self_collision_checker(official_dir: str | Path | None = None) -> SelfCollisionChecker:
     """A cached :class:`SelfCollisionChecker` of the G1: on the official meshes when an official directory is
-    configured (argument or ``$WBDATA_ROBOTS``; building one loads the meshes: ~2 s), else on the embedded capsules.
+    configured (argument or ``$WBDATA_ROBOTS``; building one loads the meshes: ~2 s), else on the embedded hulls.
     """
     return _cached_checker(resolve_mesh_dir(official_dir))

@@ -1,5 +1,10 @@
-"""The G1's embedded collision geometry: capsules per link (``schemas/robots/unitree_g1_collision.yaml``) and the
-signed distance between capsules.
+"""The G1's embedded collision geometry: convex hulls per collision mesh (``schemas/robots/unitree_g1_collision_hulls.npz``,
+the exact geometry), capsules per link (``schemas/robots/unitree_g1_collision.yaml``, a cheap conservative bound)
+and the signed distance between capsules.
+
+The hulls are made by ``tools/fit_collision_hulls.py``: each official mesh's convex hull reduced to a few hundred
+vertices that still ENCLOSE it, at most ``excess_m`` (a few mm) outside it; MuJoCo and coal collide them as convex
+shapes (``wbdata.robot.mjcf``, :func:`coal_convex`).
 
 The capsules are fitted to the official collision geometry by ``tools/fit_collision_capsules.py`` so that each
 link's capsules ENCLOSE its official collision shape (the convex hull of its mesh, or its primitive): capsule
@@ -27,6 +32,31 @@ from wbdata.schema import Contract, load_contract, schemas_root
 
 G1_COLLISION = "robots/unitree_g1_collision.yaml"
 COLLISION_KIND = "wbdata.robot_collision"
+G1_COLLISION_HULLS = "robots/unitree_g1_collision_hulls.npz"
+HULLS_KIND = "wbdata.robot_collision_hulls"
+HULLS_VERSION = 1
+#: The arrays of a hulls file, and the shape of each (V: all vertices, H: hulls).
+_HULL_ARRAYS = {
+    "kind": (),
+    "version": (),
+    "robot": (),
+    "tool": (),
+    "body": ("H",),
+    "link": ("H",),
+    "mesh_file": ("H",),
+    "mesh_sha256": ("H",),
+    "official_vertex_count": ("H",),
+    "vertex_offset": ("H+1",),
+    "vertices_link_m": ("V", 3),
+    "excess_m": ("H",),
+    "check_near_m": (),
+    "check_samples": (),
+    "check_seed": (),
+    "check_tolerance_m": (),
+    "check_median_m": (),
+    "check_p95_m": (),
+    "check_max_m": (),
+}
 
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Name = Annotated[str, Field(min_length=1)]
@@ -197,7 +227,8 @@ def _common_perpendicular(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
     m = np.cross(d, axis)
     m_norm = np.linalg.norm(m, axis=1, keepdims=True)
     fallback = np.where(m_norm > _EPS_M, m / np.maximum(m_norm, _EPS_M), [[1.0, 0.0, 0.0]])
-    spans = norm > 1e-9 * np.linalg.norm(d1, axis=1, keepdims=True) * np.linalg.norm(d2, axis=1, keepdims=True)
+    l1, l2 = np.linalg.norm(d1, axis=1, keepdims=True), np.linalg.norm(d2, axis=1, keepdims=True)
+    spans = (norm > 1e-9 * l1 * l2) & (l1 > _EPS_M) & (l2 > _EPS_M)  # a shorter segment is a point
     return np.where(spans & (norm > 0), n / np.where(norm > 0, norm, 1.0), fallback)
 
 
@@ -227,7 +258,7 @@ def closest_points_segments(
     e_safe = np.where(q_point, 1.0, e)
     denom = a * e - b * b
     # General case: s on the infinite lines (0 when parallel: any s is as good), clamped; then t for that s.
-    parallel = denom <= 1e-12 * np.maximum(a * e, _EPS_M)
+    parallel = denom <= 1e-12 * a * e  # relative: the segments may be micrometres long
     s = np.where(parallel, 0.0, np.clip((b * f - c * e) / np.where(parallel, 1.0, denom), 0.0, 1.0))
     t = (b * s + f) / e_safe
     # t outside [0, 1]: clamp it and recompute s for the clamped t.
@@ -276,3 +307,133 @@ def capsule_distances_m(
         touching[:, None], _common_perpendicular(a1 - a0, b1 - b0), delta / np.maximum(length, _EPS_M)[:, None]
     )
     return length - ra - rb, ca + ra[:, None] * n, cb - rb[:, None] * n
+
+
+@dataclass(frozen=True)
+class CollisionHull:
+    """One official collision mesh's embedded convex hull.
+
+    Attributes:
+        body: the rigid body's link (links on fixed joints fused into their parent, as MuJoCo fuses them).
+        link: the description link whose mesh it is (``body`` itself, or a link fused into it).
+        mesh_file: the official mesh file; mesh_sha256: its sha256.
+        vertices_link_m: (V, 3) vertices in the BODY link's frame, m (read-only; their convex hull is the shape).
+        margin_m: how far the hull reaches outside the official mesh's convex hull at most, m (it encloses it: a
+            distance between embedded hulls is never larger than between the official ones, at most the two
+            margins smaller).
+    """
+
+    body: str
+    link: str
+    mesh_file: str
+    mesh_sha256: str
+    vertices_link_m: np.ndarray
+    margin_m: float
+
+
+@dataclass(frozen=True)
+class CollisionHulls:
+    """The embedded convex hulls of a robot (one per official collision mesh; a body may have several).
+
+    Attributes:
+        robot: the robot model name; hulls: in file order (grouped by body); path: the file loaded.
+        check: the measured agreement with the official meshes (tests/robot/test_collision_geometry.py): over
+            ``check_samples`` seeded random poses (``check_seed``), for body pairs whose official-mesh distance is
+            below ``check_near_m``, the embedded distance is never larger and at most ``check_tolerance_m``
+            smaller (``check_median_m``, ``check_p95_m``, ``check_max_m`` as measured), m.
+    """
+
+    robot: str
+    hulls: tuple[CollisionHull, ...]
+    path: str
+    check: dict[str, float]
+
+    @property
+    def bodies(self) -> tuple[str, ...]:
+        """The bodies with hulls, in file order."""
+        return tuple(dict.fromkeys(h.body for h in self.hulls))
+
+    def hulls_of(self, body: str) -> tuple[CollisionHull, ...]:
+        """The hulls of ``body`` (empty for a body without collision meshes)."""
+        return tuple(h for h in self.hulls if h.body == body)
+
+    @property
+    def max_margin_m(self) -> float:
+        return max(h.margin_m for h in self.hulls)
+
+    def __len__(self) -> int:
+        return len(self.hulls)
+
+
+def load_collision_hulls(path: str | Path) -> CollisionHulls:
+    """Load and validate a ``wbdata.robot_collision_hulls`` file (npz of plain arrays, read with
+    ``allow_pickle=False``; absolute, or relative to ``schemas/``).
+
+    Raises:
+        SchemaError: naming the file and the bad array.
+    """
+    path = Path(path)
+    if not path.is_absolute():
+        path = schemas_root() / path
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError) as err:
+        raise SchemaError(path, "", f"not a readable npz of plain arrays: {err}") from err
+    for key, shape in _HULL_ARRAYS.items():
+        if key not in arrays:
+            raise SchemaError(path, key, "missing")
+        if arrays[key].ndim != len(shape):
+            raise SchemaError(path, key, f"expected {len(shape)} dimensions, got shape {arrays[key].shape}")
+    if str(arrays["kind"]) != HULLS_KIND or int(arrays["version"]) != HULLS_VERSION:
+        raise SchemaError(path, "kind", f"expected {HULLS_KIND} version {HULLS_VERSION}")
+    count = len(arrays["body"])
+    offsets, vertices = arrays["vertex_offset"], np.asarray(arrays["vertices_link_m"], dtype=np.float64)
+    for key, shape in _HULL_ARRAYS.items():
+        if shape == ("H",) and len(arrays[key]) != count:
+            raise SchemaError(path, key, f"expected {count} entries (one per hull), got {len(arrays[key])}")
+    if (
+        len(offsets) != count + 1
+        or offsets[0] != 0
+        or offsets[-1] != len(vertices)
+        or np.any(np.diff(offsets) < 4)
+        or vertices.shape[1:] != (3,)
+        or not np.all(np.isfinite(vertices))
+    ):
+        raise SchemaError(path, "vertex_offset", "offsets must run from 0 to the vertex count, >= 4 vertices each")
+    margins = np.asarray(arrays["excess_m"], dtype=np.float64)
+    if np.any(~np.isfinite(margins) | (margins < 0)):
+        raise SchemaError(path, "excess_m", "expected finite, non-negative margins")
+    hulls = tuple(
+        CollisionHull(
+            body=str(arrays["body"][i]),
+            link=str(arrays["link"][i]),
+            mesh_file=str(arrays["mesh_file"][i]),
+            mesh_sha256=str(arrays["mesh_sha256"][i]),
+            vertices_link_m=_readonly(vertices[offsets[i] : offsets[i + 1]].copy()),
+            margin_m=float(margins[i]),
+        )
+        for i in range(count)
+    )
+    check = {k: float(arrays[k]) for k in _HULL_ARRAYS if k.startswith("check_")}
+    return CollisionHulls(robot=str(arrays["robot"]), hulls=hulls, path=str(path), check=check)
+
+
+@lru_cache(maxsize=1)
+def g1_collision_hulls() -> CollisionHulls:
+    """The packaged G1 hulls (``schemas/robots/unitree_g1_collision_hulls.npz``; cached, immutable)."""
+    return load_collision_hulls(G1_COLLISION_HULLS)
+
+
+def coal_convex(hull_vertices_link_m: np.ndarray):
+    """A coal convex shape (``coal.ConvexBase``) of the points' convex hull (qhull via coal, "Qt"), for placo/coal
+    distance queries (a real hull: not ``buildConvexRepresentation``, whose support hill-climbs a non-convex mesh).
+
+    Args:
+        hull_vertices_link_m: (V, 3) points (a :class:`CollisionHull`'s vertices), m.
+    """
+    import coal  # imported on use: only the IK needs it
+
+    points = coal.StdVec_Vec3s()
+    points.extend(list(np.asarray(hull_vertices_link_m, dtype=np.float64)))
+    return coal.Convex.convexHull(points, False, "Qt")

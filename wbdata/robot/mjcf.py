@@ -9,8 +9,9 @@ joints become hinges limited to the official MJCF's ranges (:attr:`Joint.mujoco_
 actuator force limits, and one motor each, in actuated-joint order. Inertials are explicit full tensors (MuJoCo
 diagonalises them). Collision geometry: with the official directory (argument or ``$WBDATA_ROBOTS``) the
 official one (meshes, which MuJoCo collides as convex hulls, and the primitive shapes), plus visual-only meshes in
-group 1; without it, the embedded capsules of ``wbdata.robot.collision_geometry`` (enclosing the official shapes)
-on every link that has them, and the description's primitive shapes elsewhere (the Dex3 thumb boxes).
+group 1; without it, the embedded convex hulls of ``wbdata.robot.collision_geometry`` (meshes made from their
+vertices, no files; they enclose the official hulls within a few mm) in place of the official meshes, and the
+description's primitive shapes as they are (shoulder cylinders, foot spheres, the Dex3 thumb boxes).
 
 qpos layout: [root xyz (m), root quat wxyz, actuated joints in ``description.actuated_joint_names`` order].
 """
@@ -20,9 +21,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
-from wbdata.robot.collision_geometry import CollisionCapsules, g1_collision_capsules
+from wbdata.robot.collision_geometry import CollisionHulls, g1_collision_hulls
 from wbdata.robot.description import Geometry, Origin, RobotDescription
 from wbdata.robot.urdf import mesh_path, resolve_mesh_dir
 
@@ -59,19 +59,19 @@ def _add_geom(spec: mujoco.MjSpec, body, geom: Geometry, *, visual: bool, mesh_d
         g.contype, g.conaffinity, g.group = 0, 0, VISUAL_GROUP
 
 
-def _add_capsule(body, a_m: np.ndarray, b_m: np.ndarray, radius_m: float, key: str) -> None:
-    if np.array_equal(a_m, b_m):
-        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius_m, 0, 0], pos=list(a_m))
-    else:
-        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[radius_m, 0, 0], fromto=[*a_m, *b_m])
-    g.name = key
+def _add_hulls(spec: mujoco.MjSpec, body, hulls, link_name: str) -> None:
+    for i, hull in enumerate(hulls):
+        name = f"{link_name}_hull_{i}"
+        spec.add_mesh(name=name, uservert=hull.vertices_link_m.ravel().tolist())
+        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name)
+        g.name = f"{link_name}_collision_hull_{i}"
 
 
-def embedded_capsules(description: RobotDescription) -> CollisionCapsules | None:
-    """The embedded capsules of ``description``'s robot (the G1's, with or without hands), or None."""
-    capsules = g1_collision_capsules()
+def embedded_hulls(description: RobotDescription) -> CollisionHulls | None:
+    """The embedded hulls of ``description``'s robot (the G1's, with or without hands), or None."""
+    hulls = g1_collision_hulls()
     names = {link.name for link in description.links}
-    return capsules if set(capsules.links) <= names else None
+    return hulls if set(hulls.bodies) <= names else None
 
 
 def build_spec(description: RobotDescription, *, official_dir: str | Path | None = None) -> mujoco.MjSpec:
@@ -79,10 +79,10 @@ def build_spec(description: RobotDescription, *, official_dir: str | Path | None
 
     Args:
         official_dir: official description directory for meshes (see ``urdf.resolve_mesh_dir``; None reads
-            ``$WBDATA_ROBOTS``; without one, the embedded capsules, see the module docstring).
+            ``$WBDATA_ROBOTS``; without one, the embedded hulls, see the module docstring).
     """
     mesh_dir = resolve_mesh_dir(official_dir)
-    capsules = embedded_capsules(description) if mesh_dir is None else None
+    hulls = embedded_hulls(description) if mesh_dir is None else None
     spec = mujoco.MjSpec()
     spec.modelname = description.robot
     spec.compiler.degree = False
@@ -103,16 +103,12 @@ def build_spec(description: RobotDescription, *, official_dir: str | Path | None
             body.iquat = [1.0, 0.0, 0.0, 0.0]
             body.fullinertia = [ixx, iyy, izz, ixy, ixz, iyz]
             body.explicitinertial = True
-        link_capsules = capsules.capsules_of(link_name) if capsules is not None else ()
         for i, geom in enumerate(link.visuals):
             _add_geom(spec, body, geom, visual=True, mesh_dir=mesh_dir, key=f"{link_name}_visual_{i}")
-        if len(link_capsules):
-            for i, c in enumerate(link_capsules):
-                a, b, r = capsules.point_a_link_m[c], capsules.point_b_link_m[c], float(capsules.radius_m[c])
-                _add_capsule(body, a, b, r, key=f"{link_name}_collision_{i}")
-        else:
-            for i, geom in enumerate(link.collisions):
-                _add_geom(spec, body, geom, visual=False, mesh_dir=mesh_dir, key=f"{link_name}_collision_{i}")
+        for i, geom in enumerate(link.collisions):  # without mesh_dir, meshes are skipped: the hulls stand for them
+            _add_geom(spec, body, geom, visual=False, mesh_dir=mesh_dir, key=f"{link_name}_collision_{i}")
+        if hulls is not None:
+            _add_hulls(spec, body, hulls.hulls_of(link_name), link_name)
         bodies[link_name] = body
         return body
 

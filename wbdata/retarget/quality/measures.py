@@ -12,8 +12,8 @@ contacts, and flags the clip ``ok`` / ``suspect`` / ``reject`` with the threshol
 - ground penetration / float, m: the lowest point of the foot contact spheres below / above z = 0 while planted;
   penetration also over all frames (a swing foot under the floor is an artifact too).
 - self-penetration: frames where two non-adjacent bodies overlap deeper than a threshold (``collision.py``,
-  MuJoCo on the official collision meshes when the official directory is given, else on the embedded capsules that
-  enclose them; every ``self_collision_stride``-th frame).
+  MuJoCo on the official collision meshes when the official directory is given, else on the embedded convex hulls that
+  enclose them within ~2 mm; every ``self_collision_stride``-th frame).
 - joint-limit hits: fraction of frames with any joint within epsilon of a position limit.
 - jitter: mean |jerk| of q, rad/s^3 (third finite difference).
 - IK non-convergence: fraction of frames; frames, solve_seconds (the IK loop), frames_per_second.
@@ -141,7 +141,7 @@ def quality_report(
         ik_converged: (T,) bool, True where the IK converged.
         params: :class:`QualityParams`, overrides ``{"measure": {...}, "thresholds": {...}}``, or None.
         official_dir: official G1 directory with the collision meshes; None reads ``$WBDATA_ROBOTS``. Without one
-            the self-collision check runs on the embedded capsules (the report says which geometry it used).
+            the self-collision check runs on the embedded hulls (the report says which geometry it used).
 
     Raises:
         MotionValidationError: frame counts / shapes disagree, or a target frame is not a robot frame.

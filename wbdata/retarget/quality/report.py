@@ -75,7 +75,7 @@ class QualityReport:
         self_penetration_frames_checked, self_collision_stride, self_penetration_max_depth_m (m),
         self_penetration_pairs: 'body_a|body_b' -> frames where that pair was the deepest beyond the threshold.
         self_collision_note: what to know about the geometry checked ("" for the official meshes).
-        self_collision_geometry: "official_meshes" or "embedded_capsules" (``wbdata.retarget.collision``).
+        self_collision_geometry: "official_meshes" or "embedded_hulls" (``wbdata.retarget.collision``).
         joint_limit_hit_fraction: fraction of frames with a joint within epsilon of a limit;
         joint_limit_hits_by_joint: that fraction per joint (joints that hit at all).
         jitter_mean_abs_jerk_rad_s3: mean |jerk| of q over frames and joints (None for fewer than 4 frames).
