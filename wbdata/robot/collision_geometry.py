@@ -1,17 +1,15 @@
-"""The G1's embedded collision geometry: convex hulls per collision mesh (``schemas/robots/unitree_g1_collision_hulls.npz``,
-the exact geometry), capsules per link (``schemas/robots/unitree_g1_collision.yaml``, a cheap conservative bound)
-and the signed distance between capsules.
+"""The G1's embedded collision geometry: convex hulls per official collision mesh
+(``schemas/robots/unitree_g1_collision_hulls.npz``, the exact geometry), capsules per rigid body
+(``schemas/robots/unitree_g1_collision.yaml``, a cheap conservative bound) and the signed distance between capsules.
 
-The hulls are made by ``tools/fit_collision_hulls.py``: each official mesh's convex hull reduced to a few hundred
-vertices that still ENCLOSE it, at most ``excess_m`` (a few mm) outside it; MuJoCo and coal collide them as convex
-shapes (``wbdata.robot.mjcf``, :func:`coal_convex`).
-
-The capsules are fitted to the official collision geometry by ``tools/fit_collision_capsules.py`` so that each
-link's capsules ENCLOSE its official collision shape (the convex hull of its mesh, or its primitive): capsule
-separation implies official-geometry separation, so the self-collision check and the IK avoidance run on a fresh
-install with no robot files. A sphere is a capsule of zero length. Capsules belong to rigid bodies, named by the
-body's link (links on fixed joints are fused into their parent, as MuJoCo fuses them: ``head_link`` and
-``logo_link`` into ``torso_link``, ``pelvis_contour_link`` into ``pelvis``), in that link's frame.
+Both ENCLOSE the official collision shapes, so separation on them implies separation of the official meshes, and
+both run on a fresh install with no robot files. The hulls (``tools/fit_collision_hulls.py``) are each mesh's
+convex hull reduced to 84-404 vertices, at most ``margin_m`` (<= 2 mm) outside it; MuJoCo (``wbdata.robot.mjcf``)
+and coal (:func:`coal_convex`) collide them as convex shapes. The capsules (``tools/fit_collision_capsules.py``)
+read near pairs up to ~8 cm closer, but their distance is a few vectorised lines of numpy. A sphere is a capsule of
+zero length. Both belong to rigid bodies, named by the body's link (links on fixed joints are fused into their
+parent, as MuJoCo fuses them: ``head_link`` and ``logo_link`` into ``torso_link``, ``pelvis_contour_link`` into
+``pelvis``), in that link's frame.
 
 Units: metres. A signed distance is negative when the capsules overlap (its magnitude is the overlap depth along
 the line between the segments' closest points).
