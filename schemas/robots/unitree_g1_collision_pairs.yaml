@@ -10,7 +10,7 @@ schema: wbdata.robot_collision_pairs
 version: 1
 robot: g1_29dof_rev_1_0
 tool: tools/collision_pairs.py
-geometry_sha256: e6dee5c94e81ab5cad686119615251e77a3758afea69a81f30cca16838f8be9b
+geometry_sha256: 4204f619233c9555499a64ad2483b0d6c9a21fce14e3b429d2dbd59aa00c3297
 sampling: {samples: 4000, seed: 0, reach_m: 0.1, near_at_zero_m: 0.03}
 excluded_adjacent: 27
 excluded_near_by_design:
