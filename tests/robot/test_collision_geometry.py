@@ -1,4 +1,5 @@
-"""The embedded capsules (``schemas/robots/unitree_g1_collision.yaml``) and the capsule distance.
+"""The embedded capsules (``schemas/robots/unitree_g1_collision.yaml``), the capsule distance, and the embedded convex
+hulls (``schemas/robots/unitree_g1_collision_hulls.npz``).
 
 - ``capsule_distances_m`` against a brute-force oracle (dense samples of both segments), for random, parallel,
   collinear and point (sphere) segments;
@@ -11,6 +12,14 @@ Measured with the packaged capsules (one per rigid body; seed 0, 2000 poses, 337
 the meshes): the capsule distance is at most 1e-6 m above the mesh distance (never, observed), and below it by median
 16.5 mm, p95 34 mm, max 81.2 mm: the stated tolerance X = max_underestimate_m = 0.082 m. No mesh overlap (8686
 samples) is missed; overlaps read deeper by median 21 mm, p95 53 mm.
+
+The embedded convex hulls (``schemas/robots/unitree_g1_collision_hulls.npz``): valid, one per official mesh; each
+encloses its official hull and reaches at most its ``margin_m`` (<= 2 mm) outside it; over the file's 2000 seeded
+random poses (seed 0; 42398 counted body-pair samples whose official distance, MuJoCo mj_geomDistance, is below
+50 mm) the embedded distance is never larger than the official one and smaller by median 0.98 mm, p95 2.0 mm,
+max 3.16 mm (stated tolerance 3.5 mm, ``check_tolerance_m``); none of 8686 official overlaps is missed. coal's
+distance on :func:`coal_convex` of the vertices equals MuJoCo's on the same hulls (< 1e-5 m). The file is what
+``tools/fit_collision_hulls.py`` generates (slow: ~35 s).
 """
 
 from __future__ import annotations
