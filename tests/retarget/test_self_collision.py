@@ -1,4 +1,4 @@
-"""Self-collision avoidance in the retargeting IK (``solver.self_collision``: embedded capsules, on by default).
+"""Self-collision avoidance in the retargeting IK (``solver.self_collision``: embedded hulls, on by default).
 
 Known answers on targets built from the G1 itself (forward kinematics of a standing pose), so that tracking them
 exactly is possible: a right wrist asked to go into the right hip goes there without the avoidance and is held out
@@ -16,7 +16,7 @@ from wbdata.retarget.config import load_config, parse_config, with_self_collisio
 from wbdata.retarget.config.loading import packaged_config_names
 from wbdata.retarget.ik import PlacoRetargetSolver, joint_limits
 from wbdata.retarget.targets import RetargetTargets
-from wbdata.robot.collision_geometry import capsule_distances_m, g1_collision_capsules
+from wbdata.robot.collision_geometry import body_collision_shapes, g1_collision_hulls
 from wbdata.robot.collision_pairs import g1_collision_pairs
 from wbdata.robot.description import g1
 from wbdata.robot.urdf import urdf_path
@@ -59,29 +59,27 @@ def _targets(robot, config, frames_q: np.ndarray) -> RetargetTargets:
 
 
 def _pair_distances_m(robot, result, link_a: str, link_b: str) -> np.ndarray:
-    """(T,) the closest capsule distance of two links along an IK result, m."""
-    capsules = g1_collision_capsules()
-    ia, ib = capsules.capsules_of(link_a), capsules.capsules_of(link_b)
+    """(T,) the signed distance of two links' exact shapes (embedded hulls, primitives; coal) along an IK result, m."""
+    import coal
+
+    shapes = body_collision_shapes(g1(), g1_collision_hulls(), (link_a, link_b))
+    request, res = coal.DistanceRequest(), coal.DistanceResult()
     out = []
     for t in range(len(result.joint_pos_rad)):
         robot.state.q = _configuration(robot, result, t)
         robot.update_kinematics()
-        ends = {}
-        for link, idx in ((link_a, ia), (link_b, ib)):
+        placed = {}
+        for link in (link_a, link_b):
             transform = robot.get_T_world_frame(link)
-            r, p = transform[:3, :3], transform[:3, 3]
-            ends[link] = (p + capsules.point_a_link_m[idx] @ r.T, p + capsules.point_b_link_m[idx] @ r.T)
-        a0, a1 = ends[link_a]
-        b0, b1 = ends[link_b]
-        d, _, _ = capsule_distances_m(
-            np.repeat(a0, len(ib), 0),
-            np.repeat(a1, len(ib), 0),
-            np.repeat(capsules.radius_m[ia], len(ib)),
-            np.tile(b0, (len(ia), 1)),
-            np.tile(b1, (len(ia), 1)),
-            np.tile(capsules.radius_m[ib], len(ia)),
-        )
-        out.append(d.min())
+            placed[link] = [(shape, transform @ pose) for shape, pose in shapes[link]]
+        best = np.inf
+        for shape_a, pose_a in placed[link_a]:
+            for shape_b, pose_b in placed[link_b]:
+                res.clear()
+                at_a = coal.Transform3s(pose_a[:3, :3], pose_a[:3, 3])
+                at_b = coal.Transform3s(pose_b[:3, :3], pose_b[:3, 3])
+                best = min(best, coal.distance(shape_a, at_a, shape_b, at_b, request, res))
+        out.append(best)
     return np.array(out)
 
 
@@ -123,7 +121,7 @@ def test_a_wrist_asked_into_the_hip_is_pushed_out(robot, wrist_into_hip):
     d_on = _pair_distances_m(robot, on, WRIST, HIP)
     assert d_off.min() < -0.02, f"without avoidance the wrist should go into the hip (min {d_off.min():.4f} m)"
     margin = config.solver.self_collision.margin_m
-    assert d_on.min() > margin - 0.003, f"with avoidance: min capsule distance {d_on.min():.4f} m"
+    assert d_on.min() > margin - 0.003, f"with avoidance: min hull distance {d_on.min():.4f} m"
     assert on.converged.mean() >= 0.9
     lower, upper, velocity = joint_limits(g1())
     q = on.joint_pos_rad
@@ -158,6 +156,35 @@ def _frame_positions_m(robot, result, frame: str) -> np.ndarray:
     return np.array(out)
 
 
+#: A left-arm pose (rad) whose upper arm is ~4 cm deep in the torso (hulls): the arm rolled in across the chest.
+INTO_TORSO_RAD = {
+    "left_shoulder_pitch_joint": 0.0,
+    "left_shoulder_roll_joint": -0.3,
+    "left_shoulder_yaw_joint": 0.0,
+    "left_elbow_joint": 0.3,
+}
+
+
+def test_an_upper_arm_asked_into_the_torso_is_pushed_out(robot):
+    config = load_config(CONFIG)
+    standing = _standing(robot, config)
+    frames = np.repeat(standing[None], 70, axis=0)
+    blend = np.clip(np.arange(70) / 50.0, 0.0, 1.0)
+    for name, value in INTO_TORSO_RAD.items():
+        i = robot.get_joint_offset(name)
+        frames[:, i] = (1 - blend) * standing[i] + blend * value
+    targets = _targets(robot, config, frames)
+    off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
+    on = PlacoRetargetSolver(config, FPS).solve(targets)
+    d_off = _pair_distances_m(robot, off, "left_shoulder_yaw_link", "torso_link")
+    assert d_off.min() < -0.02, f"without avoidance the upper arm should go into the torso (min {d_off.min():.4f} m)"
+    # (the soft rows, weight 1e4, trade a few mm of the margin against the target 4 cm deep: -1.4 mm at worst; 43 mm without)
+    for link in ("left_shoulder_roll_link", "left_shoulder_yaw_link", "left_elbow_link"):
+        d_on = _pair_distances_m(robot, on, link, "torso_link")
+        assert d_on.min() > -0.003, f"with avoidance: {link} | torso min hull distance {d_on.min():.4f} m"
+    assert on.converged.mean() >= 0.9
+
+
 def test_output_is_deterministic(wrist_into_hip):
     config, targets = wrist_into_hip
     a = PlacoRetargetSolver(config, FPS).solve(targets)
@@ -167,7 +194,9 @@ def test_output_is_deterministic(wrist_into_hip):
 
 
 def test_a_motion_far_from_contact_is_unchanged(robot):
-    """Arms out to the sides, swinging: no pair comes within the trigger, so no row is ever added."""
+    """Arms out to the sides, swinging: no pair comes within the margin, so no row binds. (Pairs near by their
+    joints, e.g. the wrist roll and yaw links ~8 mm apart at rest, sit within the trigger, so the constraint is held
+    with slack rows: the same solution to rounding, not bit for bit.)"""
     config = load_config(CONFIG)
     standing = _standing(robot, config)
     frames = np.repeat(standing[None], 40, axis=0)
@@ -177,7 +206,7 @@ def test_a_motion_far_from_contact_is_unchanged(robot):
     on = PlacoRetargetSolver(config, FPS).solve(targets)
     off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
     for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad"):
-        assert getattr(on, field).tobytes() == getattr(off, field).tobytes(), field
+        np.testing.assert_allclose(getattr(on, field), getattr(off, field), rtol=0, atol=1e-9, err_msg=field)
 
 
 def test_option_off_is_the_config_without_the_block():

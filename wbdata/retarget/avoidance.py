@@ -1,17 +1,21 @@
-"""Self-collision avoidance of the retargeting IK: placo's constraint on the capsule pairs near contact.
+"""Self-collision avoidance of the retargeting IK: placo's constraint on the link pairs near contact.
 
-Geometry: the robot's embedded capsules (``wbdata.robot.collision_geometry``, which enclose the official collision
-meshes), added to the placo robot's (pinocchio) collision model as coal capsules, and its list of capsule pairs that
-can touch (``wbdata.robot.collision_pairs``). Two levels, so that a frame far from any contact costs one cheap test:
+Geometry: the robot's embedded convex hulls and primitive shapes (``wbdata.robot.collision_geometry
+.body_collision_shapes``: within ~3 mm of the official collision meshes, enclosing them), added to the placo robot's
+(pinocchio) collision model as coal convex shapes, its list of link pairs that can touch
+(``wbdata.robot.collision_pairs``), and its capsules (which enclose the hulls) as the cheap conservative pre-filter.
+Two levels, so that a frame far from any contact costs one cheap test:
 
-- :meth:`CapsuleAvoidance.select`, once per frame at the warm start: the link poses from MuJoCo's forward
+- :meth:`HullAvoidance.select`, once per frame at the warm start: the link poses from MuJoCo's forward
   kinematics of the same model (one call, every body's pose as one array: reading 30 poses from placo one by one
   cost 4x more), then every capsule's bounding sphere (centre the segment's midpoint, radius half its length plus its
-  radius) bounds each pair's distance from below; the few pairs whose bound is under ``select_m`` get their exact
-  distance (segment closest points), and those under ``select_m`` become the collision model's only pairs.
-  ``select_m`` is twice ``trigger_m``, so a pair that closes in during the frame's steps is still among them.
+  radius) bounds each capsule pair's distance from below; the few pairs whose bound is under ``select_m`` get their
+  capsule distance (segment closest points), and the link pairs of those under ``select_m`` (a superset of the
+  link pairs whose hulls are that close: a capsule encloses its link's hulls) put their hull pairs in the collision
+  model, its only pairs. ``select_m`` is twice ``trigger_m``, so a pair that closes in during the frame's steps is
+  still among them. The model is rebuilt only when the selected set changes.
 - at each QP step of a frame with near pairs, placo's ``AvoidSelfCollisionsConstraint`` (C++: coal's exact signed
-  capsule distances of those pairs, and for each closer than ``trigger_m`` the linearised row
+  distances of those hull pairs, and for each closer than ``trigger_m`` the linearised row
   ``d + n^T (J_b(p_b) - J_a(p_a)) dq >= margin_m``). A frame with no near pair holds no constraint at all.
 
 placo's constraint over all pairs (its intended use) evaluates every pair at every step: on the G1's 576
@@ -29,38 +33,43 @@ import pinocchio as pin
 import placo
 
 from wbdata.retarget.config import SelfCollisionConfig
-from wbdata.robot.collision_geometry import CollisionCapsules
+from wbdata.robot.collision_geometry import CollisionCapsules, CollisionHulls, body_collision_shapes
 from wbdata.robot.collision_pairs import CollisionPairs
 from wbdata.robot.description import RobotDescription
 from wbdata.robot.mjcf import build_model
 
 
-class CapsuleAvoidance:
-    """The robot's capsules in its placo collision model and the near pairs of the current configuration."""
+class HullAvoidance:
+    """The robot's exact collision shapes in its placo collision model, and its link pairs near contact in the
+    current configuration (picked on the capsules) as the model's pairs."""
 
     def __init__(
         self,
         robot: placo.RobotWrapper,
         capsules: CollisionCapsules,
+        hulls: CollisionHulls,
         pairs: CollisionPairs,
         settings: SelfCollisionConfig,
         description: RobotDescription,
         q_index: np.ndarray,
     ):
-        """Adds the capsules of the listed pairs to ``robot.collision_model`` (which must hold no geometry)."""
+        """Adds the exact shapes (hulls, primitives) of the links of the listed pairs to ``robot.collision_model``
+        (which must hold no geometry); the capsules only pick the near pairs."""
         excluded = set(settings.excluded_pairs)
         kept = tuple(p for p in pairs.link_pairs if p not in excluded)
+        self.link_pairs = kept
         cap_a, cap_b = CollisionPairs(kept, np.zeros(len(kept)), pairs.path).capsule_pairs(capsules)
+        # owner of each capsule pair: its link pair (capsule_pairs lists a pair's capsule pairs together, in order)
+        per_pair = [len(capsules.capsules_of(a)) * len(capsules.capsules_of(b)) for a, b in kept]
+        self.pair_link_pair = np.repeat(np.arange(len(kept)), per_pair)
         used = np.union1d(cap_a, cap_b)
         self.link_names = tuple(dict.fromkeys(capsules.link_names[i] for i in used))
-        link_index = {name: k for k, name in enumerate(self.link_names)}
-        geometry = {int(c): k for k, c in enumerate(used)}  # capsule index -> geometry object index
+        index = {int(c): k for k, c in enumerate(used)}  # capsule index -> row of the per-capsule arrays
         self.robot = robot
         self.trigger_m = settings.trigger_m
         self.select_m = 2.0 * settings.trigger_m
-        self.pair_a = np.array([geometry[int(c)] for c in cap_a], dtype=np.int64)  # (P,) geometry indices
-        self.pair_b = np.array([geometry[int(c)] for c in cap_b], dtype=np.int64)
-        self.capsule_link = np.array([link_index[capsules.link_names[c]] for c in used], dtype=np.int64)
+        self.pair_a = np.array([index[int(c)] for c in cap_a], dtype=np.int64)  # (P,) capsule rows
+        self.pair_b = np.array([index[int(c)] for c in cap_b], dtype=np.int64)
         point_a, point_b, radius = capsules.point_a_link_m[used], capsules.point_b_link_m[used], capsules.radius_m[used]
         bound_radius = 0.5 * np.linalg.norm(point_b - point_a, axis=1) + radius
         self.pair_bound_sq_m2 = (bound_radius[self.pair_a] + bound_radius[self.pair_b] + self.select_m) ** 2
@@ -88,20 +97,31 @@ class CapsuleAvoidance:
         b_body = np.array([m.act(p) for m, p in zip(in_joint, point_b)])
         self.points_body_m = np.stack([a_body, b_body, 0.5 * (a_body + b_body)], axis=1)  # (C, 3, 3): a, b, centre
         if geometry_model.ngeoms:
-            raise ValueError("CapsuleAvoidance: the robot's collision model already holds geometry")
-        for k, c in enumerate(used):
-            frame_id = model.getFrameId(capsules.link_names[c])
+            raise ValueError("HullAvoidance: the robot's collision model already holds geometry")
+        # the exact shapes of every link of a kept pair, and each link pair's geometry pairs (every shape of one
+        # link against every shape of the other)
+        links = tuple(dict.fromkeys(link for pair in kept for link in pair))
+        geometries: dict[str, list[int]] = {}
+        for link, entries in body_collision_shapes(description, hulls, links).items():
+            frame_id = model.getFrameId(link)
             frame = model.frames[frame_id]
-            geometry_model.addGeometryObject(
-                pin.GeometryObject(
-                    f"capsule_{k}",
-                    int(frame.parentJoint),
-                    int(frame_id),
-                    frame.placement * _capsule_placement(point_a[k], point_b[k]),
-                    _coal_capsule(float(radius[k]), float(np.linalg.norm(point_b[k] - point_a[k]))),
+            geometries[link] = []
+            for shape, pose in entries:
+                geometries[link].append(
+                    geometry_model.addGeometryObject(
+                        pin.GeometryObject(
+                            f"{link}_shape_{len(geometries[link])}",
+                            int(frame.parentJoint),
+                            int(frame_id),
+                            frame.placement * pin.SE3(pose),
+                            shape,
+                        )
+                    )
                 )
-            )
-        self.near = np.zeros(0, dtype=np.int64)  # pair indices: the collision model's pairs now
+        self.geometry_pairs = tuple(
+            tuple(pin.CollisionPair(int(i), int(j)) for i in geometries[a] for j in geometries[b]) for a, b in kept
+        )
+        self.near = np.zeros(0, dtype=np.int64)  # link pair indices: the collision model's pairs now
 
     @property
     def num_pairs(self) -> int:
@@ -116,20 +136,21 @@ class CapsuleAvoidance:
         return data.xpos[self.capsule_body][:, None, :] + self.points_body_m @ rot.transpose(0, 2, 1)
 
     def select(self) -> int:
-        """Make the pairs near contact in the robot's current configuration the collision model's pairs (see the
-        module docstring); how many."""
+        """Make the hull pairs of the link pairs near contact in the robot's current configuration the collision
+        model's pairs (see the module docstring); how many link pairs."""
         points = self._capsule_points_world_m()
         between = points[self.pair_a, 2] - points[self.pair_b, 2]
         near = np.flatnonzero(np.einsum("ij,ij->i", between, between) < self.pair_bound_sq_m2)
         if len(near):
             ends_a, ends_b = points[self.pair_a[near]], points[self.pair_b[near]]
             distance = segment_distances_m(ends_a[:, 0], ends_a[:, 1], ends_b[:, 0], ends_b[:, 1])
-            near = near[distance - self.pair_radius_m[near] < self.select_m]
+            near = np.unique(self.pair_link_pair[near[distance - self.pair_radius_m[near] < self.select_m]])
         if not np.array_equal(near, self.near):
             geometry_model = self.robot.collision_model
             geometry_model.removeAllCollisionPairs()
             for p in near:
-                geometry_model.addCollisionPair(pin.CollisionPair(int(self.pair_a[p]), int(self.pair_b[p])))
+                for geometry_pair in self.geometry_pairs[p]:
+                    geometry_model.addCollisionPair(geometry_pair)
             self.near = near
         return len(near)
 
@@ -156,23 +177,3 @@ def segment_distances_m(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.n
     # |r + s d1 - t d2|^2 from the Gram matrix
     squared = gram[:, 2, 2] + s * s * a + t * t * e + 2.0 * (s * c - t * f - s * t * b)
     return np.sqrt(np.maximum(squared, 0.0))
-
-
-def _coal_capsule(radius_m: float, length_m: float):
-    """A coal capsule (along its local z, centred) or, of zero length, a sphere."""
-    import coal
-
-    return coal.Capsule(radius_m, length_m) if length_m > 1e-9 else coal.Sphere(radius_m)
-
-
-def _capsule_placement(point_a: np.ndarray, point_b: np.ndarray) -> pin.SE3:
-    """The pose in the link frame of a coal capsule (axis z) spanning ``point_a`` -> ``point_b`` (m)."""
-    axis = point_b - point_a
-    length = float(np.linalg.norm(axis))
-    rotation = np.eye(3)
-    if length > 1e-9:
-        z = axis / length
-        x = np.cross(np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([1.0, 0.0, 0.0]), z)
-        x /= np.linalg.norm(x)
-        rotation = np.column_stack([x, np.cross(z, x), z])
-    return pin.SE3(rotation, 0.5 * (point_a + point_b))

@@ -36,12 +36,12 @@ prediction, which needs fewer steps on smooth motion: see the config key list) a
 (rescaled to the configured damping) is below ``convergence_tol``. Targets are written into the tasks in place
 (orientation targets through the numpy views placo exposes). Deterministic: same input and config -> identical arrays.
 
-Self-collision avoidance (``solver.self_collision``, on in the packaged configs): the robot's embedded capsules
-(which enclose the official collision meshes) over its list of capsule pairs that can touch
-(``schemas/robots/unitree_g1_collision_pairs.yaml``). Once per frame, at the warm start (every step of the first
-frame), bounding spheres and then exact segment distances pick the few pairs near contact; only while there are
-some does the stage hold placo's ``AvoidSelfCollisionsConstraint`` over just those pairs, which at each QP step keeps
-those closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
+Self-collision avoidance (``solver.self_collision``, on in the packaged configs): the robot's embedded convex hulls
+(within ~3 mm of the official collision meshes, enclosing them) and primitives over its list of link pairs that can
+touch (``schemas/robots/unitree_g1_collision_pairs.yaml``). Once per frame, at the warm start (every step of the
+first frame), the enclosing capsules' bounding spheres and then segment distances pick the few pairs near contact;
+only while there are some does the stage hold placo's ``AvoidSelfCollisionsConstraint`` over the hulls of just
+those pairs, which at each QP step keeps those closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
 ``wbdata.retarget.avoidance``). A frame with no near pair is solved exactly as without the option.
 
 Frames and units: Z-up world, metres, radians; quaternions wxyz (placo's free-flyer stores xyzw internally).
@@ -58,10 +58,10 @@ import pinocchio as pin
 import placo
 
 from wbdata.errors import RetargetError
-from wbdata.retarget.avoidance import CapsuleAvoidance
+from wbdata.retarget.avoidance import HullAvoidance
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
 from wbdata.retarget.targets import RetargetTargets
-from wbdata.robot.collision_geometry import g1_collision_capsules
+from wbdata.robot.collision_geometry import g1_collision_capsules, g1_collision_hulls
 from wbdata.robot.collision_pairs import g1_collision_pairs
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.urdf import urdf_path
@@ -169,7 +169,7 @@ class _StageSolver:
             )
             posture.configure("posture", "soft", config.solver.posture_cost**2)
         # Self-collision avoidance: placo's constraint, attached only while the robot's collision model holds pairs
-        # (CapsuleAvoidance.select).
+        # (HullAvoidance.select).
         self.collision_settings = collision
         self.collision: placo.AvoidSelfCollisionsKinematicsConstraint | None = None
 
@@ -238,7 +238,7 @@ class PlacoRetargetSolver:
         names = self.description.actuated_joint_names
         self.q_index = np.array([self.robot.get_joint_offset(n) for n in names])
         self_collision = config.solver.self_collision
-        self.avoidance: CapsuleAvoidance | None = None
+        self.avoidance: HullAvoidance | None = None
         if self_collision.enabled:
             capsules = g1_collision_capsules()
             if capsules.robot != self.description.robot:
@@ -246,8 +246,14 @@ class PlacoRetargetSolver:
                     f"self-collision avoidance: no collision geometry for robot '{self.description.robot}' "
                     f"(the embedded capsules are for '{capsules.robot}')"
                 )
-            self.avoidance = CapsuleAvoidance(
-                self.robot, capsules, g1_collision_pairs(), self_collision, self.description, self.q_index
+            self.avoidance = HullAvoidance(
+                self.robot,
+                capsules,
+                g1_collision_hulls(),
+                g1_collision_pairs(),
+                self_collision,
+                self.description,
+                self.q_index,
             )
         self.lower_rad, self.upper_rad, velocity = joint_limits(self.description)
         self.velocity_limit_rad_s = velocity * config.solver.velocity_limit_scale

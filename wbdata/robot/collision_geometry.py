@@ -435,3 +435,36 @@ def coal_convex(hull_vertices_link_m: np.ndarray):
     points = coal.StdVec_Vec3s()
     points.extend(list(np.asarray(hull_vertices_link_m, dtype=np.float64)))
     return coal.Convex.convexHull(points, False, "Qt")
+
+
+def body_collision_shapes(description, hulls: CollisionHulls, bodies) -> dict[str, list[tuple[object, np.ndarray]]]:
+    """The exact collision shapes of each of ``bodies`` for coal: its embedded hulls and the description's primitive
+    shapes of that link (shoulder cylinders, foot spheres, boxes), each as (coal shape, (4, 4) pose in the body
+    link's frame, m). Meshes of the description are left out: the hulls stand for them.
+
+    Args:
+        description: the robot description (a ``wbdata.robot.description.RobotDescription``).
+        bodies: body link names (as in :attr:`CollisionHulls.bodies`).
+    """
+    import coal
+
+    from wbdata.rotations import quat_wxyz_to_matrix
+
+    shapes: dict[str, list[tuple[object, np.ndarray]]] = {}
+    for body in bodies:
+        entries = [(coal_convex(h.vertices_link_m), np.eye(4)) for h in hulls.hulls_of(body)]
+        for geom in description.link(body).collisions:
+            if geom.type == "mesh":
+                continue
+            if geom.type == "sphere":
+                shape = coal.Sphere(float(geom.radius_m))
+            elif geom.type == "cylinder":
+                shape = coal.Cylinder(float(geom.radius_m), float(geom.length_m))
+            else:
+                shape = coal.Box(*(float(s) for s in geom.size_m))
+            pose = np.eye(4)
+            pose[:3, :3] = quat_wxyz_to_matrix(np.asarray(geom.origin.quat_wxyz()))
+            pose[:3, 3] = geom.origin.xyz_m
+            entries.append((shape, pose))
+        shapes[body] = entries
+    return shapes

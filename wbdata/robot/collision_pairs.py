@@ -6,9 +6,11 @@ Derived from the kinematic tree, the joint ranges and the capsules (``wbdata.rob
 
 - two links of one rigid body (fused by fixed joints) and a body with its nearest ancestor that has capsules (they
   meet at their joint by design), as the MuJoCo check counts them (``wbdata.retarget.collision``);
-- pairs near by design: overlapping in the zero pose, or, for a link and one of its descendants (links on one
-  chain, e.g. the shoulder pitch and yaw links around the shoulder roll joint), closer than ``near_at_zero_m``
-  there (they stay about that close whatever the joints between them do);
+- pairs near by design, on the exact shapes (the embedded hulls and the description's primitives,
+  :func:`wbdata.robot.collision_geometry.body_collision_shapes`): touching in the zero pose, or, for a link and
+  one of its descendants (links on one chain, e.g. the elbow and the wrist pitch link across the wrist roll joint),
+  a gap that varies by less than ``near_spread_m`` over the samples (the joints between them do not move them
+  towards each other);
 - pairs that never come within ``reach_m`` over ``samples`` configurations drawn uniformly within the joint ranges
   (seeded): their relative motion cannot close the gap.
 
@@ -46,7 +48,7 @@ class SamplingFile(Contract):
     samples: PositiveInt
     seed: int
     reach_m: PositiveFloat
-    near_at_zero_m: PositiveFloat
+    near_spread_m: PositiveFloat
 
 
 class PairFile(Contract):
@@ -161,7 +163,8 @@ def derive_pairs(
     samples: int,
     seed: int,
     reach_m: float,
-    near_at_zero_m: float,
+    near_spread_m: float,
+    shapes: dict,
     chunk: int = 256,
 ) -> DerivedPairs:
     """The pair list of the module docstring (deterministic for given inputs).
@@ -172,9 +175,27 @@ def derive_pairs(
         samples: configurations drawn uniformly within the joint position limits (``numpy.random.default_rng``
             with ``seed``), besides the zero pose.
         reach_m: a pair is kept when its capsules come closer than this in some sample, m.
-        near_at_zero_m: a link and a descendant closer than this in the zero pose are near by design, m.
+        near_spread_m: a link and a descendant whose exact gap varies by less than this are near by design, m.
+        shapes: each link's exact shapes, (coal shape, (4, 4) pose in the link frame) (``body_collision_shapes``).
     """
+    import coal
     import pinocchio as pin
+
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+
+    def exact_distance_m(pair, poses) -> float:
+        best = np.inf
+        for shape_a, pose_a in shapes[pair[0]]:
+            world_a = poses[pair[0]] @ pose_a
+            at_a = coal.Transform3s(world_a[:3, :3], world_a[:3, 3])
+            for shape_b, pose_b in shapes[pair[1]]:
+                world_b = poses[pair[1]] @ pose_b
+                result.clear()
+                d = coal.distance(
+                    shape_a, at_a, shape_b, coal.Transform3s(world_b[:3, :3], world_b[:3, 3]), request, result
+                )
+                best = min(best, d)
+        return best
 
     model = pin.buildModelFromUrdf(str(urdf))
     data = model.createData()
@@ -216,7 +237,9 @@ def derive_pairs(
     lower, upper = model.lowerPositionLimit, model.upperPositionLimit
     configurations = np.vstack([pin.neutral(model)[None], rng.uniform(lower, upper, size=(samples, model.nq))])
     min_distance = np.full(len(candidates), np.inf)
-    at_zero = np.zeros(len(candidates))
+    chain = [p for p, pair in enumerate(candidates) if pair in one_chain]
+    exact_at_zero = np.zeros(len(candidates))
+    exact_low, exact_high = np.full(len(candidates), np.inf), np.full(len(candidates), -np.inf)
     for start in range(0, len(configurations), chunk):
         block = configurations[start : start + chunk]
         pos = np.empty((len(block), len(links), 3))
@@ -226,6 +249,12 @@ def derive_pairs(
             for k, f in enumerate(frame_ids):
                 placement = data.oMf[f]
                 pos[s, k], rot[s, k] = placement.translation, placement.rotation
+            poses = {link: data.oMf[f].homogeneous for link, f in zip(links, frame_ids)}
+            for p in range(len(candidates)) if start + s == 0 else chain:
+                d_exact = exact_distance_m(candidates[p], poses)
+                if start + s == 0:
+                    exact_at_zero[p] = d_exact
+                exact_low[p], exact_high[p] = min(exact_low[p], d_exact), max(exact_high[p], d_exact)
         a_w, b_w = capsules_world_m(capsules, pos[:, cap_link], rot[:, cap_link])
         n = len(block)
         d, _, _ = capsule_distances_m(
@@ -239,12 +268,10 @@ def derive_pairs(
         d = d.reshape(n, -1)
         pair_d = np.full((n, len(candidates)), np.inf)
         np.minimum.at(pair_d, (slice(None), owner_arr), d)
-        if start == 0:
-            at_zero = pair_d[0]
         min_distance = np.minimum(min_distance, pair_d.min(axis=0))
     kept, by_design, out = [], [], 0
     for p, pair in enumerate(candidates):
-        if at_zero[p] < 0 or (pair in one_chain and at_zero[p] < near_at_zero_m):
+        if exact_at_zero[p] <= 0 or (pair in one_chain and exact_high[p] - exact_low[p] < near_spread_m):
             by_design.append(pair)
         elif min_distance[p] >= reach_m:
             out += 1
