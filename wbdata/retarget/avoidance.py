@@ -10,10 +10,13 @@ Two levels, so that a frame far from any contact costs one cheap test:
   kinematics of the same model (one call, every body's pose as one array: reading 30 poses from placo one by one
   cost 4x more), then every capsule's bounding sphere (centre the segment's midpoint, radius half its length plus its
   radius) bounds each capsule pair's distance from below; the few pairs whose bound is under ``select_m`` get their
-  capsule distance (segment closest points), and the link pairs of those under ``select_m`` (a superset of the
-  link pairs whose hulls are that close: a capsule encloses its link's hulls) put their hull pairs in the collision
-  model, its only pairs. ``select_m`` is twice ``trigger_m``, so a pair that closes in during the frame's steps is
-  still among them. The model is rebuilt only when the selected set changes.
+  capsule distance (segment closest points). The link pairs of those under ``select_m`` (a superset of the link
+  pairs whose hulls are that close: a capsule encloses its link's hulls) then have their hull pairs tested exactly
+  (coal's collision test with a security margin of ``select_m``), and those closer than ``select_m`` become the
+  collision model's only pairs: the capsules read pairs near their joints (torso | upper arm, wrist roll | yaw)
+  centimetres closer than they are, and each far pair left in the model would cost placo a distance per QP step.
+  ``select_m`` is twice ``trigger_m``, so a pair that closes in during the frame's steps is still among them. The
+  model's pairs are rebuilt only when the selected set changes.
 - at each QP step of a frame with near pairs, placo's ``AvoidSelfCollisionsConstraint`` (C++: coal's exact signed
   distances of those hull pairs, and for each closer than ``trigger_m`` the linearised row
   ``d + n^T (J_b(p_b) - J_a(p_a)) dq >= margin_m``). A frame with no near pair holds no constraint at all.
@@ -118,10 +121,21 @@ class HullAvoidance:
                         )
                     )
                 )
-        self.geometry_pairs = tuple(
-            tuple(pin.CollisionPair(int(i), int(j)) for i in geometries[a] for j in geometries[b]) for a, b in kept
-        )
-        self.near = np.zeros(0, dtype=np.int64)  # link pair indices: the collision model's pairs now
+        # the same shapes with every hull pair of every kept link pair, for the selection's exact distances
+        self._exact_model = pin.GeometryModel(geometry_model)
+        self.geometry_pairs: list[tuple[int, ...]] = []  # per kept link pair, its pair indices in _exact_model
+        for a, b in kept:
+            first = len(self._exact_model.collisionPairs)
+            for i in geometries[a]:
+                for j in geometries[b]:
+                    self._exact_model.addCollisionPair(pin.CollisionPair(int(i), int(j)))
+            self.geometry_pairs.append(tuple(range(first, len(self._exact_model.collisionPairs))))
+        self._exact_data = self._exact_model.createData()
+        for request in self._exact_data.collisionRequests:  # "closer than select_m": GJK stops once it is decided
+            request.security_margin = self.select_m
+            request.enable_contact = False
+        self._pin_data = model.createData()
+        self.near: tuple[int, ...] = ()  # _exact_model pair indices: the collision model's pairs now
 
     @property
     def num_pairs(self) -> int:
@@ -136,21 +150,31 @@ class HullAvoidance:
         return data.xpos[self.capsule_body][:, None, :] + self.points_body_m @ rot.transpose(0, 2, 1)
 
     def select(self) -> int:
-        """Make the hull pairs of the link pairs near contact in the robot's current configuration the collision
-        model's pairs (see the module docstring); how many link pairs."""
+        """Make the hull pairs near contact in the robot's current configuration the collision model's pairs (see
+        the module docstring); how many."""
         points = self._capsule_points_world_m()
         between = points[self.pair_a, 2] - points[self.pair_b, 2]
-        near = np.flatnonzero(np.einsum("ij,ij->i", between, between) < self.pair_bound_sq_m2)
-        if len(near):
-            ends_a, ends_b = points[self.pair_a[near]], points[self.pair_b[near]]
+        candidates = np.flatnonzero(np.einsum("ij,ij->i", between, between) < self.pair_bound_sq_m2)
+        near: tuple[int, ...] = ()
+        if len(candidates):
+            ends_a, ends_b = points[self.pair_a[candidates]], points[self.pair_b[candidates]]
             distance = segment_distances_m(ends_a[:, 0], ends_a[:, 1], ends_b[:, 0], ends_b[:, 1])
-            near = np.unique(self.pair_link_pair[near[distance - self.pair_radius_m[near] < self.select_m]])
-        if not np.array_equal(near, self.near):
-            geometry_model = self.robot.collision_model
+            owners = self.pair_link_pair[candidates[distance - self.pair_radius_m[candidates] < self.select_m]]
+            link_pairs = np.flatnonzero(np.bincount(owners, minlength=len(self.link_pairs)))
+            if len(link_pairs):
+                # which of those link pairs' hull pairs are closer than select_m (coal's collision test with that
+                # security margin, about half the cost of a distance): the capsules read pairs near their joints
+                # (torso | upper arm) centimetres closer than they are
+                exact, data = self._exact_model, self._exact_data
+                pin.updateGeometryPlacements(self.robot.model, self._pin_data, exact, data, self.robot.state.q)
+                near = tuple(
+                    k for p in link_pairs for k in self.geometry_pairs[p] if pin.computeCollision(exact, data, k)
+                )
+        if near != self.near:
+            geometry_model, pairs = self.robot.collision_model, self._exact_model.collisionPairs
             geometry_model.removeAllCollisionPairs()
-            for p in near:
-                for geometry_pair in self.geometry_pairs[p]:
-                    geometry_model.addCollisionPair(geometry_pair)
+            for k in near:
+                geometry_model.addCollisionPair(pairs[k])
             self.near = near
         return len(near)
 
