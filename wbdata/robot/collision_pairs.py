@@ -1,4 +1,4 @@
-"""Which pairs of a robot's collision capsules can touch: the pair list the IK's self-collision avoidance checks.
+"""Which link pairs of a robot can touch: the pair list the IK's self-collision avoidance checks (on the hulls).
 
 Derived from the kinematic tree, the joint ranges and the capsules (``wbdata.robot.collision_geometry``) by
 :func:`derive_pairs` (``tools/collision_pairs.py`` writes its result to ``schemas/robots/unitree_g1_collision_pairs
