@@ -35,21 +35,13 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from timing import pin_to_one_core  # noqa: E402  (benchmarks/timing.py: this script's directory is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("WBDATA_SHARED") or REPO.parent / "shared")
 DEFAULT_CLIP = SHARED / "data" / "mocap" / "cmu_01_01.bvh"
 CAMERAS = ("head", "left_wrist", "right_wrist")
 LABEL_FPS = 50.0
-
-
-def pin_to_one_core() -> str:
-    try:
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
-    except (AttributeError, OSError) as exc:  # pragma: no cover - non-Linux
-        return f"not pinned ({exc})"
 
 
 def load_text() -> str:

@@ -70,18 +70,10 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from timing import pin_to_one_core  # noqa: E402  (benchmarks/timing.py: this script's directory is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CLIP = Path(os.environ.get("WBDATA_SHARED") or REPO.parent / "shared") / "data" / "mocap" / "cmu_01_01.bvh"
-
-
-def pin_to_one_core() -> str:
-    try:
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
-    except (AttributeError, OSError) as exc:  # pragma: no cover - non-Linux
-        return f"not pinned ({exc})"
 
 
 def gmr_style_baseline(targets, config, max_iterations: int = 10, improvement: float = 0.001):
