@@ -138,7 +138,7 @@ solver:
     reversal_factor: 4.0
     recovery_factor: 2.0
     max_factor: 1.0e+4
-  self_collision:            # avoidance on the embedded capsules (see the key list at the top of smpl24_pico.yaml)
+  self_collision:            # avoidance on the embedded hulls (see the key list at the top of smpl24_pico.yaml)
     enabled: true
     margin_m: 0.005
     trigger_m: 0.02

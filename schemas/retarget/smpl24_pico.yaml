@@ -77,12 +77,13 @@
 #                          frames 39 % -> 0 % and fewer steps per frame (6.15 -> 5.5 on average), with
 #                          max_iterations_per_frame 16 instead of 8 (only a few frames use more than 8).
 #                        self_collision (optional; absent = off): self-collision avoidance on the robot's embedded
-#                          capsules (which enclose the official collision meshes; wbdata/retarget/avoidance.py), over
-#                          the pairs that can touch (schemas/robots/unitree_g1_collision_pairs.yaml, from
-#                          tools/collision_pairs.py). enabled: on/off (`wbdata retarget --no-self-collision` turns it
-#                          off); margin_m: the capsules of a near pair are kept this far apart (m); trigger_m: a pair
-#                          is checked in a frame when its capsules are closer than twice this at the warm start, and
-#                          gets a constraint row at a QP step while closer than this (m, >= margin_m); weight: 0 =
+#                          convex hulls (enclosing the official collision meshes, within ~2 mm; the embedded capsules
+#                          only pick the near pairs; wbdata/retarget/avoidance.py), over the pairs that can touch
+#                          (schemas/robots/unitree_g1_collision_pairs.yaml, from tools/collision_pairs.py). enabled:
+#                          on/off (`wbdata retarget --no-self-collision` turns it off); margin_m: the hulls of a near
+#                          pair are kept this far apart (m); trigger_m: a pair is checked in a frame when it is closer
+#                          than twice this at the warm start, and gets a constraint row at a QP step while closer than
+#                          this (m, >= margin_m); weight: 0 =
 #                          hard rows, > 0 = soft rows of this QP
 #                          weight (kept feasible where the targets, the limits and the collision bounds conflict);
 #                          excluded_pairs: [[link_a, link_b], ...] pairs of the pair list never checked (none in the
@@ -210,7 +211,7 @@ solver:
     reversal_factor: 4.0
     recovery_factor: 2.0
     max_factor: 1.0e+4
-  self_collision:            # avoidance on the embedded capsules (see the key list at the top of smpl24_pico.yaml)
+  self_collision:            # avoidance on the embedded hulls (see the key list at the top of smpl24_pico.yaml)
     enabled: true
     margin_m: 0.005
     trigger_m: 0.02

@@ -11,7 +11,7 @@
    targets pinned (``foot_lock.lock_feet``, at exactly that height) and, if the config says so, their orientation
    targets flattened to their heading while planted (blended with the lock's weights);
 4. IK over all frames (``ik.PlacoRetargetSolver``: placo, limits always on, warm-started, self-collision avoidance on
-   the embedded capsules unless the config's ``solver.self_collision`` is off);
+   the embedded convex hulls unless the config's ``solver.self_collision`` is off);
 5. smoothing of the joint trajectory inside the position and velocity limits (``smoothing.smooth_joint_trajectory``),
    and of the root with the same low-pass (so the feet stay where the IK put them);
 6. fingers, when the human has hands and a hand model is asked for (``hands.finger_angles``);

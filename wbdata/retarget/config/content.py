@@ -115,8 +115,8 @@ class SelfCollisionConfig:
     """Self-collision avoidance in the IK (``solver.self_collision``; see :mod:`wbdata.retarget.avoidance`).
 
     Attributes:
-        enabled: avoid self-collisions of the robot's embedded capsules (the pairs of its pair list).
-        margin_m: the capsules of a near pair are kept at least this far apart, m (placo
+        enabled: avoid self-collisions of the robot's embedded convex hulls (the pairs of its pair list).
+        margin_m: the hulls of a near pair are kept at least this far apart, m (placo
             ``self_collisions_margin``).
         trigger_m: a pair is constrained in a QP step only while its distance is below this, m (placo
             ``self_collisions_trigger``; >= margin_m); pairs are pre-selected per frame within twice this.
