@@ -21,8 +21,17 @@ def readers() -> tuple[Reader, ...]:
     from wbdata.capture.robot_files.beyondmimic import BeyondMimicReader
     from wbdata.capture.robot_files.gmr_pkl import GmrPickleReader
     from wbdata.capture.robot_files.robot_csv import RobotCsvReader
+    from wbdata.capture.robot_files.wbdata_npz import WbdataRobotNpzReader
 
-    return (PicoReader(), BvhReader(), BeyondMimicReader(), AmassReader(), GmrPickleReader(), RobotCsvReader())
+    return (
+        WbdataRobotNpzReader(),
+        PicoReader(),
+        BvhReader(),
+        BeyondMimicReader(),
+        AmassReader(),
+        GmrPickleReader(),
+        RobotCsvReader(),
+    )
 
 
 def format_names() -> list[str]:

@@ -27,7 +27,7 @@ def _ingest_config(config_file: Path | None, **overrides: Any) -> Any:
 
 
 def _format_choice() -> click.Choice:
-    return click.Choice(["pico", "bvh", "amass", "beyondmimic", "gmr_pkl", "robot_csv"])
+    return click.Choice(["wbdata_robot", "pico", "bvh", "amass", "beyondmimic", "gmr_pkl", "robot_csv"])
 
 
 @click.command("ingest")

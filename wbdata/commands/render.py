@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import sys
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -75,16 +74,8 @@ def _motions(path: Path) -> list[Any]:
     capture is refused (retarget it first)."""
     from wbdata import api
     from wbdata.errors import CaptureError
-    from wbdata.io import load_npz_meta
-    from wbdata.motion import ROBOT_MOTION_FORMAT, RobotMotion
+    from wbdata.motion import RobotMotion
 
-    if path.suffix == ".npz":
-        try:
-            own = load_npz_meta(path).get("format") == ROBOT_MOTION_FORMAT
-        except (OSError, ValueError, zipfile.BadZipFile):
-            own = False  # not an npz we wrote: the readers below say what it is
-        if own:
-            return [RobotMotion.load(path)]
     capture = api.read_capture(path)
     if not all(isinstance(s, RobotMotion) for s in capture.segments):
         raise CaptureError(path, f"a human capture ({capture.format}): retarget it first (wbdata retarget)")
