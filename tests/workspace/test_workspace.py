@@ -22,6 +22,18 @@ def test_init_refuses_foreign_non_empty_directory(tmp_path):
         Workspace.init(tmp_path)
 
 
+def test_init_finishes_a_directory_holding_a_concurrent_inits_marker_temp_file(tmp_path):
+    # What another process's init leaves for an instant before it renames the marker into place (it raced the
+    # concurrent-ingest test in CI): not foreign content. A look-alike that is not the marker's temp file still is.
+    (tmp_path / "ws").mkdir()
+    (tmp_path / "ws" / ".workspace.json.k3j2_x.tmp").write_bytes(b"{")
+    assert Workspace.init(tmp_path / "ws").marker_path.is_file()
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / ".notes.txt.k3j2_x.tmp").write_bytes(b"mine")
+    with pytest.raises(WorkspaceError, match="non-empty directory"):
+        Workspace.init(tmp_path / "other")
+
+
 def test_resolve_refuses_paths_escaping_the_workspace(tmp_path):
     ws = Workspace.init(tmp_path / "ws")
     assert ws.resolve("artifacts/x") == (ws.root / "artifacts/x").resolve()

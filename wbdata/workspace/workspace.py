@@ -120,11 +120,16 @@ class Workspace:
         """WorkspaceError unless ``root`` is missing, empty, or holds only what an unfinished ``init`` leaves."""
         if not self.root.is_dir():
             return
-        foreign = [p.name for p in self.root.iterdir() if p.name not in INIT_ENTRIES]
+        foreign = [p.name for p in self.root.iterdir() if p.name not in INIT_ENTRIES and not self._is_marker_temp(p)]
         if self.artifacts_dir.is_dir():
             foreign += [f"artifacts/{p.name}" for p in self.artifacts_dir.iterdir() if p.name != ".staging"]
         if foreign:
             raise WorkspaceError(f"{self.root} is a non-empty directory that is not a wbdata workspace")
+
+    def _is_marker_temp(self, path: Path) -> bool:
+        """The temporary file a concurrent ``init`` writes the marker through (``wbdata.io.atomic_path``) just
+        before renaming it into place: part of an unfinished ``init``, not foreign content."""
+        return path.name.startswith(f".{self.marker_path.name}.") and path.name.endswith(".tmp")
 
     @property
     def lock_path(self) -> Path:
