@@ -16,11 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 import resource
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from timing import run_worker  # benchmarks/timing.py (this script's directory is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -79,15 +80,7 @@ def main() -> None:
         return
     results = []
     for count in args.counts:
-        proc = subprocess.run(
-            [sys.executable, __file__, "--worker", str(count), "--frames", str(args.frames)],
-            capture_output=True,
-            text=True,
-            cwd=REPO,
-        )
-        if proc.returncode != 0:
-            sys.exit(f"worker {count} failed:\n{proc.stderr[-3000:]}")
-        r = json.loads(proc.stdout.strip().splitlines()[-1])
+        r = run_worker(__file__, ["--worker", str(count), "--frames", str(args.frames)], cwd=REPO)
         results.append(r)
         print(
             f"{r['episodes']:>5} episodes, {r['frames']:>7} frames ({r['dataset_mb']:.0f} MB, {r['data_files']} data "

@@ -39,6 +39,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from timing import run_worker  # benchmarks/timing.py (this script's directory is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # tools/ (the sample skeleton, the PICO writer), tests/dataset/helpers.py
@@ -368,10 +369,7 @@ def publish_case(count: int, frames: int, changed: int, tmp: Path) -> dict[str, 
 
 
 def _subprocess(args: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
-    proc = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True, cwd=REPO, env=env)
-    if proc.returncode != 0:
-        sys.exit(f"{' '.join(args)} failed:\n{proc.stderr[-4000:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return run_worker(__file__, args, cwd=REPO, env=env)
 
 
 def _load() -> str:
