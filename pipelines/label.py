@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from pipelines.executor import Executor, LocalExecutor
-from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
+from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed, record_segment_artifact
 from wbdata.io import sha256_file
 from wbdata.workspace import Workspace
 from wbdata.workspace.catalog import CaptureRow, SegmentRow
@@ -230,26 +230,15 @@ def _record(ws: Workspace, catalog: Any, result: StageResult) -> dict[str, Any]:
         err = result.error or {}
         entry.update(status="failed", reason=err.get("reason") or err.get("message", "unknown error"))
         return entry
-    rel_dir = ws.relpath(task.final_dir)
-    with catalog.transaction() as cur:
-        catalog.record_artifact(
-            cur,
-            task.key,
-            LABEL_STAGE.name,
-            LABEL_STAGE.version,
-            rel_dir,
-            [task.tag["sha256"]],
-            task.config,
-            result.summary,
-        )
-        catalog.set_segment_artifact(
-            cur,
-            task.tag["capture_id"],
-            task.tag["segment_index"],
-            LABEL_STAGE.name,
-            task.key,
-            f"{rel_dir}/{result.summary['file']}",
-        )
+    record_segment_artifact(
+        ws,
+        catalog,
+        result,
+        inputs=[task.tag["sha256"]],
+        capture_id=task.tag["capture_id"],
+        segment_index=task.tag["segment_index"],
+        file=result.summary["file"],
+    )
     entry.update(
         status="cached" if result.cached else "labelled",
         artifact_key=task.key,

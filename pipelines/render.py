@@ -22,7 +22,7 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from pipelines.executor import LocalExecutor
-from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
+from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed, record_segment_artifact
 from wbdata.dataset.rendered import RenderRequest
 from wbdata.motion import VideoRef
 from wbdata.workspace import Workspace
@@ -210,21 +210,14 @@ def render_workspace(
             report = _report(ws, result)
             if result.ok:
                 task = result.task
-                rel_dir = ws.relpath(task.final_dir)
-                with catalog.transaction() as cur:
-                    catalog.record_artifact(
-                        cur,
-                        task.key,
-                        RENDER_STAGE.name,
-                        RENDER_STAGE.version,
-                        rel_dir,
-                        [dict(task.input_sha256 or {})["motion"]],
-                        task.config,
-                        result.summary,
-                    )
-                    catalog.set_segment_artifact(
-                        cur, task.tag["capture_id"], task.tag["segment_index"], RENDER_STAGE.name, task.key, rel_dir
-                    )
+                record_segment_artifact(
+                    ws,
+                    catalog,
+                    result,
+                    inputs=[dict(task.input_sha256 or {})["motion"]],
+                    capture_id=task.tag["capture_id"],
+                    segment_index=task.tag["segment_index"],
+                )
             tick(report.status, report.frames or 0)
             yield report
 

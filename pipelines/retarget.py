@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from pipelines.executor import Executor, LocalExecutor
-from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed
+from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed, record_segment_artifact
 from wbdata.workspace import Workspace
 
 RETARGET_STAGE_VERSION = 1
@@ -266,25 +266,14 @@ def retarget_workspace(
             if result.ok:
                 tag = result.task.tag
                 segment_id = segment_input_id(tag["capture"].artifact_key, tag["segment_index"])
-                rel_dir = ws.relpath(result.task.final_dir)
-                with catalog.transaction() as cur:
-                    catalog.record_artifact(
-                        cur,
-                        result.task.key,
-                        RETARGET_STAGE.name,
-                        RETARGET_STAGE.version,
-                        rel_dir,
-                        [segment_id],
-                        result.task.config,
-                        result.summary,
-                    )
-                    catalog.set_segment_artifact(
-                        cur,
-                        tag["capture"].capture_id,
-                        tag["segment_index"],
-                        RETARGET_STAGE.name,
-                        result.task.key,
-                        f"{rel_dir}/{result.summary['file']}",
-                    )
+                record_segment_artifact(
+                    ws,
+                    catalog,
+                    result,
+                    inputs=[segment_id],
+                    capture_id=tag["capture"].capture_id,
+                    segment_index=tag["segment_index"],
+                    file=result.summary["file"],
+                )
             tick(report.status, report.frames or 0)
             yield report

@@ -199,3 +199,26 @@ def run_task(task: StageTask) -> StageResult:
         if staging is not None:
             with contextlib.suppress(OSError, UnsafePathError):
                 safe_rmtree(staging, root)
+
+
+def record_segment_artifact(
+    ws: Any,
+    catalog: Any,
+    result: StageResult,
+    *,
+    inputs: list[str],
+    capture_id: str,
+    segment_index: int,
+    file: str | None = None,
+) -> None:
+    """Record a segment task's finished artifact in the catalog, in one transaction (the driver's job; workers never
+    write the catalog): the artifact with its ``inputs``, and the segment's current artifact of the stage (its
+    directory, or ``file`` inside it)."""
+    task = result.task
+    rel_dir = ws.relpath(task.final_dir)
+    with catalog.transaction() as cur:
+        catalog.record_artifact(
+            cur, task.key, task.stage.name, task.stage.version, rel_dir, inputs, task.config, result.summary
+        )
+        path = rel_dir if file is None else f"{rel_dir}/{file}"
+        catalog.set_segment_artifact(cur, capture_id, segment_index, task.stage.name, task.key, path)
