@@ -35,7 +35,7 @@ from wbdata.dataset.errors import EpisodeInputError
 from wbdata.io import load_npz_meta, sha256_file
 from wbdata.motion import VideoRef
 from wbdata.workspace import Workspace
-from wbdata.workspace.catalog import ArtifactRow, SegmentArtifactRow
+from wbdata.workspace.catalog import ArtifactRow, CaptureRow, SegmentArtifactRow
 
 INGEST_STAGE = "ingest"
 LABEL_STAGE = "label"
@@ -184,6 +184,15 @@ def retarget_staleness(retarget: ArtifactRow, ingest_key: str, segment_index: in
     return ""
 
 
+def label_artifacts_by_input(catalog: Any) -> dict[str, list[ArtifactRow]]:
+    """Every label artifact of the catalog by each of its inputs (a motion file's sha256), oldest first."""
+    labels_by_input: dict[str, list[ArtifactRow]] = {}
+    for art in catalog.artifacts(LABEL_STAGE):
+        for inp in art.inputs:
+            labels_by_input.setdefault(inp, []).append(art)
+    return labels_by_input
+
+
 def plan_workspace_episodes(
     ws: Workspace, *, profiles: Sequence[str] | None = None, fps: float | None = None, select: Sequence[str] = ()
 ) -> tuple[list[EpisodeSource], list[dict[str, Any]]]:
@@ -198,101 +207,116 @@ def plan_workspace_episodes(
     sources: list[EpisodeSource] = []
     skipped: list[dict[str, Any]] = []
     with ws.catalog() as catalog:
-        labels_by_input: dict[str, list[ArtifactRow]] = {}
-        for art in catalog.artifacts(LABEL_STAGE):
-            for inp in art.inputs:
-                labels_by_input.setdefault(inp, []).append(art)
+        labels_by_input = label_artifacts_by_input(catalog)
         for capture in catalog.captures():
-            ingest = catalog.artifact(capture.artifact_key)
-            for seg in catalog.segments(capture.capture_id):
-                index = seg.segment_index
-                episode_id = f"{capture.capture_id}/{index}"
-                if not _matches(select, capture, episode_id):
-                    continue
-                retarget = None
-                videos: dict[str, VideoRef] = {}
-                if capture.kind == "robot":
-                    robot_rel = seg.relpath
-                else:
-                    current = catalog.segment_artifact(capture.capture_id, index, RETARGET_STAGE)
-                    retarget = catalog.artifact(current.artifact_key) if current else None
-                    if current is None or retarget is None:
-                        skipped.append(
-                            {"episode_id": episode_id, "reason": "not retargeted (run `wbdata retarget --ws WS`)"}
-                        )
-                        continue
-                    robot_rel = current.relpath
-                    human_path = ws.resolve(seg.relpath)
-                    stale = retarget_staleness(retarget, capture.artifact_key, index, human_path)
-                    if stale:
-                        skipped.append({"episode_id": episode_id, "reason": stale})
-                        continue
-                    video = segment_video(human_path) if human_path.is_file() else None
-                    if video is not None:
-                        videos[CAPTURE_VIDEO_CAMERA] = video
-                robot_path = ws.resolve(robot_rel)
-                if not robot_path.is_file():
-                    skipped.append({"episode_id": episode_id, "reason": f"robot motion {robot_path} is missing"})
-                    continue
-                sha = sha256_file(robot_path)
-                label, why = _labels_of(
-                    catalog,
-                    catalog.segment_artifact(capture.capture_id, index, LABEL_STAGE),
-                    sha,
-                    profiles,
-                    fps,
-                    labels_by_input,
-                )
-                if label is None:
-                    skipped.append({"episode_id": episode_id, "reason": why})
-                    continue
-                label_config = label.config
-                keys = {INGEST_STAGE: capture.artifact_key, LABEL_STAGE: label.key}
-                versions = {INGEST_STAGE: ingest.stage_version if ingest else None, LABEL_STAGE: label.stage_version}
-                configs: dict[str, Any] = {LABEL_STAGE: label_config}
-                if retarget is not None:
-                    keys[RETARGET_STAGE] = retarget.key
-                    versions[RETARGET_STAGE] = retarget.stage_version
-                    configs[RETARGET_STAGE] = retarget.config
-                lineage = {
-                    "capture_id": capture.capture_id,
-                    "segment_index": index,
-                    "source_path": capture.path,
-                    "raw_sha256": capture.raw_sha256,
-                    "capture_format": capture.format,
-                    "artifact_keys": keys,
-                    "stage_versions": versions,
-                    "configs": configs,
-                    "robot_model_hash": label_config.get("model_hash"),
-                    # the capture's annotation (catalog, wbdata/capture/instructions.py): the task is its instruction
-                    "task_tags": list(capture.tags),
-                    "instruction_source": capture.instruction_source,
-                }
-                summary = label.summary
-                # every path read from the catalog (and the file names its summaries hold) goes through ws.resolve:
-                # relative, no '..', and its real location (links followed) inside the workspace
-                quality_path = (
-                    ws.resolve(str(PurePosixPath(robot_rel).parent / RETARGET_QUALITY_FILE))
-                    if retarget is not None
-                    else None
-                )
-                if summary.get("motion_file"):
-                    lineage["labelled_motion"] = {
-                        "resampled_from_fps": summary.get("source_fps"),
-                        "fps": summary.get("fps"),
-                        "file": summary["motion_file"],
-                    }
-                    robot_path = ws.resolve(str(PurePosixPath(label.relpath) / summary["motion_file"]))
-                sources.append(
-                    EpisodeSource(
-                        episode_id=episode_id,
-                        robot_path=robot_path,
-                        label_path=ws.resolve(str(PurePosixPath(label.relpath) / summary.get("file", "labels.npz"))),
-                        task=capture.instruction,
-                        source_format=capture.format,
-                        lineage=lineage,
-                        quality_path=quality_path,
-                        videos=videos,
-                    )
-                )
+            found, missed = capture_episodes(
+                ws, catalog, capture, labels_by_input, profiles=profiles, fps=fps, select=select
+            )
+            sources.extend(found)
+            skipped.extend(missed)
+    return sources, skipped
+
+
+def capture_episodes(
+    ws: Workspace,
+    catalog: Any,
+    capture: CaptureRow,
+    labels_by_input: dict[str, list[ArtifactRow]],
+    *,
+    profiles: Sequence[str] | None = None,
+    fps: float | None = None,
+    select: Sequence[str] = (),
+) -> tuple[list[EpisodeSource], list[dict[str, Any]]]:
+    """The labelled episodes of one capture (a catalog row) in segment order, and its segments skipped; as
+    :func:`plan_workspace_episodes`, whose loop this is (``labels_by_input``: :func:`label_artifacts_by_input`)."""
+    sources: list[EpisodeSource] = []
+    skipped: list[dict[str, Any]] = []
+    ingest = catalog.artifact(capture.artifact_key)
+    for seg in catalog.segments(capture.capture_id):
+        index = seg.segment_index
+        episode_id = f"{capture.capture_id}/{index}"
+        if not _matches(select, capture, episode_id):
+            continue
+        retarget = None
+        videos: dict[str, VideoRef] = {}
+        if capture.kind == "robot":
+            robot_rel = seg.relpath
+        else:
+            current = catalog.segment_artifact(capture.capture_id, index, RETARGET_STAGE)
+            retarget = catalog.artifact(current.artifact_key) if current else None
+            if current is None or retarget is None:
+                skipped.append({"episode_id": episode_id, "reason": "not retargeted (run `wbdata retarget --ws WS`)"})
+                continue
+            robot_rel = current.relpath
+            human_path = ws.resolve(seg.relpath)
+            stale = retarget_staleness(retarget, capture.artifact_key, index, human_path)
+            if stale:
+                skipped.append({"episode_id": episode_id, "reason": stale})
+                continue
+            video = segment_video(human_path) if human_path.is_file() else None
+            if video is not None:
+                videos[CAPTURE_VIDEO_CAMERA] = video
+        robot_path = ws.resolve(robot_rel)
+        if not robot_path.is_file():
+            skipped.append({"episode_id": episode_id, "reason": f"robot motion {robot_path} is missing"})
+            continue
+        sha = sha256_file(robot_path)
+        label, why = _labels_of(
+            catalog,
+            catalog.segment_artifact(capture.capture_id, index, LABEL_STAGE),
+            sha,
+            profiles,
+            fps,
+            labels_by_input,
+        )
+        if label is None:
+            skipped.append({"episode_id": episode_id, "reason": why})
+            continue
+        label_config = label.config
+        keys = {INGEST_STAGE: capture.artifact_key, LABEL_STAGE: label.key}
+        versions = {INGEST_STAGE: ingest.stage_version if ingest else None, LABEL_STAGE: label.stage_version}
+        configs: dict[str, Any] = {LABEL_STAGE: label_config}
+        if retarget is not None:
+            keys[RETARGET_STAGE] = retarget.key
+            versions[RETARGET_STAGE] = retarget.stage_version
+            configs[RETARGET_STAGE] = retarget.config
+        lineage = {
+            "capture_id": capture.capture_id,
+            "segment_index": index,
+            "source_path": capture.path,
+            "raw_sha256": capture.raw_sha256,
+            "capture_format": capture.format,
+            "artifact_keys": keys,
+            "stage_versions": versions,
+            "configs": configs,
+            "robot_model_hash": label_config.get("model_hash"),
+            # the capture's annotation (catalog, wbdata/capture/instructions.py): the task is its instruction
+            "task_tags": list(capture.tags),
+            "instruction_source": capture.instruction_source,
+        }
+        summary = label.summary
+        # every path read from the catalog (and the file names its summaries hold) goes through ws.resolve:
+        # relative, no '..', and its real location (links followed) inside the workspace
+        quality_path = (
+            ws.resolve(str(PurePosixPath(robot_rel).parent / RETARGET_QUALITY_FILE)) if retarget is not None else None
+        )
+        if summary.get("motion_file"):
+            lineage["labelled_motion"] = {
+                "resampled_from_fps": summary.get("source_fps"),
+                "fps": summary.get("fps"),
+                "file": summary["motion_file"],
+            }
+            robot_path = ws.resolve(str(PurePosixPath(label.relpath) / summary["motion_file"]))
+        sources.append(
+            EpisodeSource(
+                episode_id=episode_id,
+                robot_path=robot_path,
+                label_path=ws.resolve(str(PurePosixPath(label.relpath) / summary.get("file", "labels.npz"))),
+                task=capture.instruction,
+                source_format=capture.format,
+                lineage=lineage,
+                quality_path=quality_path,
+                videos=videos,
+            )
+        )
     return sources, skipped
