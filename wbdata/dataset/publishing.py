@@ -15,7 +15,7 @@ import os
 import signal
 import subprocess
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -154,7 +154,7 @@ def publish(
     known_issues: Sequence[str] = (),
     card_template: str | Path | None = None,
     cards_dir: str | Path | None = None,
-    dataset_lineage: Mapping[str, Any] | None = None,
+    dataset_lineage: Mapping[str, Any] | Callable[[], Mapping[str, Any]] | None = None,
     action_profile: str | None = None,
 ) -> PublishedVersion:
     """Write ``episodes`` as the new immutable version ``name@version`` of the registry at ``root``, atomically.
@@ -173,7 +173,9 @@ def publish(
         known_issues: extra lines for the card's known issues.
         card_template: the card template (default: ``data_cards/TEMPLATE.md``).
         cards_dir: also write the card there as ``NAME@X.Y.Z.md`` (e.g. the repository's ``data_cards/``).
-        dataset_lineage: JSON-able dataset-level provenance (configs, selection) for meta/lineage.json.
+        dataset_lineage: JSON-able dataset-level provenance (configs, selection) for meta/lineage.json, or a
+            function returning it, called once every episode is written (a selection streamed while it is made:
+            what it skipped is known only at the end).
         action_profile: LeRobot's ``action`` carries only this controller's consumed UWBC slots (after the
             manipulation stream; None = all 56); it is also the target profile.
 
@@ -198,7 +200,8 @@ def publish(
         _clean_staging(root)
         staging = Path(tempfile.mkdtemp(prefix=f"{ref.name}-{ref.version}-", dir=_ensure_dir(root / STAGING_DIR, root)))
         try:
-            lineage = {"code_version": code_version(), **dict(dataset_lineage or {})}
+            given = {} if callable(dataset_lineage) else dict(dataset_lineage or {})
+            lineage = {"code_version": code_version(), **given}
             with LeRobotWriter(
                 staging,
                 spec,
@@ -210,6 +213,8 @@ def publish(
             ) as writer:
                 for episode in episodes:
                     writer.add(episode)
+                if callable(dataset_lineage):
+                    writer.dataset_lineage = {"code_version": lineage["code_version"], **dict(dataset_lineage())}
             summary = writer.summary
             files = hash_files(staging)
             summary_dict = summary.as_dict()
