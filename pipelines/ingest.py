@@ -28,7 +28,7 @@ from wbdata.capture.registry import detect_format, reader_for
 from wbdata.errors import CaptureError
 from wbdata.io import sha256_file
 from wbdata.workspace import Workspace
-from wbdata.workspace.catalog import CaptureRow
+from wbdata.workspace.catalog import CaptureRow, segment_source
 
 #: 2: the instruction left the stage config and the segment files (catalog metadata since).
 INGEST_STAGE_VERSION = 2
@@ -53,6 +53,9 @@ def ingest_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) ->
                 "fps": motion.fps,
                 "duration_s": motion.num_frames / motion.fps,
                 "valid_fraction": float(motion.frame_valid.mean()),
+                # what the later stages plan with, so that planning reads catalog rows, not segment files
+                "sha256": sha256_file(out_dir / name),
+                "source": segment_source(motion.source),
             }
         )
     return {

@@ -8,9 +8,11 @@ key and segment index: the ingest key is itself a content hash of the raw file a
 config's content hash, the robot model hash, the hand model and the stage version, so a re-run is a no-op, an
 interrupted run resumes, and a changed config or robot model makes a new artifact beside the old one.
 
-Orchestration (``retarget_workspace``) plans one task per segment of every human capture in the catalog, skips
-those already done, runs the rest on an executor (processes), records each artifact in the catalog and yields one
-report per segment. A failing segment is reported (and recorded nowhere) and the others go on.
+Orchestration (``retarget_workspace``) plans one task per segment of every human capture in the catalog from its
+catalog row alone (the segment file's sha256 and source, recorded at ingest: no segment is read in the driver),
+lazily as the executor's bounded window takes them, runs them on an executor (processes), records each artifact in
+the catalog and yields one report per segment; a task already done is a cache hit. A failing segment is reported
+(and recorded nowhere) and the others go on.
 """
 
 from __future__ import annotations
@@ -23,7 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from pipelines.executor import Executor, LocalExecutor
-from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed, record_segment_artifact
+from pipelines.stage import (
+    FILE_SHA_KEY,
+    INPUT_SHA_KEY,
+    Stage,
+    StageResult,
+    StageTask,
+    load_hashed,
+    record_segment_artifact,
+)
 from wbdata.workspace import Workspace
 
 RETARGET_STAGE_VERSION = 1
@@ -81,7 +91,7 @@ def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) 
     """
     from wbdata import api
     from wbdata.errors import SchemaError
-    from wbdata.io import atomic_write_bytes
+    from wbdata.io import atomic_write_bytes, sha256_file
     from wbdata.motion import HumanMotion
     from wbdata.retarget.config import load_config
     from wbdata.robot.description import g1, model_hash
@@ -99,6 +109,7 @@ def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) 
     result = api.retarget(human, retarget_config, hand_model=config.get("hand_model"))
     robot, report = result.motion, result.report
     robot.save(out_dir / ROBOT_FILE)
+    robot_sha = sha256_file(out_dir / ROBOT_FILE)
     quality = report.as_dict()
     atomic_write_bytes(out_dir / QUALITY_FILE, json.dumps(quality, indent=1, sort_keys=True).encode())
     save_targets(out_dir / TARGETS_FILE, result.targets)
@@ -114,6 +125,7 @@ def retarget_fn(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) 
         "solve_seconds": report.solve_seconds,
         "frames_per_second": report.frames_per_second,
         INPUT_SHA_KEY: {"human": human_sha},
+        FILE_SHA_KEY: robot_sha,
     }
 
 
@@ -162,21 +174,35 @@ def segment_input_id(ingest_key: str, segment_index: int) -> str:
     return f"{ingest_key}/segment-{segment_index:03d}"
 
 
-def _plan(
-    ws: Workspace, capture: Any, segment: Any, config: Any, hand_model: str | None
-) -> tuple[RetargetReport | None, StageTask | None]:
-    """(report, None) for a segment settled here (cached or unusable), else (None, task)."""
-    from wbdata.errors import WbdataError
-    from wbdata.io import sha256_file
+def segment_facts(ws: Workspace, catalog: Any, capture: Any, segment: Any) -> tuple[str, dict[str, Any]]:
+    """The sha256 and ``source`` of a segment's human motion file, from its catalog row.
+
+    A row recorded before the catalog kept them (an older workspace) is read from the file once, and the catalog
+    updated, so planning reads no segment file the next time.
+    """
+    if segment.sha256 is not None and segment.source is not None:
+        return segment.sha256, segment.source
     from wbdata.motion import HumanMotion
+
+    human, sha = load_hashed(ws.resolve(segment.relpath), HumanMotion.load)
+    with catalog.transaction() as cur:
+        catalog.set_segment_file_facts(cur, capture.capture_id, segment.segment_index, sha, human.source)
+    return sha, human.source
+
+
+def _plan(
+    ws: Workspace, catalog: Any, capture: Any, segment: Any, config: Any, hand_model: str | None
+) -> tuple[RetargetReport | None, StageTask | None]:
+    """(report, None) for a segment settled here (unusable), else (None, task); reads catalog rows only."""
+    from wbdata.errors import WbdataError
     from wbdata.retarget.config import resolve_config
 
     index = segment.segment_index
     report = RetargetReport(capture.capture_id, index, "failed", path=capture.path)
     try:
         path = ws.resolve(segment.relpath)
-        chosen = config if config is not None else resolve_config(None, HumanMotion.load(path).source)
-        human_sha = sha256_file(path)
+        human_sha, source = segment_facts(ws, catalog, capture, segment)
+        chosen = config if config is not None else resolve_config(None, source)
     except (WbdataError, OSError) as exc:
         report.reason = str(exc)
         return report, None
@@ -195,6 +221,22 @@ def _plan(
         root=ws.root,
     )
     return None, task
+
+
+def plan_tasks(
+    ws: Workspace, catalog: Any, config: Any, hand_model: str | None, settled: list[RetargetReport]
+) -> Iterator[StageTask]:
+    """The retarget task of each segment of each human capture, lazily (one catalog row at a time, as the
+    executor's bounded window takes them); a segment that cannot be planned goes to ``settled`` instead."""
+    for capture in catalog.captures():
+        if capture.kind != "human":
+            continue
+        for segment in catalog.segments(capture.capture_id):
+            report, task = _plan(ws, catalog, capture, segment, config, hand_model)
+            if report is not None:
+                settled.append(report)
+            elif task is not None:
+                yield task
 
 
 def _report(ws: Workspace, result: StageResult) -> RetargetReport:
@@ -245,23 +287,18 @@ def retarget_workspace(
     fixed = resolve_config(config, {}) if config is not None else None
     tick: Callable[[str, int], None] = progress or (lambda outcome, frames: None)
     with ws.writer_lock(), ws.catalog() as catalog:
-        settled: list[RetargetReport] = []
-        tasks: list[StageTask] = []
-        for capture in catalog.captures():
-            if capture.kind != "human":
-                continue
-            for segment in catalog.segments(capture.capture_id):
-                report, task = _plan(ws, capture, segment, fixed, hand_model)
-                if report is not None:
-                    settled.append(report)
-                elif task is not None:
-                    tasks.append(task)
         if on_total is not None:
-            on_total(len(settled) + len(tasks))
-        for report in settled:
-            tick("failed", 0)
-            yield report
+            on_total(catalog.count_segments("human"))
+        settled: list[RetargetReport] = []
+
+        def drain() -> Iterator[RetargetReport]:
+            while settled:
+                tick("failed", 0)
+                yield settled.pop(0)
+
+        tasks = plan_tasks(ws, catalog, fixed, hand_model, settled)
         for result in (executor or LocalExecutor(jobs)).map(tasks):
+            yield from drain()
             report = _report(ws, result)
             if result.ok:
                 tag = result.task.tag
@@ -277,3 +314,4 @@ def retarget_workspace(
                 )
             tick(report.status, report.frames or 0)
             yield report
+        yield from drain()

@@ -81,6 +81,9 @@ class StageResult:
 SUMMARY_FILE = "summary.json"
 #: Summary key where a stage records the sha256 of each input file it parsed (input name -> hex digest).
 INPUT_SHA_KEY = "input_sha256"
+#: Summary key where a stage records the sha256 of its main output file (the catalog keeps it, so that the next
+#: stage plans without hashing the file).
+FILE_SHA_KEY = "file_sha256"
 
 T = TypeVar("T")
 
@@ -213,7 +216,7 @@ def record_segment_artifact(
 ) -> None:
     """Record a segment task's finished artifact in the catalog, in one transaction (the driver's job; workers never
     write the catalog): the artifact with its ``inputs``, and the segment's current artifact of the stage (its
-    directory, or ``file`` inside it)."""
+    directory, or ``file`` inside it, with the file's sha256 when the summary has it: ``FILE_SHA_KEY``)."""
     task = result.task
     rel_dir = ws.relpath(task.final_dir)
     with catalog.transaction() as cur:
@@ -221,4 +224,5 @@ def record_segment_artifact(
             cur, task.key, task.stage.name, task.stage.version, rel_dir, inputs, task.config, result.summary
         )
         path = rel_dir if file is None else f"{rel_dir}/{file}"
-        catalog.set_segment_artifact(cur, capture_id, segment_index, task.stage.name, task.key, path)
+        sha256 = result.summary.get(FILE_SHA_KEY) if file is not None else None
+        catalog.set_segment_artifact(cur, capture_id, segment_index, task.stage.name, task.key, path, sha256)

@@ -19,11 +19,20 @@ from typing import Any
 from wbdata.errors import AmbiguousCaptureIdError, WorkspaceError
 
 SCHEMA_VERSION = 1
-#: Columns added to ``captures`` after its first release (name -> DDL), added to an older catalog when it opens.
-CAPTURE_COLUMNS_ADDED = {
-    "tags_json": "TEXT NOT NULL DEFAULT '[]'",
-    "instruction_source": "TEXT NOT NULL DEFAULT ''",
+#: Columns added to a table after its first release (table -> name -> DDL), added to an older catalog when it opens.
+#: ``segments.sha256`` / ``source_json`` and ``segment_artifacts.sha256`` are NULL in rows written before them
+#: (readers then fall back to the file itself).
+COLUMNS_ADDED = {
+    "captures": {
+        "tags_json": "TEXT NOT NULL DEFAULT '[]'",
+        "instruction_source": "TEXT NOT NULL DEFAULT ''",
+    },
+    "segments": {"sha256": "TEXT", "source_json": "TEXT"},
+    "segment_artifacts": {"sha256": "TEXT"},
 }
+#: The keys of a motion's ``source`` the catalog keeps per segment: what chooses its retarget config
+#: (wbdata/retarget/config/loading.py ``config_for_source``), so planning needs no segment file.
+SEGMENT_SOURCE_KEYS = ("format", "skeleton")
 
 _DDL = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -73,6 +82,8 @@ CREATE TABLE IF NOT EXISTS segments (
     fps REAL NOT NULL,
     duration_s REAL NOT NULL,
     valid_fraction REAL NOT NULL,
+    sha256 TEXT,
+    source_json TEXT,
     PRIMARY KEY (capture_id, segment_index)
 );
 CREATE TABLE IF NOT EXISTS segment_artifacts (
@@ -82,6 +93,7 @@ CREATE TABLE IF NOT EXISTS segment_artifacts (
     artifact_key TEXT NOT NULL REFERENCES artifacts(key),
     relpath TEXT NOT NULL,
     updated REAL NOT NULL,
+    sha256 TEXT,
     PRIMARY KEY (capture_id, segment_index, stage)
 );
 CREATE TABLE IF NOT EXISTS rejections (
@@ -134,7 +146,10 @@ class CaptureRow:
 
 @dataclass(frozen=True)
 class SegmentRow:
-    """One segment of a capture: its ingested motion file (workspace-relative ``relpath``) and its figures."""
+    """One segment of a capture: its ingested motion file (workspace-relative ``relpath``) and its figures.
+
+    ``sha256`` (of the file as ingest wrote it) and ``source`` (its motion's ``source`` restricted to
+    :data:`SEGMENT_SOURCE_KEYS`) are None in rows recorded before the catalog kept them."""
 
     capture_id: str
     segment_index: int
@@ -143,9 +158,22 @@ class SegmentRow:
     fps: float
     duration_s: float
     valid_fraction: float
+    sha256: str | None = None
+    source: dict[str, Any] | None = None
+
+    @classmethod
+    def from_sql(cls, row: sqlite3.Row) -> SegmentRow:
+        data = dict(row)
+        source = data.pop("source_json", None)
+        return cls(**data, source=json.loads(source) if source is not None else None)
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def segment_source(source: dict[str, Any]) -> dict[str, Any]:
+    """What the catalog keeps of a motion's ``source`` (the keys of :data:`SEGMENT_SOURCE_KEYS` it has)."""
+    return {key: source[key] for key in SEGMENT_SOURCE_KEYS if key in source}
 
 
 @dataclass(frozen=True)
@@ -179,7 +207,8 @@ class ArtifactRow:
 
 @dataclass(frozen=True)
 class SegmentArtifactRow:
-    """The current output of ``stage`` for one segment: the artifact ``artifact_key`` and its main file."""
+    """The current output of ``stage`` for one segment: the artifact ``artifact_key`` and its main file (``sha256``
+    of that file when the stage reported it, else None)."""
 
     capture_id: str
     segment_index: int
@@ -187,6 +216,7 @@ class SegmentArtifactRow:
     artifact_key: str
     relpath: str
     updated: float
+    sha256: str | None = None
 
 
 @dataclass(frozen=True)
@@ -225,10 +255,11 @@ class Catalog:
         self._conn.execute("PRAGMA synchronous=FULL")
         self._conn.execute("PRAGMA foreign_keys=ON")
         self._conn.executescript(_DDL)
-        have = {r["name"] for r in self._conn.execute("PRAGMA table_info(captures)").fetchall()}
-        for name, ddl in CAPTURE_COLUMNS_ADDED.items():
-            if name not in have:
-                self._conn.execute(f"ALTER TABLE captures ADD COLUMN {name} {ddl}")
+        for table, columns in COLUMNS_ADDED.items():
+            have = {r["name"] for r in self._conn.execute(f"PRAGMA table_info({table})").fetchall()}
+            for name, ddl in columns.items():
+                if name not in have:
+                    self._conn.execute(f"ALTER TABLE {table} ADD COLUMN {name} {ddl}")
         self._conn.execute(
             "INSERT OR IGNORE INTO meta(key, value) VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),)
         )
@@ -320,9 +351,10 @@ class Catalog:
             {**dataclasses.asdict(row), "tags_json": json.dumps(list(row.tags))},
         )
         for seg in segments:
+            source = seg.get("source")
             cur.execute(
-                "INSERT INTO segments(capture_id, segment_index, relpath, frames, fps, duration_s, valid_fraction)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO segments(capture_id, segment_index, relpath, frames, fps, duration_s, valid_fraction,"
+                " sha256, source_json) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     row.capture_id,
                     seg["segment_index"],
@@ -331,8 +363,19 @@ class Catalog:
                     seg["fps"],
                     seg["duration_s"],
                     seg["valid_fraction"],
+                    seg.get("sha256"),
+                    json.dumps(segment_source(source), sort_keys=True) if source is not None else None,
                 ),
             )
+
+    def set_segment_file_facts(
+        self, cur: sqlite3.Cursor, capture_id: str, segment_index: int, sha256: str, source: dict[str, Any]
+    ) -> None:
+        """Record a segment's file sha256 and source (for a row written before the catalog kept them)."""
+        cur.execute(
+            "UPDATE segments SET sha256 = ?, source_json = ? WHERE capture_id = ? AND segment_index = ?",
+            (sha256, json.dumps(segment_source(source), sort_keys=True), capture_id, segment_index),
+        )
 
     def set_annotation(
         self, cur: sqlite3.Cursor, capture_id: str, instruction: str, tags: list[str] | tuple[str, ...], source: str
@@ -345,16 +388,25 @@ class Catalog:
         )
 
     def set_segment_artifact(
-        self, cur: sqlite3.Cursor, capture_id: str, segment_index: int, stage: str, key: str, relpath: str
+        self,
+        cur: sqlite3.Cursor,
+        capture_id: str,
+        segment_index: int,
+        stage: str,
+        key: str,
+        relpath: str,
+        sha256: str | None = None,
     ) -> None:
         """Make ``key`` the current output of ``stage`` for one segment (e.g. its retarget, its labels).
 
-        ``relpath`` is the workspace-relative path of the artifact's main file."""
+        ``relpath`` is the workspace-relative path of the artifact's main file, ``sha256`` that file's (None: not
+        known)."""
         cur.execute(
-            "INSERT INTO segment_artifacts(capture_id, segment_index, stage, artifact_key, relpath, updated)"
-            " VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT(capture_id, segment_index, stage) DO UPDATE SET"
-            " artifact_key=excluded.artifact_key, relpath=excluded.relpath, updated=excluded.updated",
-            (capture_id, segment_index, stage, key, relpath, time.time()),
+            "INSERT INTO segment_artifacts(capture_id, segment_index, stage, artifact_key, relpath, updated, sha256)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?) ON CONFLICT(capture_id, segment_index, stage) DO UPDATE SET"
+            " artifact_key=excluded.artifact_key, relpath=excluded.relpath, updated=excluded.updated,"
+            " sha256=excluded.sha256",
+            (capture_id, segment_index, stage, key, relpath, time.time(), sha256),
         )
 
     def segment_artifact(self, capture_id: str, segment_index: int, stage: str) -> SegmentArtifactRow | None:
@@ -404,14 +456,21 @@ class Catalog:
         rows = self._conn.execute(
             "SELECT * FROM segments WHERE capture_id = ? ORDER BY segment_index", (capture_id,)
         ).fetchall()
-        return [SegmentRow(**dict(r)) for r in rows]
+        return [SegmentRow.from_sql(r) for r in rows]
+
+    def count_segments(self, kind: str) -> int:
+        """How many segments the captures of ``kind`` (human | robot) have."""
+        row = self._conn.execute(
+            "SELECT COUNT(*) AS n FROM segments JOIN captures USING (capture_id) WHERE captures.kind = ?", (kind,)
+        ).fetchone()
+        return int(row["n"])
 
     def segment(self, capture_id: str, segment_index: int) -> SegmentRow | None:
         """One segment of a capture, or None."""
         row = self._conn.execute(
             "SELECT * FROM segments WHERE capture_id = ? AND segment_index = ?", (capture_id, segment_index)
         ).fetchone()
-        return SegmentRow(**dict(row)) if row else None
+        return SegmentRow.from_sql(row) if row else None
 
     def rejections(self) -> list[RejectionRow]:
         return [RejectionRow(**dict(r)) for r in self._conn.execute("SELECT * FROM rejections ORDER BY id").fetchall()]
