@@ -12,6 +12,8 @@ when asked for, is built once before the tasks start (cached under ``WS/cache``)
 from __future__ import annotations
 
 import dataclasses
+import itertools
+from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -180,47 +182,68 @@ def label_workspace(
         load_or_build_gate_map(GateParams.from_mapping(config["gate"]["params"], "label config"), cache_dir)
     tick = progress or (lambda outcome, frames=0: None)
     with ws.writer_lock(), ws.catalog() as catalog:
-        tasks: list[StageTask] = []
-        pending: dict[str, list[dict[str, Any]]] = {}
-        captures: dict[str, Any] = {}
-        for capture, segment in robot_segments(ws, catalog):
-            if segment is None:
+        pending: dict[str, list[dict[str, Any]]] = {}  # capture id -> the entries of its finished segments
+        remaining: dict[str, int] = {}  # capture id -> its segments not finished yet
+        captures: dict[str, CaptureRow] = {}
+        skipped: deque[LabelReport] = deque()
+
+        def plan() -> Iterator[StageTask]:
+            """The tasks, one capture's together, planned as the executor asks for them (its bounded window)."""
+            for _, group in itertools.groupby(robot_segments(ws, catalog), key=lambda cs: cs[0].capture_id):
+                items = list(group)
+                capture, segments = items[0][0], [segment for _, segment in items]
+                if any(segment is None for segment in segments):
+                    skipped.append(
+                        LabelReport(
+                            capture.capture_id,
+                            capture.path,
+                            "skipped",
+                            kind=capture.kind,
+                            reason=f"a {capture.kind} capture: retarget it to a robot motion first",
+                        )
+                    )
+                    continue
+                tasks = [_task(ws, capture, segment, config, cache_dir) for segment in segments if segment]
+                captures[capture.capture_id], pending[capture.capture_id] = capture, []
+                remaining[capture.capture_id] = len(tasks)
+                yield from tasks
+
+        def flush_skipped() -> Iterator[LabelReport]:
+            while skipped:
                 tick("skipped", 0)
-                yield LabelReport(
-                    capture.capture_id,
-                    capture.path,
-                    "skipped",
-                    kind=capture.kind,
-                    reason=f"a {capture.kind} capture: retarget it to a robot motion first",
-                )
-                continue
-            path = ws.resolve(segment.relpath)
-            captures[capture.capture_id] = capture
-            pending.setdefault(capture.capture_id, [])
-            sha = sha256_file(path)
-            key = LABEL_STAGE.artifact_key([sha], config)
-            tasks.append(
-                StageTask(
-                    stage=LABEL_STAGE,
-                    key=key,
-                    inputs={"motion": path, "gate_cache": cache_dir},
-                    config=config,
-                    final_dir=ws.artifact_dir(LABEL_STAGE.name, key),
-                    staging_root=ws.staging_dir,
-                    tag={"capture_id": capture.capture_id, "segment_index": segment.segment_index, "sha256": sha},
-                    input_sha256={"motion": sha},
-                    root=ws.root,
-                )
-            )
-        remaining = {cid: sum(t.tag["capture_id"] == cid for t in tasks) for cid in pending}
-        for result in (executor or LocalExecutor(jobs)).map(tasks):
+                yield skipped.popleft()
+
+        for result in (executor or LocalExecutor(jobs)).map(plan()):
+            yield from flush_skipped()
             cid = result.task.tag["capture_id"]
             entry = _record(ws, catalog, result)
             pending[cid].append(entry)
             tick(entry["status"] if entry["status"] != "labelled" else "done", entry.get("frames") or 0)
             remaining[cid] -= 1
             if remaining[cid] == 0:
-                yield _capture_report(captures[cid], pending[cid])
+                yield _capture_report(captures.pop(cid), pending.pop(cid))
+                del remaining[cid]
+        yield from flush_skipped()
+
+
+def _task(
+    ws: Workspace, capture: CaptureRow, segment: SegmentRow, config: dict[str, Any], cache_dir: Path
+) -> StageTask:
+    """The label task of one robot-motion segment (its file hashed now: the key is of its content)."""
+    path = ws.resolve(segment.relpath)
+    sha = sha256_file(path)
+    key = LABEL_STAGE.artifact_key([sha], config)
+    return StageTask(
+        stage=LABEL_STAGE,
+        key=key,
+        inputs={"motion": path, "gate_cache": cache_dir},
+        config=config,
+        final_dir=ws.artifact_dir(LABEL_STAGE.name, key),
+        staging_root=ws.staging_dir,
+        tag={"capture_id": capture.capture_id, "segment_index": segment.segment_index, "sha256": sha},
+        input_sha256={"motion": sha},
+        root=ws.root,
+    )
 
 
 def _record(ws: Workspace, catalog: Any, result: StageResult) -> dict[str, Any]:
