@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
 import numpy as np
 
-from wbdata.commands._errors import OutputPath, check_output_path, handle_errors
+from wbdata.commands._errors import OutputPath, check_output_path, fail, handle_errors
 from wbdata.commands._options import (
     command_executor,
     executor_options,
@@ -22,8 +23,10 @@ from wbdata.commands._options import (
     hand_model_option,
     profiles_option,
 )
+from wbdata.commands.dataset import root_option
 
 if TYPE_CHECKING:
+    from pipelines.label import LabelReport
     from wbdata.labels import Labels
     from wbdata.motion import RobotMotion
 
@@ -166,6 +169,19 @@ def _label_file(
     "(50 Hz for the packaged ones); 'source' keeps the motion's own rate]. With FILE, a resampled "
     "motion is written beside OUT as <stem>.robot.npz.",
 )
+@click.option(
+    "--publish",
+    "publish_ref",
+    default=None,
+    metavar="NAME@X.Y.Z",
+    help="With --ws: also publish the workspace's labelled episodes as this version while labelling (each "
+    "capture written as its labels complete; the same version as `wbdata publish --ws WS` afterwards).",
+)
+@root_option
+@click.option("--parent", default=None, help="With --publish: as `wbdata publish --parent`.")
+@click.option("--target-profile", default=None, help="With --publish: as `wbdata publish --target-profile`.")
+@click.option("--action-profile", default=None, help="With --publish: as `wbdata publish --action-profile`.")
+@click.option("--description", default="", help="With --publish: text for the data card.")
 @handle_errors
 def label_uwbc(
     file: Path | None,
@@ -182,15 +198,26 @@ def label_uwbc(
     csv_fps: float | None,
     gate_cache: Path | None,
     fps_text: str | None,
+    publish_ref: str | None,
+    root: Path,
+    parent: str | None,
+    target_profile: str | None,
+    action_profile: str | None,
+    description: str,
 ) -> None:
     """Label a robot motion with UWBC commands, per-controller masks, the manipulation stream and the gate.
 
     \b
     FILE: a robot-motion file (BeyondMimic npz, GMR pkl with --trust-pickle, robot CSV) -> OUT.npz (-o).
     --ws WS: every robot-motion segment of the workspace, as resumable content-addressed artifacts.
+    --ws WS --publish NAME@X.Y.Z [--root DIR]: and publish them as that version while labelling.
     """
     if (file is None) == (ws_dir is None):
         raise click.UsageError("give either FILE (with -o OUT.npz) or --ws WS")
+    if publish_ref is None and (parent or target_profile or action_profile or description):
+        raise click.UsageError("--parent, --target-profile, --action-profile and --description apply with --publish")
+    if publish_ref is not None and ws_dir is None:
+        raise click.UsageError("--publish is for --ws WS")
     from wbdata.errors import WbdataError
     from wbdata.uwbc.rate import parse_rate
 
@@ -220,9 +247,9 @@ def label_uwbc(
         command_executor(ws.root, executor_kind, ray_address, jobs) as executor,
         StageProgress("label", unit="segment") as bar,
     ):
-        for report in label_workspace(
-            ws, names, jobs=jobs, gate=gate, hand_model=hand_model, fps=fps, progress=bar, executor=executor
-        ):
+
+        def show(report: LabelReport) -> None:
+            nonlocal failed
             failed += report.status == "failed"
             if as_json:
                 click.echo(json.dumps(report.as_json()))
@@ -236,7 +263,65 @@ def label_uwbc(
                     f"{report.status:<10} {report.capture_id} {report.path} ({len(report.segments)} segment(s), "
                     f"{frames} frames)"
                 )
+
+        options: dict[str, Any] = dict(jobs=jobs, gate=gate, hand_model=hand_model, fps=fps, progress=bar)
+        if publish_ref is None:
+            for report in label_workspace(ws, names, executor=executor, **options):
+                show(report)
+        else:
+            publish_options = dict(
+                parent=parent, target_profile=target_profile, action_profile=action_profile, description=description
+            )
+            _label_and_publish(ws, ws_dir, names, publish_ref, root, options, publish_options, executor, show, as_json)
     sys.exit(1 if failed else 0)
+
+
+def _label_and_publish(
+    ws: Any,
+    ws_dir: Path,
+    names: list[str],
+    publish_ref: str,
+    root: Path,
+    options: dict[str, Any],
+    publish_options: dict[str, Any],
+    executor: Any,
+    show: Callable[[LabelReport], None],
+    as_json: bool,
+) -> None:
+    """``label-uwbc --ws WS --publish NAME@X.Y.Z``: :func:`pipelines.label_publish.label_and_publish`, printed as
+    ``wbdata publish --ws`` prints (one JSON object with --json, after the per-capture lines)."""
+    from pipelines.label_publish import label_and_publish
+    from wbdata.dataset.refs import LATEST, VersionRef
+    from wbdata.dataset.registry import publisher_lock
+    from wbdata.errors import WbdataError
+
+    parent = publish_options.pop("parent")
+    bar = options["progress"]
+    try:
+        ref = VersionRef.parse(publish_ref)
+        with publisher_lock(root):  # first: a second publisher fails before anything is labelled
+            published, skipped = label_and_publish(
+                ws,
+                names,
+                name=ref.name,
+                version=ref.version,
+                root=root,
+                selection={"workspace": str(Path(ws_dir).absolute()), "select": []},
+                executor=executor,
+                on_report=show,
+                parent=LATEST if parent is None else (None if parent.lower() == "none" else parent),
+                **options,
+                **publish_options,
+            )
+    except WbdataError as exc:
+        fail(str(exc))
+    out = {**published.summary_line(), "parent": published.parent, "skipped": skipped}
+    if as_json:
+        click.echo(json.dumps(out))
+        return
+    bar.write(f"published {published.ref}: {out['episodes']} episodes, {out['frames']} frames -> {published.path}")
+    for s in skipped:
+        bar.write(f"  skipped {s['episode_id']}: {s['reason']}")
 
 
 def _labels_for_export(

@@ -1,0 +1,214 @@
+"""``label-uwbc --ws WS --publish NAME@X.Y.Z``: the version written while labelling is byte for byte the one
+``label-uwbc --ws`` then ``publish --ws`` writes, whatever order the label tasks complete in; a failure or a crash
+mid-stream leaves no version, and a rerun completes it."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from pipelines.stage import run_task
+from tests.dataset.test_workspace import CSV_FPS, robot_csv
+from wbdata.dataset.published import CARD_FILE, RECORD_FILE
+
+REPO = Path(__file__).resolve().parents[2]
+LABEL_ARGS = ("--profiles", "sonic,amo", "--no-gate")  # label_and_publish's defaults
+
+
+class CompletionOrderExecutor:
+    """Runs every task in this process, then yields the results in reverse (the latest planned completes first)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return None
+
+    def map(self, tasks):
+        yield from reversed([run_task(task) for task in tasks])
+
+
+@pytest.fixture(scope="module")
+def ingested(tmp_path_factory):
+    """A workspace of four ingested robot captures (not labelled), kept as a pristine copy."""
+    from pipelines.ingest import ingest_paths
+    from wbdata.capture.config import IngestConfig
+    from wbdata.workspace import Workspace
+
+    tmp = tmp_path_factory.mktemp("ingested")
+    ws = Workspace.init(tmp / "ws")
+    config = IngestConfig.defaults().with_overrides(robot_csv_fps=CSV_FPS)
+    paths = [robot_csv(tmp / f"{n}.csv", frames, speed) for n, frames, speed in
+             (("a", 60, 0.4), ("b", 75, 0.2), ("c", 45, 0.3), ("d", 52, 0.5))]  # fmt: skip
+    assert all(r.status == "accepted" for r in ingest_paths(ws, paths, config, jobs=1, instruction="walk"))
+    return ws.root
+
+
+def fresh(pristine: Path, where: Path) -> Path:
+    """A copy of the pristine workspace at ``where`` (the same path for runs that are compared)."""
+    if where.exists():
+        shutil.rmtree(where)
+    shutil.copytree(pristine, where)
+    return where
+
+
+def invoke(command, *args):
+    return CliRunner().invoke(command, [str(a) for a in args], catch_exceptions=False)
+
+
+def version_files(path: Path) -> dict[str, bytes]:
+    """Every file of a published version, the record and card without their wall-clock fields."""
+    record = json.loads((path / RECORD_FILE).read_text())
+    created = record.pop("created_utc")
+    for entry in record["files"].values():
+        entry.pop("mtime_ns", None)
+    record["files"].pop(CARD_FILE)  # its bytes name the time (compared below without it)
+    out = {str(p.relative_to(path)): p.read_bytes() for p in sorted(path.rglob("*")) if p.is_file()}
+    out[RECORD_FILE] = json.dumps(record, sort_keys=True).encode()
+    out[CARD_FILE] = out[CARD_FILE].replace(created.encode(), b"<created>")
+    return out
+
+
+def plain(pristine: Path, ws_path: Path, root: Path) -> dict[str, bytes]:
+    """label-uwbc --ws then publish --ws, the serial way."""
+    from wbdata.commands.dataset import publish
+    from wbdata.commands.uwbc import label_uwbc
+
+    ws = fresh(pristine, ws_path)
+    out = invoke(label_uwbc, "--ws", ws, *LABEL_ARGS, "-j", 1)
+    assert out.exit_code == 0, out.output
+    out = invoke(publish, "--ws", ws, "--name", "walks", "--version", "1.0.0", "--root", root, "--json")
+    assert out.exit_code == 0, out.output
+    return version_files(root / "walks" / "1.0.0")
+
+
+def test_streamed_publish_equals_label_then_publish(ingested, tmp_path):
+    from pipelines.label_publish import label_and_publish
+    from wbdata.workspace import Workspace
+
+    ws_path = tmp_path / "ws"
+    expected = plain(ingested, ws_path, tmp_path / "plain")
+
+    ws = Workspace.open(fresh(ingested, ws_path))
+    reports = []
+    published, skipped = label_and_publish(
+        ws,
+        ["sonic", "amo"],
+        name="walks",
+        version="1.0.0",
+        root=tmp_path / "streamed",
+        selection={"workspace": str(ws_path.absolute()), "select": []},
+        executor=CompletionOrderExecutor(),
+        on_report=reports.append,
+    )
+    with ws.catalog() as catalog:
+        order = [c.capture_id for c in catalog.captures()]
+    assert [r.capture_id for r in reports] == order[::-1]  # labels completed last capture first
+    assert all(r.status == "labelled" for r in reports) and not skipped
+    assert published.record["episodes"] == 4
+    lineage = published.reader().meta_json("meta/lineage.json")
+    assert [e["lineage"]["capture_id"] for e in lineage["episodes"]] == order  # written in catalog order
+    assert version_files(published.path) == expected
+
+
+def test_streamed_publish_cli_equals_label_then_publish(ingested, tmp_path):
+    from wbdata.commands.uwbc import label_uwbc
+
+    ws_path = tmp_path / "ws"
+    expected = plain(ingested, ws_path, tmp_path / "plain")
+    ws = fresh(ingested, ws_path)
+    root = tmp_path / "streamed"
+    out = invoke(label_uwbc, "--ws", ws, *LABEL_ARGS, "-j", 2, "--publish", "walks@1.0.0", "--root", root)
+    assert out.exit_code == 0, out.output
+    assert "published walks@1.0.0: 4 episodes" in out.output
+    assert version_files(root / "walks" / "1.0.0") == expected
+
+
+def test_a_failure_mid_stream_leaves_no_version_and_a_rerun_completes(ingested, tmp_path, monkeypatch):
+    from pipelines.label_publish import label_and_publish
+    from wbdata.dataset.errors import VersionNotFoundError
+    from wbdata.dataset.registry import open_version
+    from wbdata.dataset.workspace import EpisodeSource
+    from wbdata.workspace import Workspace
+
+    ws_path = tmp_path / "ws"
+    expected = plain(ingested, ws_path, tmp_path / "plain")
+    ws = Workspace.open(fresh(ingested, ws_path))
+    root = tmp_path / "streamed"
+    load = EpisodeSource.load
+    calls = []
+
+    def fail_second(self):
+        calls.append(self.episode_id)
+        if len(calls) == 2:
+            raise OSError(5, "Input/output error", str(self.robot_path))
+        return load(self)
+
+    monkeypatch.setattr(EpisodeSource, "load", fail_second)
+    kwargs = dict(name="walks", version="1.0.0", root=root, selection={"workspace": str(ws_path), "select": []})
+    with pytest.raises(OSError, match="Input/output error"):
+        label_and_publish(ws, ["sonic", "amo"], jobs=1, **kwargs)
+    with pytest.raises(VersionNotFoundError):
+        open_version("walks@1.0.0", root)
+    assert not [p for p in (root / ".staging").iterdir()]  # the half-written version was removed
+    with ws.catalog() as catalog:
+        labelled = len(catalog.artifacts("label"))
+    assert 2 <= labelled < 4  # the labels made before the failure are kept, the run stopped there
+
+    monkeypatch.setattr(EpisodeSource, "load", load)
+    reports = []
+    published, _ = label_and_publish(ws, ["sonic", "amo"], jobs=1, on_report=reports.append, **kwargs)
+    assert sorted(r.status for r in reports).count("cached") == labelled
+    assert version_files(published.path) == expected
+
+
+CRASH = """
+import os, signal, sys
+from wbdata.dataset.workspace import EpisodeSource
+load, calls = EpisodeSource.load, []
+def crash_second(self):
+    calls.append(1)
+    if len(calls) == 2:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return load(self)
+EpisodeSource.load = crash_second
+from wbdata.cli import main
+sys.argv = ["wbdata", *sys.argv[1:]]
+main()
+"""
+
+
+def test_a_crash_mid_stream_leaves_no_version_and_a_rerun_completes(ingested, tmp_path):
+    from wbdata.cli import main  # noqa: F401 - the entry point the crash script runs
+
+    ws_path = tmp_path / "ws"
+    expected = plain(ingested, ws_path, tmp_path / "plain")
+    ws = fresh(ingested, ws_path)
+    root = tmp_path / "streamed"
+    args = ["label-uwbc", "--ws", str(ws), *LABEL_ARGS, "-j", "1", "--publish", "walks@1.0.0"]
+    args += ["--root", str(root)]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    crashed = subprocess.run([sys.executable, "-c", CRASH, *args], cwd=REPO, env=env, capture_output=True, timeout=300)
+    assert crashed.returncode == -9, crashed.stderr
+    assert not (root / "walks" / "1.0.0").exists()
+    assert any((root / ".staging").iterdir())  # the crash's leftover, invisible
+    rerun = subprocess.run([sys.executable, "-m", "wbdata.cli", *args], cwd=REPO, env=env, capture_output=True)
+    assert rerun.returncode == 0, rerun.stderr
+    assert not any((root / ".staging").iterdir())
+    assert version_files(root / "walks" / "1.0.0") == expected
+
+
+def test_publish_options_need_publish_and_ws(tmp_path):
+    from wbdata.commands.uwbc import label_uwbc
+
+    out = CliRunner().invoke(label_uwbc, ["--ws", str(tmp_path), "--description", "x"])
+    assert out.exit_code == 2 and "apply with --publish" in out.output
+    out = CliRunner().invoke(label_uwbc, [str(tmp_path / "a.npz"), "-o", "b.npz", "--publish", "a@1.0.0"])
+    assert out.exit_code == 2 and "--publish is for --ws" in out.output
