@@ -194,19 +194,77 @@ def test_output_is_deterministic(wrist_into_hip):
 
 
 def test_a_motion_far_from_contact_is_unchanged(robot):
-    """Arms out to the sides, swinging: no pair comes within the margin, so no row binds. (Pairs near by their
-    joints, e.g. the wrist roll and yaw links ~8 mm apart at rest, sit within the trigger, so the constraint is held
-    with slack rows: the same solution to rounding, not bit for bit.)"""
+    """Arms out to the sides, swinging: no pair comes within the margin, so no frame is solved again and the output
+    is the unconstrained solve's, bit for bit."""
     config = load_config(CONFIG)
     standing = _standing(robot, config)
     frames = np.repeat(standing[None], 40, axis=0)
     for name, sign in (("left_shoulder_roll_joint", 1.0), ("right_shoulder_roll_joint", -1.0)):
         frames[:, robot.get_joint_offset(name)] = sign * (1.2 + 0.2 * np.sin(np.arange(40) / 6.0))
     targets = _targets(robot, config, frames)
-    on = PlacoRetargetSolver(config, FPS).solve(targets)
+    solver = PlacoRetargetSolver(config, FPS)
+    on = solver.solve(targets)
     off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
-    for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad"):
-        np.testing.assert_allclose(getattr(on, field), getattr(off, field), rtol=0, atol=1e-9, err_msg=field)
+    assert solver.resolved_frames == 0
+    for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad", "converged", "iterations"):
+        assert getattr(on, field).tobytes() == getattr(off, field).tobytes(), field
+
+
+def _single_constrained_pass(solver: PlacoRetargetSolver, targets: RetargetTargets) -> np.ndarray:
+    """(T, nq) the trajectory solved in one pass with the constraint on every frame (the reference the two-pass
+    solve stands for)."""
+    from wbdata.retarget.ik import _Trajectory
+    from wbdata.rotations import quat_wxyz_to_matrix
+
+    n = targets.num_frames
+    trajectory = _Trajectory(np.empty((n, solver.robot.model.nq)), np.zeros(n, bool), np.zeros(n, np.int64))
+    pos, rot = targets.pos_world_m, quat_wxyz_to_matrix(targets.quat_world_wxyz)
+    try:
+        solver._solve_frames(pos, rot, trajectory, 0, True)
+    finally:
+        solver.set_box(solver.lower_rad, solver.upper_rad)
+        for stage in solver.stages:
+            stage.set_collision(False)
+    return trajectory.q
+
+
+def test_the_two_passes_give_the_single_constrained_pass(wrist_into_hip):
+    """Solving without the constraint, then again from just before the frames that come within the margin, gives
+    the trajectory of one pass with the constraint everywhere, and solves only part of it twice."""
+    config, targets = wrist_into_hip
+    solver = PlacoRetargetSolver(config, FPS)
+    two_pass = solver.solve(targets)
+    assert 0 < solver.resolved_frames < targets.num_frames
+    single = _single_constrained_pass(PlacoRetargetSolver(config, FPS), targets)
+    np.testing.assert_allclose(two_pass.joint_pos_rad, single[:, solver.q_index], rtol=0, atol=1e-4)
+    np.testing.assert_allclose(two_pass.root_pos_world_m, single[:, :3], rtol=0, atol=1e-4)
+
+
+def test_the_clearance_check_reads_the_exact_shapes_distance(robot, wrist_into_hip):
+    """MuJoCo's distance of the wrist and the hip (the clearance check's) equals coal's on the same shapes where it
+    is under the threshold; beyond it, or with the pair excluded, the check does not report it."""
+    from wbdata.retarget.clearance import ClearanceCheck
+
+    config, targets = wrist_into_hip
+    off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
+    exact = _pair_distances_m(robot, off, WRIST, HIP)
+    qpos = np.concatenate([off.root_pos_world_m, off.root_quat_world_wxyz, off.joint_pos_rad], axis=1)
+    only = _only_pair(HIP, WRIST)
+    measured = ClearanceCheck(g1(), only, (), 0.03).min_distance_m(qpos)
+    near = exact < 0.03
+    assert near.any() and (~near).any()
+    np.testing.assert_allclose(measured[near], exact[near], rtol=0, atol=2e-4)
+    assert np.isinf(measured[~near]).all()
+    excluded = ClearanceCheck(g1(), only, only.link_pairs, 0.03).min_distance_m(qpos)
+    assert np.isinf(excluded).all()
+
+
+def _only_pair(a: str, b: str):
+    from wbdata.robot.collision_pairs import CollisionPairs
+
+    pairs = g1_collision_pairs()
+    link_pair = (a, b) if (a, b) in pairs.link_pairs else (b, a)
+    return CollisionPairs((link_pair,), np.zeros(1), pairs.path)
 
 
 def test_option_off_is_the_config_without_the_block():

@@ -38,11 +38,17 @@ prediction, which needs fewer steps on smooth motion: see the config key list) a
 
 Self-collision avoidance (``solver.self_collision``, on in the packaged configs): the robot's embedded convex hulls
 (within ~3 mm of the official collision meshes, enclosing them) and primitives over its list of link pairs that can
-touch (``schemas/robots/unitree_g1_collision_pairs.yaml``). Once per frame, at the warm start (every step of the
-first frame), the enclosing capsules' bounding spheres and then segment distances pick the few pairs near contact;
-only while there are some does the stage hold placo's ``AvoidSelfCollisionsConstraint`` over the hulls of just
-those pairs, which at each QP step keeps those closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
-``wbdata.retarget.avoidance``). A frame with no near pair is solved exactly as without the option.
+touch (``schemas/robots/unitree_g1_collision_pairs.yaml``), in two passes. The whole trajectory is solved without
+the constraint first; a clearance check (``wbdata.retarget.clearance``, MuJoCo on the same shapes) then flags the
+frames where some pair is closer than ``margin_m`` (+ 1 mm). Only from just before each run of flagged frames is
+the trajectory solved again with placo's ``AvoidSelfCollisionsConstraint``: per frame, at the warm start (every
+step of the first frame), the shape pairs closer than twice ``trigger_m`` are selected, and each QP step keeps those
+closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
+``wbdata.retarget.avoidance``). Past the run, the re-solve stops at the first frame that is back on the first pass
+(within 1e-6), whose later frames stand. This gives the single constrained pass's solution (measured within 6e-5 rad
+on CMU 01_01) at a fraction of its cost: a frame whose unconstrained solution keeps every pair ``margin_m`` apart
+satisfies the constraint's rows at its optimum, so the constraint would not move it; on the CMU clip the check
+flags ~21 % of the frames.
 
 Frames and units: Z-up world, metres, radians; quaternions wxyz (placo's free-flyer stores xyzw internally).
 """
@@ -59,9 +65,10 @@ import placo
 
 from wbdata.errors import RetargetError
 from wbdata.retarget.avoidance import HullAvoidance
+from wbdata.retarget.clearance import ClearanceCheck
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
 from wbdata.retarget.targets import RetargetTargets
-from wbdata.robot.collision_geometry import g1_collision_capsules, g1_collision_hulls
+from wbdata.robot.collision_geometry import g1_collision_hulls
 from wbdata.robot.collision_pairs import g1_collision_pairs
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.urdf import urdf_path
@@ -78,6 +85,19 @@ _BOX_MARGIN_RAD = 1e-7
 #: (step . previous < -this * |previous|^2): an alternation that shrinks faster (a plain Gauss-Newton iteration
 #: converging by itself, as on most CMU BVH frames) is left alone.
 _REVERSAL_SHRINK = 0.5
+
+#: A frame is solved again with the self-collision constraint when, solved without it, some listed pair is closer
+#: than ``margin_m`` plus this, m. A frame whose unconstrained solution keeps every pair at least ``margin_m`` apart
+#: satisfies the constraint's rows at its optimum, so the constrained solve has the same optimum there; the slack
+#: covers the step-size convergence tolerance.
+_CLEARANCE_SLACK_M = 0.001
+
+#: Frames before each flagged run that are solved again too, so the constraint acts from the approach on.
+_LEAD_FRAMES = 2
+
+#: Past a flagged run, a frame solved again within this of its first-pass solution (every coordinate, rad or m)
+#: ends the re-solve: the first pass's later frames stand. Far below ``convergence_tol``: the two continue alike.
+_MERGE_RAD = 1e-6
 
 
 @dataclass(frozen=True)
@@ -239,21 +259,23 @@ class PlacoRetargetSolver:
         self.q_index = np.array([self.robot.get_joint_offset(n) for n in names])
         self_collision = config.solver.self_collision
         self.avoidance: HullAvoidance | None = None
+        self.clearance: ClearanceCheck | None = None
+        self.resolved_frames = 0  # frames the last solve solved again with the self-collision constraint
         if self_collision.enabled:
-            capsules = g1_collision_capsules()
-            if capsules.robot != self.description.robot:
+            hulls = g1_collision_hulls()
+            if hulls.robot != self.description.robot:
                 raise RetargetError(
                     f"self-collision avoidance: no collision geometry for robot '{self.description.robot}' "
-                    f"(the embedded capsules are for '{capsules.robot}')"
+                    f"(the embedded hulls are for '{hulls.robot}')"
                 )
             self.avoidance = HullAvoidance(
-                self.robot,
-                capsules,
-                g1_collision_hulls(),
-                g1_collision_pairs(),
-                self_collision,
+                self.robot, hulls, g1_collision_pairs(), self_collision, self.description, self.q_index
+            )
+            self.clearance = ClearanceCheck(
                 self.description,
-                self.q_index,
+                g1_collision_pairs(),
+                self_collision.excluded_pairs,
+                self_collision.margin_m + _CLEARANCE_SLACK_M,
             )
         self.lower_rad, self.upper_rad, velocity = joint_limits(self.description)
         self.velocity_limit_rad_s = velocity * config.solver.velocity_limit_scale
@@ -277,7 +299,6 @@ class PlacoRetargetSolver:
             else None
         )
 
-    # ---- state ------------------------------------------------------------------------------------------------
     def set_box(self, lower_rad: np.ndarray, upper_rad: np.ndarray) -> None:
         """Bound every following step's end configuration to ``[lower_rad, upper_rad]`` ((J,) rad, SDK order,
         inside the position limits), for all stages: written into the model's position limits in place."""
@@ -300,7 +321,13 @@ class PlacoRetargetSolver:
         self.robot.update_kinematics()
 
     def _iterate(
-        self, stage: _StageSolver, max_iterations: int, tol: float, adaptive: bool = False, reselect: bool = False
+        self,
+        stage: _StageSolver,
+        max_iterations: int,
+        tol: float,
+        adaptive: bool = False,
+        reselect: bool = False,
+        avoid: bool = False,
     ) -> tuple[int, bool]:
         """Up to ``max_iterations`` QP steps of one stage; (steps taken, converged).
 
@@ -320,7 +347,9 @@ class PlacoRetargetSolver:
         damping = stage.damping
         ratio, previous, previous_sq = 1.0, None, 0.0  # lambda / damping (no effect when damping is 0)
         settings = self.config.solver.adaptive_damping
-        avoidance = self.avoidance
+        avoidance = self.avoidance if avoid else None
+        if not avoid:
+            stage.set_collision(False)
         try:
             for i in range(max_iterations):
                 robot.update_kinematics()
@@ -344,7 +373,107 @@ class PlacoRetargetSolver:
         finally:
             stage.damping = damping
 
-    # ---- solve ------------------------------------------------------------------------------------------------
+    def _first_frame(self, pos: np.ndarray, rot: np.ndarray, trajectory: _Trajectory, avoid: bool) -> None:
+        """Frame 0: the standing start iterated to convergence in every stage (see the module docstring)."""
+        tol = self.config.solver.convergence_tol
+        self._standing_start(pos[0], rot[0])
+        self.set_box(self.lower_rad, self.upper_rad)
+        trajectory.iterations[0] = 0
+        ok = True
+        for stage in self.stages:
+            stage.lm_damping, stage.lm_cost = self.config.solver.first_frame_lm_damping, 0.0
+            stage.set_targets(pos[0], rot[0])
+            n, ok = self._iterate(stage, self.config.solver.first_frame_max_iterations, tol, reselect=True, avoid=avoid)
+            trajectory.iterations[0] += n
+            stage.lm_damping = 0.0
+        trajectory.converged[0] = ok
+        # robot.state.q is read afresh after every solve: placo moves a new vector into it, so an older numpy
+        # view of it would point at freed memory.
+        trajectory.q[0] = self.robot.state.q
+
+    def _solve_frames(
+        self,
+        pos: np.ndarray,
+        rot: np.ndarray,
+        trajectory: _Trajectory,
+        start: int,
+        avoid: bool,
+        merge_with: np.ndarray | None = None,
+        merge_from: int = 0,
+    ) -> int:
+        """Solve frames ``start`` .. T - 1 in order into ``trajectory`` (frame ``start`` > 0 warm-starts from the
+        frames before it there); the frame after the last one solved.
+
+        With ``merge_with`` ((T, nq) an earlier solution of the same targets), stop after a frame ``t >=
+        merge_from`` whose solution is within ``_MERGE_RAD`` of ``merge_with[t]`` in every coordinate: the frames
+        after it are left as they are (that earlier solution), since from there both would continue alike.
+        """
+        num_frames = len(pos)
+        if start == 0:
+            self._first_frame(pos, rot, trajectory, avoid)
+            start = 1
+        tol = self.config.solver.convergence_tol
+        adaptive = self.config.solver.adaptive_damping.enabled
+        extrapolate = self.config.solver.warm_start == "constant_velocity"
+        per_frame = self.config.solver.max_iterations_per_frame
+        max_step = self.velocity_limit_rad_s / self.fps + _BOX_MARGIN_RAD
+        q_out, converged, iterations = trajectory.q, trajectory.converged, trajectory.iterations
+        robot = self.robot
+        joints = self._joints
+        lower, upper = self.lower_rad, self.upper_rad
+        self.set_box(lower, upper)
+        # (views of the model's limits where the joints are contiguous, else the warm frames' box goes through
+        # these arrays and set_box)
+        box_lower, box_upper = self._lower_view[joints], self._upper_view[joints]
+        for t in range(start, num_frames):
+            self._frame = t
+            # the box, computed straight into the model's limits: max(lower, q_prev - v dt) .. min(upper, ...)
+            q_prev = q_out[t - 1, joints]
+            np.maximum(np.subtract(q_prev, max_step, out=box_lower), lower, out=box_lower)
+            np.minimum(np.add(q_prev, max_step, out=box_upper), upper, out=box_upper)
+            if not self._contiguous:
+                self.set_box(box_lower, box_upper)
+            if extrapolate and t >= 2:
+                robot.state.q = extrapolated_configuration(
+                    self.model, q_out[t - 2], q_out[t - 1], joints, box_lower, box_upper
+                )
+            else:
+                robot.state.q = q_out[t - 1]
+            ok = True
+            iterations[t] = 0
+            for stage, max_iter in zip(self.stages, per_frame):
+                if max_iter == 0:
+                    continue
+                stage.set_targets(pos[t], rot[t])
+                n, ok = self._iterate(stage, max_iter, tol, adaptive, avoid=avoid)
+                iterations[t] += n
+            converged[t] = ok
+            q = robot.state.q
+            if merge_with is not None and t >= merge_from and abs(q - merge_with[t]).max() < _MERGE_RAD:
+                q_out[t] = q
+                return t + 1
+            q_out[t] = q
+        return num_frames
+
+    def _avoid_self_collisions(self, pos: np.ndarray, rot: np.ndarray, trajectory: _Trajectory) -> None:
+        """Solve again, with the self-collision constraint, the frames of ``trajectory`` (solved without it) where
+        a listed pair comes closer than ``margin_m + _CLEARANCE_SLACK_M``; see the module docstring."""
+        assert self.clearance is not None
+        first_pass = trajectory.q.copy()
+        flagged = self.clearance.min_distance_m(mujoco_qpos(first_pass, self.q_index)) < self.clearance.threshold_m
+        self.resolved_frames = 0
+        t = 0
+        while True:
+            ahead = np.flatnonzero(flagged[t:])
+            if not len(ahead):
+                return
+            first = t + int(ahead[0])
+            begin = max(0, first - _LEAD_FRAMES)
+            # the run of flagged frames from `first`: past its end, merge back into the first pass
+            run_end = first + int(np.argmin(flagged[first:])) if not flagged[first:].all() else len(flagged)
+            t = self._solve_frames(pos, rot, trajectory, begin, True, first_pass, run_end)
+            self.resolved_frames += t - begin
+
     def solve(self, targets: RetargetTargets) -> IkResult:
         """Track ``targets`` (whose frame names must be the config's) over all its frames.
 
@@ -361,78 +490,57 @@ class PlacoRetargetSolver:
         num_frames = targets.num_frames
         pos = np.ascontiguousarray(targets.pos_world_m)
         rot = np.ascontiguousarray(quat_wxyz_to_matrix(targets.quat_world_wxyz))
-        tol = self.config.solver.convergence_tol
-        adaptive = self.config.solver.adaptive_damping.enabled
-        extrapolate = self.config.solver.warm_start == "constant_velocity"
-        per_frame = self.config.solver.max_iterations_per_frame
-        max_step = self.velocity_limit_rad_s / self.fps + _BOX_MARGIN_RAD
-        q_out = np.empty((num_frames, self.robot.model.nq))
-        converged = np.zeros(num_frames, dtype=bool)
-        iterations = np.zeros(num_frames, dtype=np.int64)
-        robot = self.robot
-        q_index, joints = self.q_index, self._joints
-        lower, upper = self.lower_rad, self.upper_rad
-        t = 0
+        trajectory = _Trajectory(
+            np.empty((num_frames, self.robot.model.nq)),
+            np.zeros(num_frames, dtype=bool),
+            np.zeros(num_frames, dtype=np.int64),
+        )
+        self._frame = 0
         # No garbage collection inside the loop: it allocates only small arrays freed at once (no cycles), yet the
         # allocations kept triggering collections of the whole heap (~7 % of the loop's time, measured with perf).
         collecting = gc.isenabled()
         gc.disable()
         start = time.perf_counter()
         try:
-            self._standing_start(pos[0], rot[0])
-            self.set_box(lower, upper)
-            # (views of the model's limits where the joints are contiguous, else the warm frames' box goes through
-            # these arrays and set_box)
-            box_lower, box_upper = self._lower_view[joints], self._upper_view[joints]
-            for stage in self.stages:
-                stage.lm_damping, stage.lm_cost = self.config.solver.first_frame_lm_damping, 0.0
-                stage.set_targets(pos[0], rot[0])
-                n, ok = self._iterate(stage, self.config.solver.first_frame_max_iterations, tol, reselect=True)
-                iterations[0] += n
-                stage.lm_damping = 0.0
-            converged[0] = ok
-            # robot.state.q is read afresh after every solve: placo moves a new vector into it, so an older numpy
-            # view of it would point at freed memory.
-            q_out[0] = robot.state.q
-            for t in range(1, num_frames):
-                # the box, computed straight into the model's limits: max(lower, q_prev - v dt) .. min(upper, ...)
-                q_prev = q_out[t - 1, joints]
-                np.maximum(np.subtract(q_prev, max_step, out=box_lower), lower, out=box_lower)
-                np.minimum(np.add(q_prev, max_step, out=box_upper), upper, out=box_upper)
-                if not self._contiguous:
-                    self.set_box(box_lower, box_upper)
-                if extrapolate and t >= 2:
-                    robot.state.q = extrapolated_configuration(
-                        self.model, q_out[t - 2], q_out[t - 1], joints, box_lower, box_upper
-                    )
-                ok = True
-                for stage, max_iter in zip(self.stages, per_frame):
-                    if max_iter == 0:
-                        continue
-                    stage.set_targets(pos[t], rot[t])
-                    n, ok = self._iterate(stage, max_iter, tol, adaptive)
-                    iterations[t] += n
-                converged[t] = ok
-                q_out[t] = robot.state.q
+            self._solve_frames(pos, rot, trajectory, 0, False)
+            if self.avoidance is not None:
+                self._avoid_self_collisions(pos, rot, trajectory)
         except RuntimeError as exc:  # placo's QPError arrives as RuntimeError('QPError: ...')
-            raise RetargetError(f"IK failed at frame {t}: {exc}") from None
+            raise RetargetError(f"IK failed at frame {self._frame}: {exc}") from None
         finally:
-            self.set_box(lower, upper)  # the model's own limits again
+            self.set_box(self.lower_rad, self.upper_rad)  # the model's own limits again
             for stage in self.stages:
                 stage.set_collision(False)
             if collecting:
                 gc.enable()
         solve_seconds = time.perf_counter() - start
+        q_out = trajectory.q
         quat = quat_xyzw_to_wxyz(q_out[:, 3:7])
         quat /= np.linalg.norm(quat, axis=1, keepdims=True)
         return IkResult(
             root_pos_world_m=q_out[:, :3].copy(),
             root_quat_world_wxyz=quat,
-            joint_pos_rad=q_out[:, q_index],
-            converged=converged,
-            iterations=iterations,
+            joint_pos_rad=q_out[:, self.q_index],
+            converged=trajectory.converged,
+            iterations=trajectory.iterations,
             solve_seconds=solve_seconds,
         )
+
+
+@dataclass(frozen=True)
+class _Trajectory:
+    """The solve's output arrays, written frame by frame: (T, nq) placo configurations, (T,) converged, (T,)
+    QP solves."""
+
+    q: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+
+
+def mujoco_qpos(q_placo: np.ndarray, q_index: np.ndarray) -> np.ndarray:
+    """(T, 7 + J) MuJoCo qpos ([xyz, quat wxyz, joints in SDK order]) of (T, nq) placo configurations ([xyz, quat
+    xyzw, joints at ``q_index``])."""
+    return np.concatenate([q_placo[:, :3], quat_xyzw_to_wxyz(q_placo[:, 3:7]), q_placo[:, q_index]], axis=1)
 
 
 def extrapolated_configuration(

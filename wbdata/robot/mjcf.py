@@ -74,14 +74,17 @@ def embedded_hulls(description: RobotDescription) -> CollisionHulls | None:
     return hulls if set(hulls.bodies) <= names else None
 
 
-def build_spec(description: RobotDescription, *, official_dir: str | Path | None = None) -> mujoco.MjSpec:
+def build_spec(
+    description: RobotDescription, *, official_dir: str | Path | None = None, embedded_geometry: bool = False
+) -> mujoco.MjSpec:
     """The MjSpec of ``description`` (compile with ``spec.compile()`` or use :func:`build_model`).
 
     Args:
         official_dir: official description directory for meshes (see ``urdf.resolve_mesh_dir``; None reads
             ``$WBDATA_ROBOTS``; without one, the embedded hulls, see the module docstring).
+        embedded_geometry: the embedded hulls even when an official directory is configured (no meshes read).
     """
-    mesh_dir = resolve_mesh_dir(official_dir)
+    mesh_dir = None if embedded_geometry else resolve_mesh_dir(official_dir)
     hulls = embedded_hulls(description) if mesh_dir is None else None
     spec = mujoco.MjSpec()
     spec.modelname = description.robot
@@ -136,6 +139,8 @@ def build_spec(description: RobotDescription, *, official_dir: str | Path | None
     return spec
 
 
-def build_model(description: RobotDescription, *, official_dir: str | Path | None = None) -> mujoco.MjModel:
+def build_model(
+    description: RobotDescription, *, official_dir: str | Path | None = None, embedded_geometry: bool = False
+) -> mujoco.MjModel:
     """The compiled MuJoCo model of ``description`` (see :func:`build_spec`)."""
-    return build_spec(description, official_dir=official_dir).compile()
+    return build_spec(description, official_dir=official_dir, embedded_geometry=embedded_geometry).compile()

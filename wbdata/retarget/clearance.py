@@ -1,0 +1,103 @@
+"""Clearance of a solved G1 trajectory over the IK's self-collision pairs: which frames come near contact.
+
+The IK solves a trajectory without its self-collision constraint first, then this check finds the frames where
+some listed link pair (``wbdata.robot.collision_pairs``, less the config's exclusions) is closer than a threshold
+on the embedded convex hulls, the IK's own collision shapes; only those frames are solved again with the
+constraint (``wbdata.retarget.ik``). MuJoCo's collision pipeline does it: the model of ``wbdata.robot.mjcf`` on
+the embedded hulls and primitives (the same shapes placo's constraint gets, collided as the same convex hulls),
+every geom's margin set to the threshold so that a contact reports any pair closer than it, with its distance;
+MuJoCo's broad phase drops the far pairs in C, which a per-pair test from Python could not (~5 us a call).
+
+Units: metres; a distance is a MuJoCo contact's ``dist`` (negative: overlap depth).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from wbdata.robot.collision_pairs import CollisionPairs
+from wbdata.robot.description import RobotDescription
+from wbdata.robot.mjcf import build_spec
+
+
+class ClearanceCheck:
+    """The closest approach of the listed link pairs in each frame of a trajectory (not thread-safe).
+
+    Args:
+        description: the robot (its embedded hulls are collided, whatever ``$WBDATA_ROBOTS`` says).
+        pairs: the robot's link pairs that can touch.
+        excluded_pairs: link pairs of ``pairs`` never checked.
+        threshold_m: pairs closer than this are reported, m.
+    """
+
+    def __init__(
+        self,
+        description: RobotDescription,
+        pairs: CollisionPairs,
+        excluded_pairs: tuple[tuple[str, str], ...],
+        threshold_m: float,
+    ):
+        if not threshold_m > 0:
+            raise ValueError(f"threshold_m: expected > 0, got {threshold_m}")
+        self.threshold_m = float(threshold_m)
+        excluded = set(excluded_pairs)
+        checked = {frozenset(p) for p in pairs.link_pairs if p not in excluded}
+        spec = build_spec(description, embedded_geometry=True)
+        # every other body pair is excluded from MuJoCo's pipeline, so that pairs in contact by design (the torso
+        # and the pelvis at the waist, whose penetration depth costs the most to compute) never reach its narrow
+        # phase
+        names = [b.name for b in spec.bodies if b.name != "world"]
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                if frozenset((a, b)) not in checked:
+                    spec.add_exclude(bodyname1=a, bodyname2=b)
+        self.model = spec.compile()
+        self.model.geom_margin[:] = self.threshold_m
+        self.data = mujoco.MjData(self.model)
+        self.checked = np.zeros((self.model.nbody, self.model.nbody), dtype=bool)  # body pairs that count
+        for a, b in (tuple(p) for p in checked):
+            i, j = self.model.body(a).id, self.model.body(b).id
+            self.checked[i, j] = self.checked[j, i] = True
+        self.num_joints = len(description.actuated_joints)
+
+    def contacts(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The checked geom pairs closer than the threshold in one pose: (N, 2) MuJoCo geom ids and (N,) their
+        distances, m (a pair may appear more than once: MuJoCo may report several contacts of one pair).
+
+        Args:
+            qpos: (7 + J,) a MuJoCo configuration (see :meth:`min_distance_m`).
+        """
+        model, data = self.model, self.data
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        geoms = data.contact.geom
+        body = model.geom_bodyid
+        counted = self.checked[body[geoms[:, 0]], body[geoms[:, 1]]] & (data.contact.dist < self.threshold_m)
+        return geoms[counted], data.contact.dist[counted]
+
+    def min_distance_m(self, qpos: np.ndarray) -> np.ndarray:
+        """(T,) the least distance of a checked pair in each frame, m; +inf where none is under the threshold.
+
+        Args:
+            qpos: (T, 7 + J) MuJoCo configurations: [pelvis xyz (m), pelvis quat wxyz, joints (rad, SDK order)].
+        """
+        qpos = np.atleast_2d(np.asarray(qpos, dtype=np.float64))
+        if qpos.shape[1] != 7 + self.num_joints:
+            raise ValueError(f"qpos: expected (T, {7 + self.num_joints}), got {qpos.shape}")
+        model, data, checked = self.model, self.data, self.checked
+        body = model.geom_bodyid
+        out = np.full(len(qpos), np.inf)
+        for t, q in enumerate(qpos):  # MuJoCo's collision pipeline is per pose (~20-50 us for the G1)
+            data.qpos[:] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_collision(model, data)
+            if data.ncon == 0:
+                continue
+            geoms = data.contact.geom
+            counted = checked[body[geoms[:, 0]], body[geoms[:, 1]]]
+            if counted.any():
+                out[t] = float(data.contact.dist[counted].min())
+        out[out >= self.threshold_m] = np.inf  # (MuJoCo may report a pair a little beyond its margin)
+        return out
