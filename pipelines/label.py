@@ -139,7 +139,7 @@ class LabelReport:
 
 def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[CaptureRow, SegmentRow | None]]:
     """(capture, segment) for every robot motion to label: the segments of robot-kind captures, and the current
-    retarget of each segment of a human capture (its ``relpath`` points at the retargeted robot motion);
+    retarget of each segment of a human capture (its ``relpath`` and ``sha256`` are the retargeted robot motion's);
     (capture, None) for a human capture with a segment not retargeted yet."""
     for capture in catalog.captures():
         segments = catalog.segments(capture.capture_id)
@@ -151,7 +151,7 @@ def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[CaptureRow, Se
             yield capture, None
             continue
         for segment, retarget in zip(segments, retargets):
-            yield capture, dataclasses.replace(segment, relpath=retarget.relpath)
+            yield capture, dataclasses.replace(segment, relpath=retarget.relpath, sha256=retarget.sha256)
 
 
 def label_workspace(
@@ -229,9 +229,10 @@ def label_workspace(
 def _task(
     ws: Workspace, capture: CaptureRow, segment: SegmentRow, config: dict[str, Any], cache_dir: Path
 ) -> StageTask:
-    """The label task of one robot-motion segment (its file hashed now: the key is of its content)."""
+    """The label task of one robot-motion segment, keyed by its content: the sha256 the catalog recorded (the stage
+    checks the bytes it reads against it), else the file hashed now (rows recorded before the catalog kept it)."""
     path = ws.resolve(segment.relpath)
-    sha = sha256_file(path)
+    sha = segment.sha256 or sha256_file(path)
     key = LABEL_STAGE.artifact_key([sha], config)
     return StageTask(
         stage=LABEL_STAGE,

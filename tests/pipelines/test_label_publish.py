@@ -212,3 +212,21 @@ def test_publish_options_need_publish_and_ws(tmp_path):
     assert out.exit_code == 2 and "apply with --publish" in out.output
     out = CliRunner().invoke(label_uwbc, [str(tmp_path / "a.npz"), "-o", "b.npz", "--publish", "a@1.0.0"])
     assert out.exit_code == 2 and "--publish is for --ws" in out.output
+
+
+def test_label_planning_reads_catalog_rows_not_files(ingested, tmp_path, monkeypatch):
+    import pipelines.label as label
+    from wbdata.workspace import Workspace
+
+    ws = Workspace.open(fresh(ingested, tmp_path / "ws"))
+    hashed = []
+    monkeypatch.setattr(label, "sha256_file", lambda path: hashed.append(path))
+    reports = list(label.label_workspace(ws, ["sonic"], jobs=1))
+    assert [r.status for r in reports] == ["labelled"] * 4 and not hashed  # keys from the sha256 ingest recorded
+    with ws.catalog() as catalog:
+        rows = [(c, s) for c in catalog.captures() for s in catalog.segments(c.capture_id)]
+        for capture, segment in rows:
+            art = catalog.artifact(
+                catalog.segment_artifact(capture.capture_id, segment.segment_index, "label").artifact_key
+            )
+            assert list(art.inputs) == [segment.sha256]
