@@ -323,3 +323,19 @@ def test_the_cli_switch_turns_the_avoidance_off(tmp_path):
     on, off = sources["--self-collision"], sources["--no-self-collision"]
     assert on["self_collision_avoidance"] is True and "self_collision_avoidance" not in off
     assert on["config_sha256"] == load_config(on["config_path"]).sha256 != off["config_sha256"]
+
+
+def test_the_bundled_sample_converges_with_the_avoidance_on():
+    """The sample's bend holds several binding pairs at once (pelvis | hip roll, upper arm | thigh); there the plain
+    iteration cycled and 4.7 % of the frames were reported non-converged (the demo's verdict 'suspect')."""
+    from wbdata.capture.registry import read_capture
+    from wbdata.retarget.retarget import retarget_targets
+    from wbdata.sample_data import sample_capture_path
+
+    human = read_capture(sample_capture_path()).segments[0]
+    targets, _, config, _ = retarget_targets(human, None)
+    assert config.solver.self_collision.enabled
+    solver = PlacoRetargetSolver(config, targets.fps)
+    result = solver.solve(targets)
+    assert solver.resolved_frames > 0
+    assert result.converged.mean() >= 0.98

@@ -340,8 +340,14 @@ class PlacoRetargetSolver:
         lambda / damping when lambda grows, the rescaled step bounds the step the configured damping would take, so
         the criterion keeps its meaning: one more plain step would move nothing by more than ``tol``.
 
-        With self-collision avoidance the near pairs are selected at the first step (every step with ``reselect``:
-        the first frame, which moves far) and each step holds the rows of those closer than the trigger.
+        With self-collision avoidance (``avoid``) the near pairs are selected at the first step (every step with
+        ``reselect``: the first frame, which moves far) and each step holds the rows of those closer than the
+        trigger. While it holds them, lambda never shrinks back within the frame, and the step is judged as it is
+        (not rescaled): a distance between convex hulls is not smooth (its normal jumps where the closest features
+        change), so against several binding rows the plain iteration can cycle through a few points without ever
+        settling (measured on the bundled sample's bend: 3-cycles of 11, 4 and 1.5 mrad), and the rescaled bound no
+        longer describes it. Each reversal of such a cycle raises lambda, so its steps shrink until they move
+        nothing by more than ``tol``.
         """
         robot = self.robot
         damping = stage.damping
@@ -357,7 +363,7 @@ class PlacoRetargetSolver:
                     stage.set_collision(avoidance.select() > 0)
                 stage.damping = damping * ratio
                 step = stage.step()
-                if abs(step).max() * ratio < tol:
+                if abs(step).max() * (ratio if stage.collision is None else 1.0) < tol:
                     return i + 1, True
                 if not adaptive:
                     continue
@@ -365,7 +371,7 @@ class PlacoRetargetSolver:
                     # back to the midpoint of this step: q_after (-) step / 2 (exact on the free-flyer's SE(3) too)
                     robot.state.q = pin.integrate(self.model, robot.state.q, -0.5 * step)
                     ratio = min(ratio * settings.reversal_factor, settings.max_factor)
-                else:
+                elif stage.collision is None:
                     ratio = max(1.0, ratio / settings.recovery_factor)
                 previous = step  # (halved after a reversal: a next step back across the midpoint reverses again)
                 previous_sq = float(step.dot(step))
