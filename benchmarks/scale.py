@@ -13,8 +13,12 @@ What it does:
   the command's default; the gate map is built once beforehand and copied in, like the user cache) and publish,
   each timed on its own; prints frames/s per stage and end to end, per core, peak RSS of the driver and of the
   largest worker (VmHWM of every descendant process, sampled), and the scaling efficiency from 1 to 2 workers;
-- the projection for 15K demonstrations (13.5M frames at 50 Hz) on 16 cores from the measured per-core rate, the
-  stage that limits it, and by how much it must speed up to reach 1,400 frames/s per core for all stages together;
+- the streamed variant beside it: label+publish overlapped (``label-uwbc --publish``, pipelines/label_publish.py) on
+  a copy of the same retargeted workspace, timed against label then publish;
+- the projection for 15K demonstrations (13.5M frames at 50 Hz) on 16 cores from the measured per-core rates: the
+  stages one after the other, label+publish streamed, and the bound if publish overlapped every stage (each the
+  slower of its parallel part and the one publishing process), the stage that limits each, and by how much the
+  limiting stage must speed up to reach 1,400 frames/s per core for all stages together;
 - publish at scale (synthetic episodes, tests/dataset/helpers.py): ``--publish-counts`` episodes, RSS growth of each
   (must not grow with the count), and ``diff_versions`` between two versions of the largest count.
 
@@ -242,6 +246,13 @@ def effective_cores(processes: int, cpu_s: float = 1.0) -> float:
     return used / (time.perf_counter() - start)
 
 
+def _count(reports: list[Any]) -> dict[str, int]:
+    statuses: dict[str, int] = {}
+    for r in reports:
+        statuses[r.status] = statuses.get(r.status, 0) + 1
+    return statuses
+
+
 def _frames(reports: list[Any], stage: str) -> int:
     if stage == "label":
         return sum(s.get("frames", 0) for r in reports for s in r.segments)
@@ -251,9 +262,11 @@ def _frames(reports: list[Any], stage: str) -> int:
 def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Path, tmp: Path) -> dict[str, Any]:
     """ingest -> retarget -> label -> publish of every capture in ``capture_dir`` on one executor (this process is
     the driver). Returns per-stage seconds, frames, statuses and peak RSS figures."""
+    import wbdata.dataset.publishing  # noqa: F401 - the writer's imports before any clock starts (both publishes)
     from pipelines.executor_config import executor_settings, make_executor
     from pipelines.ingest import ingest_paths
     from pipelines.label import GATE_CACHE_SUBDIR, label_workspace
+    from pipelines.label_publish import label_and_publish
     from pipelines.retarget import retarget_workspace
     from wbdata import api
     from wbdata.capture.config import IngestConfig
@@ -276,13 +289,12 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
             "label": lambda: label_workspace(ws, list(DEFAULT_PROFILES), gate=True, executor=executor),
         }
         for stage, run in runs.items():
+            if stage == "label":  # the streamed variant labels a copy of the retargeted workspace (below)
+                shutil.copytree(ws.root, tmp / "ws-streamed", symlinks=True)
             start = time.perf_counter()
             reports = list(run())
             seconds = time.perf_counter() - start
-            statuses: dict[str, int] = {}
-            for r in reports:
-                statuses[r.status] = statuses.get(r.status, 0) + 1
-            out["stages"][stage] = {"seconds": seconds, "frames": _frames(reports, stage), "statuses": statuses}
+            out["stages"][stage] = {"seconds": seconds, "frames": _frames(reports, stage), "statuses": _count(reports)}
         start = time.perf_counter()
         sources, skipped = plan_workspace_episodes(ws)
         version = api.publish((s.load() for s in sources), name="scale", version="1.0.0", root=tmp / "registry")
@@ -290,6 +302,28 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
             "seconds": time.perf_counter() - start,
             "frames": version.record["frames"],
             "statuses": {"published": len(sources), "skipped": len(skipped)},
+        }
+        # label-uwbc --publish: the same label run with the version written as labels complete, in the driver
+        streamed_ws = Workspace.open(tmp / "ws-streamed")
+        reports = []
+        start = time.perf_counter()
+        streamed, skipped = label_and_publish(
+            streamed_ws,
+            list(DEFAULT_PROFILES),
+            name="scale",
+            version="1.0.0",
+            root=tmp / "registry-streamed",
+            gate=True,
+            executor=executor,
+            on_report=reports.append,
+        )
+        out["streamed"] = {
+            "seconds": time.perf_counter() - start,
+            "frames": streamed.record["frames"],
+            "label_frames": _frames(reports, "label"),
+            "statuses": {**_count(reports), "published": streamed.record["episodes"], "skipped": len(skipped)},
+            "same_episodes_as_serial": streamed.record["episodes"] == version.record["episodes"]
+            and streamed.record["frames"] == version.record["frames"],
         }
     out["driver_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     ray_workers = executor_kind == "ray"
@@ -411,24 +445,77 @@ def summarise(results: list[dict[str, Any]]) -> None:
             f2 = sum(by[2]["stages"][s]["seconds"] for s in par)
             stages = ", ".join(f"{s} {by[2]['rates'][s] / by[1]['rates'][s] / 2:.0%}" for s in par)
             print(f"  {kind}: executor stages together {f1 / f2 / 2:.0%} ({stages})")
-    one = [r for r in results if r["workers"] == 1] or results
-    best = max(one, key=lambda r: r["end_to_end_per_core"])
-    per_stage = best["per_core"]
-    per_core = best["end_to_end_per_core"]
+    print("\nlabel+publish streamed (label-uwbc --publish: the version written in the driver as labels complete) vs")
+    print("label, then publish (both from the same retargeted workspace; streamed cores = workers + the driver):")
+    for r in results:
+        st, serial = r["streamed"], r["stages"]["label"]["seconds"] + r["stages"]["publish"]["seconds"]
+        r["streamed_rate"] = st["frames"] / st["seconds"]
+        print(
+            f"  {r['executor']:<6} x{r['workers']}: streamed {st['seconds']:.1f} s ({r['streamed_rate']:,.0f} frames/s, "
+            f"{r['streamed_rate'] / (r['workers'] + 1):,.0f} per core) vs serial {serial:.1f} s "
+            f"(label {r['stages']['label']['seconds']:.1f} + publish {r['stages']['publish']['seconds']:.1f}): "
+            f"{serial / st['seconds']:.2f}x; {st['statuses']}"
+            + ("" if st["same_episodes_as_serial"] else "  MISMATCH: not the serial run's episodes/frames")
+        )
+    best = _projection_case(results)
     print(f"\nprojection from {best['executor']} x{best['workers']} (15K demos = {DEMO_FRAMES:,} frames at 50 Hz):")
-    minutes = DEMO_FRAMES / (per_core * CORES) / 60
-    print(f"  all stages together: {per_core:,.0f} frames/s per core -> {minutes:,.1f} min on {CORES} cores (linear)")
-    par_min = sum(DEMO_FRAMES / (per_stage[s] * CORES) for s in STAGES if s != "publish") / 60
-    pub_min = DEMO_FRAMES / per_stage["publish"] / 60
+    project(best["per_core"], best["end_to_end_per_core"])
+
+
+def _projection_case(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run the projection scales: the best end-to-end per core among the 1-worker runs (no scaling loss)."""
+    one = [r for r in results if r["workers"] == 1] or results
+    return max(one, key=lambda r: r["end_to_end_per_core"])
+
+
+def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRAMES, cores: int = CORES) -> dict:
+    """Print (and return, minutes) the wall time of ``frames`` on ``cores`` from per-core stage rates (frames/s;
+    publish: of its one process), linear in the cores, three ways: the stages one after the other (label-uwbc, then
+    publish); label+publish streamed (label-uwbc --publish: label on cores - 1 workers while the driver writes, so
+    that phase takes the slower of the two); and the bound if publish overlapped every stage (not how the commands
+    run: ingest and retarget finish before labelling starts), the slower of the parallel stages on cores - 1 and
+    publish. Says which stage limits each and whether the < 10 min target is met."""
+    par = [s for s in STAGES if s != "publish"]
+    on_all = {s: frames / (per_stage[s] * cores) / 60 for s in par}
+    pub = frames / per_stage["publish"] / 60
+    serial = sum(on_all.values()) + pub
+    label_phase = {"label": frames / (per_stage["label"] * (cores - 1)) / 60, "publish": pub}
+    label_limit = max(label_phase, key=lambda s: label_phase[s])
+    streamed = on_all["ingest"] + on_all["retarget"] + label_phase[label_limit]
+    overlap = {"ingest+retarget+label": sum(frames / (per_stage[s] * (cores - 1)) for s in par) / 60, "publish": pub}
+    overlap_limit = max(overlap, key=lambda s: overlap[s])
+    budget = frames / (TARGET_PER_CORE * cores) / 60
+    minutes = frames / (per_core * cores) / 60
+    print(f"  all stages together: {per_core:,.0f} frames/s per core -> {minutes:,.1f} min of {cores} cores' time")
     print(
-        f"  as run today: ingest+retarget+label on {CORES} cores {par_min:,.1f} min (linear), then publish in one "
-        f"process {pub_min:,.1f} min: {par_min + pub_min:,.1f} min"
+        "  per stage on "
+        + f"{cores} cores: "
+        + ", ".join(f"{s} {m:,.1f} min" for s, m in on_all.items())
+        + f"; publish in one process {pub:,.1f} min"
+    )
+
+    def verdict(m: float) -> str:
+        return f"{'MET' if m < budget else 'NOT met'} (target < {budget:.1f} min)"
+
+    print(f"  serial (label-uwbc, then publish): {serial:,.1f} min {verdict(serial)}")
+    steps = max([("ingest", on_all["ingest"]), ("retarget", on_all["retarget"]), (label_limit, label_phase[label_limit])],
+                key=lambda x: x[1])  # fmt: skip
+    print(
+        f"  streamed (label-uwbc --publish): ingest {on_all['ingest']:,.1f} + retarget {on_all['retarget']:,.1f} + "
+        f"label/publish overlapped {label_phase[label_limit]:,.1f} min (label on {cores - 1} cores "
+        f"{label_phase['label']:,.1f}, publish {pub:,.1f}: {label_limit} limits it) = {streamed:,.1f} min "
+        f"{verdict(streamed)}; the largest part: {steps[0]}"
+    )
+    print(
+        f"  bound with publish overlapping every stage (not built: needs retarget -> label -> publish chained per "
+        f"capture): max(parallel stages on {cores - 1} cores {overlap['ingest+retarget+label']:,.1f}, publish "
+        f"{pub:,.1f}) = {overlap[overlap_limit]:,.1f} min {verdict(overlap[overlap_limit])}; {overlap_limit} limits it"
     )
     limit = min(per_stage, key=lambda s: per_stage[s])
     share = {s: (1 / v) / (1 / per_core) for s, v in per_stage.items()}
     print("  core-time share per stage: " + ", ".join(f"{s} {share[s]:.0%}" for s in STAGES))
-    verdict = "MET" if per_core >= TARGET_PER_CORE else "NOT met"
-    print(f"  target {TARGET_PER_CORE:,} frames/s per core (15K demos < 10 min on {CORES} cores): {verdict}")
+    verdict_core = "MET" if per_core >= TARGET_PER_CORE else "NOT met"
+    print(f"  target {TARGET_PER_CORE:,} frames/s per core for all stages together: {verdict_core}")
     rest = sum(1 / v for s, v in per_stage.items() if s != limit)
     if per_core >= TARGET_PER_CORE:
         print(f"  slowest stage: {limit} ({per_stage[limit]:,.0f} frames/s per core, {share[limit]:.0%} of the time)")
@@ -443,6 +530,7 @@ def summarise(results: list[dict[str, Any]]) -> None:
             f"  limiting stage: {limit} ({per_stage[limit]:,.0f} frames/s per core); the other stages alone take "
             f"{rest * TARGET_PER_CORE:.1f}x the target's time budget, so every stage must speed up"
         )
+    return {"serial_min": serial, "streamed_min": streamed, "overlap_bound_min": overlap[overlap_limit]}
 
 
 def main() -> None:
@@ -546,6 +634,15 @@ def main() -> None:
                 f"{a['rss_growth_mb']:.0f} MB; diff {b['diff_s']:.2f} vs {a['diff_s']:.2f} s; "
                 f"15K-episode publish projected at {DEMO_FRAMES / (b['frames'] / b['seconds']) / 60:.1f} min on one core"
             )
+    if cases and results:
+        big = max(cases, key=lambda c: c["episodes"])
+        best = _projection_case(results)
+        per_stage = {**best["per_core"], "publish": big["frames"] / big["seconds"]}
+        print(
+            f"\nprojection with publish at its at-scale rate ({big['episodes']} episodes: {per_stage['publish']:,.0f} "
+            f"frames/s in one process), the other stages from {best['executor']} x{best['workers']}:"
+        )
+        project(per_stage, 1 / sum(1 / v for v in per_stage.values()))
     if args.json is not None:
         figures = {"load": _load(), "pipeline": results, "driver_memory": memory, "publish": cases}
         args.json.write_text(json.dumps(figures, indent=1))
