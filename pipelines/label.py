@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -165,7 +165,7 @@ def label_workspace(
     fps: float | str | None = None,
     progress: Any = None,
     executor: Executor | None = None,
-) -> Iterator[LabelReport]:
+) -> Generator[LabelReport, None, None]:
     """Label every robot-motion segment of ``ws``; yield one report per capture as its last segment finishes.
     ``fps``: the label rate (Hz, "source", or None for the profiles' common control rate).
 

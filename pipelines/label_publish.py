@@ -12,7 +12,7 @@ crash mid-stream leaves no version; the labels recorded so far stay in the catal
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +39,7 @@ def stream_episodes(
     reports: Iterator[LabelReport],
     skipped: list[dict[str, Any]],
     on_report: Callable[[LabelReport], None] | None = None,
-) -> Iterator[EpisodeInput]:
+) -> Generator[EpisodeInput, None, None]:
     """The workspace's labelled episodes in catalog order (as :func:`plan_workspace_episodes` plans them), each
     loaded once every capture up to its own has its label report from ``reports``; the segments not published are
     appended to ``skipped`` (``{"episode_id", "reason"}``). ``on_report`` sees every report as it arrives."""
