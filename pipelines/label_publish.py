@@ -24,14 +24,25 @@ from wbdata.workspace import Workspace
 from wbdata.workspace.catalog import ArtifactRow, CaptureRow
 
 
-def _add_label(labels_by_input: dict[str, list[ArtifactRow]], artifact: ArtifactRow | None) -> None:
-    """Index a label artifact recorded during the run as :func:`label_artifacts_by_input` would have."""
-    if artifact is None:
-        return
-    for inp in artifact.inputs:
-        known = labels_by_input.setdefault(inp, [])
-        if all(a.key != artifact.key for a in known):
-            known.append(artifact)
+class LabelsByInput(Mapping[str, list[ArtifactRow]]):
+    """:func:`wbdata.dataset.workspace.label_artifacts_by_input` read from the catalog when asked, holding nothing:
+    the planner consults it only for a segment whose current labels are not of its motion, so a stream of N
+    episodes does not keep N label rows."""
+
+    def __init__(self, catalog: Any):
+        self.catalog = catalog
+
+    def _index(self) -> dict[str, list[ArtifactRow]]:
+        return label_artifacts_by_input(self.catalog)
+
+    def __getitem__(self, sha256: str) -> list[ArtifactRow]:
+        return self._index()[sha256]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._index())
+
+    def __len__(self) -> int:
+        return len(self._index())
 
 
 def stream_episodes(
@@ -44,10 +55,9 @@ def stream_episodes(
     loaded once every capture up to its own has its label report from ``reports``; the segments not published are
     appended to ``skipped`` (``{"episode_id", "reason"}``). ``on_report`` sees every report as it arrives."""
     with ws.catalog() as catalog:
-        order: list[CaptureRow] = catalog.captures()
-        labels_by_input = label_artifacts_by_input(catalog)
-        # captures whose report is in (or that get none: no segment), not yet handed on
-        ready = {c.capture_id for c in order if not c.num_segments}
+        labels_by_input = LabelsByInput(catalog)
+        order: list[CaptureRow] = []  # the captures, read once the label run holds the workspace
+        ready: set[str] = set()  # captures whose report is in (or that get none: no segment), not yet handed on
         position = 0
 
         def release(final: bool) -> Iterator[EpisodeInput]:
@@ -62,14 +72,18 @@ def stream_episodes(
                 for source in found:
                     yield source.load()
 
+        def start() -> None:
+            if not order:
+                order.extend(catalog.captures())
+                ready.update(c.capture_id for c in order if not c.num_segments)
+
         for report in reports:
+            start()
             if on_report is not None:
                 on_report(report)
-            for segment in report.segments:
-                if segment.get("artifact_key"):
-                    _add_label(labels_by_input, catalog.artifact(segment["artifact_key"]))
             ready.add(report.capture_id)
             yield from release(final=False)
+        start()
         yield from release(final=True)
 
 

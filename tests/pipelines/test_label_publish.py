@@ -230,3 +230,37 @@ def test_label_planning_reads_catalog_rows_not_files(ingested, tmp_path, monkeyp
                 catalog.segment_artifact(capture.capture_id, segment.segment_index, "label").artifact_key
             )
             assert list(art.inputs) == [segment.sha256]
+
+
+def test_a_failed_capture_is_skipped_alike(ingested, tmp_path):
+    """A segment whose label fails (its file damaged after ingest) is skipped the same way by both paths."""
+    from wbdata.commands.dataset import publish
+    from wbdata.commands.uwbc import label_uwbc
+    from wbdata.workspace import Workspace
+
+    def damaged(where: Path) -> Path:
+        ws = Workspace.open(fresh(ingested, where))
+        with ws.catalog() as catalog:
+            capture = catalog.captures()[1]
+            path = ws.resolve(catalog.segments(capture.capture_id)[0].relpath)
+        path.write_bytes(path.read_bytes()[:-7])
+        return ws.root
+
+    ws_path = tmp_path / "ws"
+    ws = damaged(ws_path)
+    assert invoke(label_uwbc, "--ws", ws, *LABEL_ARGS, "-j", 1).exit_code == 1  # a capture failed
+    out = invoke(publish, "--ws", ws, "--name", "walks", "--version", "1.0.0", "--root", tmp_path / "plain", "--json")
+    assert out.exit_code == 0, out.output
+    plain_skipped = json.loads(out.output)["skipped"]
+    assert len(plain_skipped) == 1
+
+    ws = damaged(ws_path)
+    args = ["--ws", ws, *LABEL_ARGS, "-j", 2, "--publish", "walks@1.0.0", "--root", tmp_path / "streamed", "--json"]
+    out = invoke(label_uwbc, *args)
+    assert out.exit_code == 1  # the label failure is reported; the version is published without it
+    lines = [json.loads(line) for line in out.output.splitlines()]
+    assert [line["status"] for line in lines[:-1]].count("failed") == 1
+    assert lines[-1]["skipped"] == plain_skipped and lines[-1]["episodes"] == 3
+    assert version_files(tmp_path / "streamed" / "walks" / "1.0.0") == version_files(
+        tmp_path / "plain" / "walks" / "1.0.0"
+    )

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import fnmatch
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -138,7 +138,7 @@ def _labels_of(
     motion_sha: str,
     profiles: Sequence[str] | None,
     fps: float | None,
-    labels_by_input: dict[str, list[ArtifactRow]],
+    labels_by_input: Mapping[str, list[ArtifactRow]],
 ) -> tuple[ArtifactRow | None, str]:
     """The label artifact to publish for a motion, or (None, why not)."""
     if current is not None:
@@ -221,7 +221,7 @@ def capture_episodes(
     ws: Workspace,
     catalog: Any,
     capture: CaptureRow,
-    labels_by_input: dict[str, list[ArtifactRow]],
+    labels_by_input: Mapping[str, list[ArtifactRow]],
     *,
     profiles: Sequence[str] | None = None,
     fps: float | None = None,
