@@ -250,12 +250,12 @@ def test_the_clearance_check_reads_the_exact_shapes_distance(robot, wrist_into_h
     exact = _pair_distances_m(robot, off, WRIST, HIP)
     qpos = np.concatenate([off.root_pos_world_m, off.root_quat_world_wxyz, off.joint_pos_rad], axis=1)
     only = _only_pair(HIP, WRIST)
-    measured = ClearanceCheck(g1(), only, (), 0.03).min_distance_m(qpos)
+    measured = ClearanceCheck.of_pairs(g1(), only, (), 0.03).min_distance_m(qpos)
     near = exact < 0.03
     assert near.any() and (~near).any()
     np.testing.assert_allclose(measured[near], exact[near], rtol=0, atol=2e-4)
     assert np.isinf(measured[~near]).all()
-    excluded = ClearanceCheck(g1(), only, only.link_pairs, 0.03).min_distance_m(qpos)
+    excluded = ClearanceCheck.of_pairs(g1(), only, only.link_pairs, 0.03).min_distance_m(qpos)
     assert np.isinf(excluded).all()
 
 

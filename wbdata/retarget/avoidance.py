@@ -54,7 +54,7 @@ class HullAvoidance:
         self.robot = robot
         self.trigger_m = settings.trigger_m
         self.select_m = 2.0 * settings.trigger_m
-        self.near_check = ClearanceCheck(description, pairs, settings.excluded_pairs, self.select_m)
+        self.near_check = ClearanceCheck.of_pairs(description, pairs, settings.excluded_pairs, self.select_m)
         model, geometry_model = robot.model, robot.collision_model
         if geometry_model.ngeoms:
             raise ValueError("HullAvoidance: the robot's collision model already holds geometry")

@@ -22,27 +22,39 @@ from wbdata.robot.mjcf import build_spec
 
 
 class ClearanceCheck:
-    """The closest approach of the listed link pairs in each frame of a trajectory (not thread-safe).
+    """MuJoCo contacts between chosen body pairs of a robot model closer than a threshold (not thread-safe).
 
     Args:
-        description: the robot (its embedded hulls are collided, whatever ``$WBDATA_ROBOTS`` says).
-        pairs: the robot's link pairs that can touch.
-        excluded_pairs: link pairs of ``pairs`` never checked.
-        threshold_m: pairs closer than this are reported, m.
+        model: a model of ``wbdata.robot.mjcf`` (qpos: [pelvis xyz (m), pelvis quat wxyz, joints (rad, SDK order)]);
+            its geom margins are set to the threshold.
+        checked: (nbody, nbody) bool, symmetric: the body pairs that count.
+        threshold_m: pairs closer than this are reported, m (0: overlapping pairs only).
     """
 
-    def __init__(
-        self,
+    def __init__(self, model: mujoco.MjModel, checked: np.ndarray, threshold_m: float):
+        if not threshold_m >= 0:
+            raise ValueError(f"threshold_m: expected >= 0, got {threshold_m}")
+        if checked.shape != (model.nbody, model.nbody):
+            raise ValueError(f"checked: expected ({model.nbody}, {model.nbody}), got {checked.shape}")
+        self.threshold_m = float(threshold_m)
+        self.model = model
+        self.model.geom_margin[:] = self.threshold_m
+        self.data = mujoco.MjData(self.model)
+        self.checked = checked
+        self.num_joints = model.nq - 7
+
+    @classmethod
+    def of_pairs(
+        cls,
         description: RobotDescription,
         pairs: CollisionPairs,
         excluded_pairs: tuple[tuple[str, str], ...],
         threshold_m: float,
-    ):
-        if not threshold_m > 0:
-            raise ValueError(f"threshold_m: expected > 0, got {threshold_m}")
-        self.threshold_m = float(threshold_m)
+    ) -> ClearanceCheck:
+        """The check of the link pairs ``pairs`` less ``excluded_pairs`` on the embedded hulls of ``description``
+        (whatever ``$WBDATA_ROBOTS`` says): the IK's shapes and pairs."""
         excluded = set(excluded_pairs)
-        checked = {frozenset(p) for p in pairs.link_pairs if p not in excluded}
+        kept = {frozenset(p) for p in pairs.link_pairs if p not in excluded}
         spec = build_spec(description, embedded_geometry=True)
         # every other body pair is excluded from MuJoCo's pipeline, so that pairs in contact by design (the torso
         # and the pelvis at the waist, whose penetration depth costs the most to compute) never reach its narrow
@@ -50,23 +62,21 @@ class ClearanceCheck:
         names = [b.name for b in spec.bodies if b.name != "world"]
         for i, a in enumerate(names):
             for b in names[i + 1 :]:
-                if frozenset((a, b)) not in checked:
+                if frozenset((a, b)) not in kept:
                     spec.add_exclude(bodyname1=a, bodyname2=b)
-        self.model = spec.compile()
-        self.model.geom_margin[:] = self.threshold_m
-        self.data = mujoco.MjData(self.model)
-        self.checked = np.zeros((self.model.nbody, self.model.nbody), dtype=bool)  # body pairs that count
-        for a, b in (tuple(p) for p in checked):
-            i, j = self.model.body(a).id, self.model.body(b).id
-            self.checked[i, j] = self.checked[j, i] = True
-        self.num_joints = len(description.actuated_joints)
+        model = spec.compile()
+        checked = np.zeros((model.nbody, model.nbody), dtype=bool)
+        for a, b in (tuple(p) for p in kept):
+            i, j = model.body(a).id, model.body(b).id
+            checked[i, j] = checked[j, i] = True
+        return cls(model, checked, threshold_m)
 
     def contacts(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The checked geom pairs closer than the threshold in one pose: (N, 2) MuJoCo geom ids and (N,) their
         distances, m (a pair may appear more than once: MuJoCo may report several contacts of one pair).
 
         Args:
-            qpos: (7 + J,) a MuJoCo configuration (see :meth:`min_distance_m`).
+            qpos: (7 + J,) a MuJoCo configuration.
         """
         model, data = self.model, self.data
         data.qpos[:] = qpos
@@ -77,27 +87,33 @@ class ClearanceCheck:
         counted = self.checked[body[geoms[:, 0]], body[geoms[:, 1]]] & (data.contact.dist < self.threshold_m)
         return geoms[counted], data.contact.dist[counted]
 
-    def min_distance_m(self, qpos: np.ndarray) -> np.ndarray:
-        """(T,) the least distance of a checked pair in each frame, m; +inf where none is under the threshold.
+    def closest(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The closest checked pair of each frame: (T,) its distance, m (+inf where none is under the threshold),
+        and (T, 2) its MuJoCo geom ids (-1 where none).
 
         Args:
-            qpos: (T, 7 + J) MuJoCo configurations: [pelvis xyz (m), pelvis quat wxyz, joints (rad, SDK order)].
+            qpos: (T, 7 + J) MuJoCo configurations.
         """
         qpos = np.atleast_2d(np.asarray(qpos, dtype=np.float64))
         if qpos.shape[1] != 7 + self.num_joints:
             raise ValueError(f"qpos: expected (T, {7 + self.num_joints}), got {qpos.shape}")
-        model, data, checked = self.model, self.data, self.checked
+        model, data, checked, threshold = self.model, self.data, self.checked, self.threshold_m
         body = model.geom_bodyid
-        out = np.full(len(qpos), np.inf)
+        distance = np.full(len(qpos), np.inf)
+        pair = np.full((len(qpos), 2), -1, dtype=np.int64)
         for t, q in enumerate(qpos):  # MuJoCo's collision pipeline is per pose (~20-50 us for the G1)
             data.qpos[:] = q
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
             if data.ncon == 0:
                 continue
-            geoms = data.contact.geom
-            counted = checked[body[geoms[:, 0]], body[geoms[:, 1]]]
-            if counted.any():
-                out[t] = float(data.contact.dist[counted].min())
-        out[out >= self.threshold_m] = np.inf  # (MuJoCo may report a pair a little beyond its margin)
-        return out
+            geoms, dist = data.contact.geom, data.contact.dist
+            counted = np.flatnonzero(checked[body[geoms[:, 0]], body[geoms[:, 1]]] & (dist < threshold))
+            if len(counted):
+                k = counted[np.argmin(dist[counted])]
+                distance[t], pair[t] = dist[k], geoms[k]
+        return distance, pair
+
+    def min_distance_m(self, qpos: np.ndarray) -> np.ndarray:
+        """(T,) the least distance of a checked pair in each frame, m; +inf where none is under the threshold."""
+        return self.closest(qpos)[0]

@@ -12,8 +12,8 @@ nearest ancestor *that has collision geometry* (the torso and the pelvis, whose 
 geometry, touch by design at the waist joint). Every other pair counts, including the left and right feet; none
 of them overlaps in the zero pose, on the meshes or on the embedded hulls (tests/retarget/test_collision.py).
 
-Per frame: ``mj_kinematics`` + ``mj_collision`` (about 25 us for the G1), then the deepest penetration among the
-counted pairs. ``stride`` checks every k-th frame only (the result says which frames were checked).
+Per frame: ``mj_kinematics`` + ``mj_collision`` (about 25 us for the G1; ``wbdata.retarget.clearance``), then the
+deepest penetration among the counted pairs. ``stride`` checks every k-th frame only (the result says which frames were checked).
 
 Units: metres; a penetration depth is ``-dist`` of a MuJoCo contact (positive = overlapping).
 """
@@ -27,6 +27,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from wbdata.retarget.clearance import ClearanceCheck
 from wbdata.robot.collision_geometry import g1_collision_hulls
 from wbdata.robot.description import RobotDescription, g1
 from wbdata.robot.mjcf import build_model
@@ -113,8 +114,9 @@ class SelfCollisionChecker:
             )
         self.description = description or g1()
         self.model = build_model(self.description, official_dir=official_dir)
-        self.data = mujoco.MjData(self.model)
         self.excluded = excluded_body_pairs(self.model)
+        self._overlaps = ClearanceCheck(self.model, ~self.excluded, 0.0)
+        self.data = self._overlaps.data
         self.body_names = tuple(self.model.body(i).name for i in range(self.model.nbody))
         self.num_joints = len(self.description.actuated_joints)
 
@@ -148,26 +150,14 @@ class SelfCollisionChecker:
                 f"expected (T, 3), (T, 4), (T, {self.num_joints}); got {pos.shape}, {quat.shape}, {q.shape}"
             )
         frames = np.arange(0, len(q), stride)
-        qpos = np.concatenate([pos, quat, q], axis=1)[frames]
-        depth = np.zeros(len(frames))
-        pairs: list[tuple[str, str] | None] = [None] * len(frames)
-        model, data = self.model, self.data
-        for i, qp in enumerate(qpos):  # MuJoCo's collision pipeline is per pose; each call is ~25 us
-            data.qpos[:] = qp
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_collision(model, data)
-            if data.ncon == 0:
-                continue
-            geoms = data.contact.geom
-            bodies = model.geom_bodyid[geoms]
-            counted = ~self.excluded[bodies[:, 0], bodies[:, 1]]
-            if not counted.any():
-                continue
-            overlap = np.where(counted, -data.contact.dist, -np.inf)
-            j = int(np.argmax(overlap))
-            if overlap[j] > 0.0:
-                depth[i] = overlap[j]
-                pairs[i] = tuple(sorted((self.body_names[bodies[j, 0]], self.body_names[bodies[j, 1]])))
+        distance, geoms = self._overlaps.closest(np.concatenate([pos, quat, q], axis=1)[frames])
+        overlapping = np.isfinite(distance)
+        depth = np.where(overlapping, -distance, 0.0)
+        bodies = self.model.geom_bodyid[np.maximum(geoms, 0)]
+        pairs = tuple(
+            tuple(sorted((self.body_names[a], self.body_names[b]))) if hit else None
+            for hit, (a, b) in zip(overlapping, bodies.tolist())
+        )
         return SelfPenetration(frames, depth, tuple(pairs), stride)
 
 

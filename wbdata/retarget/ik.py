@@ -271,7 +271,7 @@ class PlacoRetargetSolver:
             self.avoidance = HullAvoidance(
                 self.robot, hulls, g1_collision_pairs(), self_collision, self.description, self.q_index
             )
-            self.clearance = ClearanceCheck(
+            self.clearance = ClearanceCheck.of_pairs(
                 self.description,
                 g1_collision_pairs(),
                 self_collision.excluded_pairs,
