@@ -2,6 +2,11 @@
 
 Exit status: 0 success; 1 bad input (the message names file, frame, field) or some capture failed; 2 usage error.
 Errors in input data are printed as one line, never a traceback.
+
+``label-uwbc --ws WS --publish NAME@X.Y.Z`` also publishes the labelled episodes while labelling
+(pipelines/label_publish.py); ``--json`` then prints one line per capture and, last, ``wbdata publish --json``'s
+object. A capture that fails is left out of the version (exit 1); nothing published (version exists, no episode)
+is exit 1 with no version written.
 """
 
 from __future__ import annotations
