@@ -77,17 +77,18 @@
 #                          frames 39 % -> 0 % and fewer steps per frame (6.15 -> 5.5 on average), with
 #                          max_iterations_per_frame 16 instead of 8 (only a few frames use more than 8).
 #                        self_collision (optional; absent = off): self-collision avoidance on the robot's embedded
-#                          convex hulls (enclosing the official collision meshes, within ~2 mm; the embedded capsules
-#                          only pick the near pairs; wbdata/retarget/avoidance.py), over the pairs that can touch
-#                          (schemas/robots/unitree_g1_collision_pairs.yaml, from tools/collision_pairs.py). enabled:
-#                          on/off (`wbdata retarget --no-self-collision` turns it off); margin_m: the hulls of a near
-#                          pair are kept this far apart (m); trigger_m: a pair is checked in a frame when it is closer
-#                          than twice this at the warm start, and gets a constraint row at a QP step while closer than
-#                          this (m, >= margin_m); weight: 0 =
-#                          hard rows, > 0 = soft rows of this QP
-#                          weight (kept feasible where the targets, the limits and the collision bounds conflict);
-#                          excluded_pairs: [[link_a, link_b], ...] pairs of the pair list never checked (none in the
-#                          packaged configs). Off (or absent), the block leaves the config hash unchanged.
+#                          convex hulls (enclosing the official collision meshes, within ~3 mm;
+#                          wbdata/retarget/avoidance.py), over the pairs that can touch
+#                          (schemas/robots/unitree_g1_collision_pairs.yaml, from tools/collision_pairs.py): the
+#                          trajectory is solved without it, then again with it from just before the frames where a
+#                          pair comes within margin_m (wbdata/retarget/ik.py). enabled: on/off (`wbdata retarget
+#                          --no-self-collision` turns it off); margin_m: the hulls of a near pair are kept this far
+#                          apart (m); trigger_m: a pair is checked in a frame when it is closer than twice this at
+#                          the warm start, and gets a constraint row at a QP step while closer than this (m, >=
+#                          margin_m); weight: 0 = hard rows, > 0 = soft rows of this QP weight (kept feasible where
+#                          the targets, the limits and the collision bounds conflict); excluded_pairs: [[link_a,
+#                          link_b], ...] pairs of the pair list never checked (none in the packaged configs). Off (or
+#                          absent), the block leaves the config hash unchanged.
 schema: wbdata.retarget_config
 version: 1
 name: smpl24_pico
