@@ -264,3 +264,17 @@ def test_a_failed_capture_is_skipped_alike(ingested, tmp_path):
     assert version_files(tmp_path / "streamed" / "walks" / "1.0.0") == version_files(
         tmp_path / "plain" / "walks" / "1.0.0"
     )
+
+
+def test_an_existing_version_fails_before_anything_is_labelled(ingested, tmp_path):
+    from wbdata.commands.uwbc import label_uwbc
+    from wbdata.workspace import Workspace
+
+    ws = fresh(ingested, tmp_path / "ws")
+    args = ["--ws", ws, *LABEL_ARGS, "-j", 1, "--publish", "walks@1.0.0", "--root", tmp_path / "reg"]
+    assert invoke(label_uwbc, *args).exit_code == 0
+    again = fresh(ingested, tmp_path / "ws")
+    out = invoke(label_uwbc, *args)
+    assert out.exit_code == 1 and "published already" in out.output and "Traceback" not in out.output
+    with Workspace.open(again).catalog() as catalog:
+        assert not catalog.artifacts("label")
