@@ -46,6 +46,7 @@ class ExecutorSettings(Contract):
     ray_address: str | None
     in_flight_per_cpu: int = pydantic.Field(ge=1)
     max_retries: int = pydantic.Field(ge=0)
+    gcs_lost_after_s: float = pydantic.Field(gt=0)
     default_stage: StageResources
     stages: dict[str, StageResources]
 

@@ -11,6 +11,11 @@ mid-task is re-run by Ray (``max_retries``); after the last retry the task's res
 node(s) and worker pid(s) it died on, which each attempt notes on the shared workspace when it starts (Ray's error
 does not name the node). Stage errors are not retried (``retry_exceptions`` off): ``run_task`` returns them as
 data, and a bad input fails the same way every time.
+
+The cluster itself failing is a :class:`wbdata.errors.ClusterError` naming the address (the CLI's one line, exit 3):
+an address where nothing listens is refused before Ray is asked (Ray would retry for minutes), and a head (GCS) that
+stops answering mid-run for ``gcs_lost_after_s`` (schemas/pipelines/executor.yaml) ends the run (Ray itself would terminate the driver process after
+its own reconnect timeout, 60 s, with no error). What finished was recorded as it came back, so a rerun resumes.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import itertools
 import json
 import logging
 import os
+import socket
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -29,12 +35,74 @@ from typing import Any
 from pipelines.executor import default_jobs
 from pipelines.executor_config import ExecutorSettings, executor_settings
 from pipelines.stage import StageResult, StageTask, run_task
+from wbdata.errors import ClusterError
 from wbdata.safefs import UnsafePathError, ensure_dir, safe_rmtree
 
 #: Under a task's staging root: one directory per task in flight, one note per attempt (``<node ip>-<pid>.json``).
 ATTEMPTS_DIR = ".attempts"
 #: Environment variables the driver passes on to the workers (wbdata's own settings: models, caches, robots).
 FORWARDED_ENV_PREFIX = "WBDATA_"
+#: How often (s) the driver checks the head while it waits for results, and how long one connection try may take.
+GCS_CHECK_PERIOD_S = 1.0
+GCS_CONNECT_TIMEOUT_S = 1.0
+#: What to do about a cluster error (the end of its one line).
+CLUSTER_ADVICE = (
+    "start the cluster (`ray start --head --port PORT` on the head node) or fix --ray-address / $WBDATA_RAY_ADDRESS, "
+    "then run the command again: what finished is recorded and is not redone"
+)
+
+
+def host_port(address: str) -> tuple[str, int] | None:
+    """``(host, port)`` of a ``HOST:PORT`` address; None for what Ray resolves itself (``auto``, ``ray://...``)."""
+    if "://" in address or ":" not in address:
+        return None
+    host, _, port = address.rpartition(":")
+    try:
+        return host.strip("[]") or "127.0.0.1", int(port)
+    except ValueError:
+        return None
+
+
+def connect_problem(address: str, timeout_s: float = GCS_CONNECT_TIMEOUT_S) -> str | None:
+    """Why nothing accepts a TCP connection at ``address`` (e.g. "connection refused"); None when something does
+    (or the address is not ``HOST:PORT``)."""
+    where = host_port(address)
+    if where is None:
+        return None
+    try:
+        with socket.create_connection(where, timeout=timeout_s):
+            return None
+    except OSError as exc:
+        return exc.strerror or str(exc) or type(exc).__name__
+
+
+class GcsWatch:
+    """Notices a head (GCS) that stopped accepting connections: :meth:`check` raises ClusterError once it has not
+    for ``lost_after_s`` (one try per ``period_s`` at most)."""
+
+    def __init__(self, address: str, lost_after_s: float, period_s: float = GCS_CHECK_PERIOD_S):
+        self.address = address
+        self.lost_after_s = lost_after_s
+        self.period_s = period_s
+        self._last_try = -float("inf")
+        self._down_since: float | None = None
+
+    def check(self) -> None:
+        now = time.monotonic()
+        if now - self._last_try < self.period_s:
+            return
+        self._last_try = now
+        problem = connect_problem(self.address)
+        if problem is None:
+            self._down_since = None
+            return
+        if self._down_since is None:
+            self._down_since = now
+        if now - self._down_since >= self.lost_after_s:
+            raise ClusterError(
+                f"lost the Ray cluster at {self.address} mid-run: its head (GCS) has not answered for "
+                f"{now - self._down_since:.0f} s ({problem}); {CLUSTER_ADVICE}"
+            )
 
 
 def attempts_dir(task: StageTask) -> Path:
@@ -112,6 +180,7 @@ class RayExecutor:
         self.settings = settings or executor_settings(executor="ray")
         self.num_cpus = num_cpus
         self._opened = False
+        self._lost = False
 
     def __enter__(self) -> RayExecutor:
         return self
@@ -131,7 +200,15 @@ class RayExecutor:
             "runtime_env": {"env_vars": env} if env else None,
         }
         if self.settings.ray_address:
-            ray.init(address=self.settings.ray_address, **common)
+            address = self.settings.ray_address
+            problem = connect_problem(address)
+            if problem is not None:
+                raise ClusterError(f"cannot reach the Ray cluster at {address} ({problem}); {CLUSTER_ADVICE}")
+            try:
+                ray.init(address=address, **common)
+            except (ConnectionError, TimeoutError) as exc:
+                detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                raise ClusterError(f"cannot join the Ray cluster at {address} ({detail}); {CLUSTER_ADVICE}") from None
         else:
             os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # a local instance reports nowhere
             ray.init(address="local", num_cpus=self.num_cpus or default_jobs(), include_dashboard=False, **common)
@@ -141,8 +218,9 @@ class RayExecutor:
         if self._opened:
             import ray
 
-            ray.shutdown()
             self._opened = False
+            if not self._lost:  # a driver whose head is gone has nothing to shut down (and Ray would wait on it)
+                ray.shutdown()
 
     def max_in_flight(self) -> int:
         """Tasks kept submitted at once: ``in_flight_per_cpu`` x the cluster's CPUs."""
@@ -180,11 +258,18 @@ class RayExecutor:
             keys_in_flight[task.key] = keys_in_flight.get(task.key, 0) + 1
             return True
 
+        watch = GcsWatch(
+            self.settings.ray_address or ray.get_runtime_context().gcs_address, self.settings.gcs_lost_after_s
+        )
         try:
             while len(pending) < window and submit():
                 pass
             while pending:
-                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                watch.check()
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=watch.period_s)
+                if not ready:
+                    continue
+                (ref,) = ready
                 task = pending.pop(ref)
                 try:
                     result = dataclasses.replace(ray.get(ref), task=task)
@@ -196,7 +281,11 @@ class RayExecutor:
                     _discard_attempts(task)
                 submit()
                 yield result
+        except ClusterError:
+            self._lost = True
+            raise
         finally:
-            for ref in pending:
-                with contextlib.suppress(Exception):
-                    ray.cancel(ref)
+            if not self._lost:
+                for ref in pending:
+                    with contextlib.suppress(Exception):
+                        ray.cancel(ref)

@@ -2,7 +2,7 @@
 
 Exit status: 0 success; 1 some input was rejected, or an operation failed on bad data or on the machine (a full disk:
 reported as such, never recorded as the input's fault; the rest still went in);
-2 usage error (bad option, missing argument). Errors in input data are printed as one line, never a traceback: the
+2 usage error (bad option, missing argument); 3 the Ray cluster cannot be reached or was lost mid-run. Errors in input data are printed as one line, never a traceback: the
 group applies that contract to every command (``wbdata.commands._errors.OneLineUsageGroup``).
 """
 
@@ -25,6 +25,10 @@ def cli() -> None:
       wbdata ingest captures/ --ws WS --jobs 4
       wbdata captures list --ws WS
     Try it on the bundled sample:  wbdata demo
+
+    \b
+    Exit status: 0 ok; 1 an input rejected or an operation failed; 2 usage error;
+    3 the Ray cluster unreachable or lost mid-run (what finished is recorded: run again to resume).
     """
 
 

@@ -6,7 +6,11 @@ from pathlib import Path
 
 
 class WbdataError(Exception):
-    """Base class of every error the toolkit raises on purpose (the CLI prints these without a traceback)."""
+    """Base class of every error the toolkit raises on purpose (the CLI prints these without a traceback).
+
+    ``exit_code`` is the command's exit status for it (wbdata/commands/_errors.py)."""
+
+    exit_code = 1
 
 
 class SchemaError(WbdataError):
@@ -62,6 +66,13 @@ class WorkspaceError(WbdataError):
 
 class AmbiguousCaptureIdError(WorkspaceError):
     """A capture id prefix matches more than one capture of the workspace."""
+
+
+class ClusterError(WbdataError):
+    """The Ray cluster a command runs on cannot be reached, or was lost mid-run (its head, the GCS, stopped
+    answering): names the address. Not the input's fault: what finished is recorded, a rerun resumes. Exit status 3."""
+
+    exit_code = 3
 
 
 class RetargetError(WbdataError):

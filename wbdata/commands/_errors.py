@@ -1,11 +1,12 @@
 """How every command reports failure: one ``error: ...`` line on stderr and an exit status scripts can trust
-(1 bad input or a failed operation, 2 usage error); toolkit errors, file-system errors and usage errors never print
-a traceback or click's multi-line usage block.
+(1 bad input or a failed operation, 2 usage error, 3 the Ray cluster unreachable or lost: a WbdataError's own
+``exit_code``); toolkit errors, file-system errors and usage errors never print a traceback or click's multi-line
+usage block.
 
 - :class:`OneLineUsageGroup` (the ``wbdata`` group) applies the contract to every command it runs, so that no
   command can forget it: click usage errors -> one line, exit 2; WbdataError (a missing or ambiguous capture id
   included: WorkspaceError / AmbiguousCaptureIdError), OSError, a damaged catalog (sqlite3.Error) or JSON record ->
-  one line, exit 1 (:func:`one_line_errors`).
+  one line, exit 1 (a WbdataError's own ``exit_code``: 3 for a ClusterError) (:func:`one_line_errors`).
 - :func:`handle_errors`: the same mapping as a decorator, for a command run outside the group (tests invoking one
   command object directly).
 - :class:`OutputPath` (type of every ``-o``): an output that cannot be written is a usage error, found before any
@@ -61,7 +62,7 @@ def one_line_errors() -> Iterator[None]:
     try:
         yield
     except WbdataError as exc:
-        fail(str(exc))
+        fail(str(exc), exc.exit_code)
     except OSError as exc:
         if exc.errno == errno.EPIPE:  # stdout closed by the reader (`wbdata ... | head`): click's quiet exit
             raise

@@ -88,7 +88,8 @@ def executor_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         default=None,
         metavar="HOST:PORT",
         help="Join this Ray cluster (the head's `ray start --head` address) [default: $WBDATA_RAY_ADDRESS; none: "
-        "start a local Ray instance]. Every node must see the workspace path and have wbdata installed.",
+        "start a local Ray instance]. Every node must see the workspace path and have wbdata installed. A cluster that "
+        "cannot be reached, or is lost mid-run, exits 3 (what finished is recorded; run again to resume).",
     )
     return kind(address(fn))
 
