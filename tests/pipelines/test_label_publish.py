@@ -278,3 +278,25 @@ def test_an_existing_version_fails_before_anything_is_labelled(ingested, tmp_pat
     assert out.exit_code == 1 and "published already" in out.output and "Traceback" not in out.output
     with Workspace.open(again).catalog() as catalog:
         assert not catalog.artifacts("label")
+
+
+def test_a_capture_not_retargeted_is_skipped_and_the_rest_streams(ingested, tmp_path):
+    from pipelines.ingest import ingest_paths
+    from pipelines.label_publish import label_and_publish
+    from wbdata.capture.config import IngestConfig
+    from wbdata.sample_data import sample_capture_path
+    from wbdata.workspace import Workspace
+
+    ws = Workspace.open(fresh(ingested, tmp_path / "ws"))
+    human = tmp_path / "human.txt"
+    human.write_text("\n".join(sample_capture_path().read_text().splitlines()[:121]) + "\n")  # 2 s of the sample
+    assert [r.status for r in ingest_paths(ws, [human], IngestConfig.defaults(), jobs=1)] == ["accepted"]
+    reports = []
+    published, skipped = label_and_publish(
+        ws, ["sonic"], name="walks", version="1.0.0", root=tmp_path / "reg", jobs=1, on_report=reports.append
+    )
+    assert sorted(r.status for r in reports) == ["labelled"] * 4 + ["skipped"]
+    assert "retarget it to a robot motion first" in next(r.reason for r in reports if r.status == "skipped")
+    assert published.record["episodes"] == 4 and [s["reason"] for s in skipped] == [
+        "not retargeted (run `wbdata retarget --ws WS`)"
+    ]
