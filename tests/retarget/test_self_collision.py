@@ -7,6 +7,8 @@ with it; a motion that comes near nothing is solved bit-identically with and wit
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import placo
 import pytest
@@ -191,6 +193,23 @@ def test_output_is_deterministic(wrist_into_hip):
     b = PlacoRetargetSolver(config, FPS).solve(targets)
     for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad", "converged", "iterations"):
         assert getattr(a, field).tobytes() == getattr(b, field).tobytes(), field
+
+
+def test_a_reused_solver_gives_a_fresh_ones_output(wrist_into_hip):
+    """retarget_human reuses one solver per thread and (config, rate): a solve in between changes nothing."""
+    from wbdata.retarget.ik import reusable_solver
+
+    config, targets = wrist_into_hip
+    solver = reusable_solver(config, FPS)
+    assert reusable_solver(config, FPS) is solver
+    backwards = dataclasses.replace(
+        targets, pos_world_m=targets.pos_world_m[::-1].copy(), quat_world_wxyz=targets.quat_world_wxyz[::-1].copy()
+    )
+    solver.solve(backwards)
+    reused = solver.solve(targets)
+    fresh = PlacoRetargetSolver(config, FPS).solve(targets)
+    for field in ("root_pos_world_m", "root_quat_world_wxyz", "joint_pos_rad", "converged", "iterations"):
+        assert getattr(reused, field).tobytes() == getattr(fresh, field).tobytes(), field
 
 
 def test_a_motion_far_from_contact_is_unchanged(robot):

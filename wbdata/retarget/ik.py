@@ -56,6 +56,7 @@ Frames and units: Z-up world, metres, radians; quaternions wxyz (placo's free-fl
 from __future__ import annotations
 
 import gc
+import threading
 import time
 from dataclasses import dataclass
 
@@ -572,6 +573,26 @@ def extrapolated_configuration(
     q = pin.integrate(model, q_last, pin.difference(model, q_before, q_last))
     q[q_index] = np.clip(q[q_index], lower_rad, upper_rad)
     return q
+
+
+#: Solvers kept per thread, by (config hash, frame rate): building one costs ~0.2 s (the placo model, its collision
+#: shapes, two MuJoCo compiles), as much as solving ~1,000 frames; a batch of clips reuses it.
+_SOLVER_CACHE_SIZE = 4
+_solvers = threading.local()
+
+
+def reusable_solver(config: RetargetConfig, fps: float) -> PlacoRetargetSolver:
+    """A :class:`PlacoRetargetSolver` of ``config`` at ``fps`` on the embedded G1, built once per thread and reused
+    (a solve leaves nothing behind that changes the next one's output)."""
+    cache: dict[tuple[str, float], PlacoRetargetSolver] = _solvers.__dict__.setdefault("cache", {})
+    key = (config.sha256, float(fps))
+    solver = cache.pop(key, None)
+    if solver is None:
+        solver = PlacoRetargetSolver(config, fps)
+        while len(cache) >= _SOLVER_CACHE_SIZE:
+            cache.pop(next(iter(cache)))  # the least recently used
+    cache[key] = solver
+    return solver
 
 
 def solve_targets(

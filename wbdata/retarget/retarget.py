@@ -10,7 +10,7 @@
    that this level becomes the height the G1's foot frame has when its sole is flat on z = 0; the planted foot
    targets pinned (``foot_lock.lock_feet``, at exactly that height) and, if the config says so, their orientation
    targets flattened to their heading while planted (blended with the lock's weights);
-4. IK over all frames (``ik.PlacoRetargetSolver``: placo, limits always on, warm-started, self-collision avoidance on
+4. IK over all frames (``ik.PlacoRetargetSolver``, one per thread and config reused across clips: placo, limits always on, warm-started, self-collision avoidance on
    the embedded convex hulls unless the config's ``solver.self_collision`` is off);
 5. smoothing of the joint trajectory inside the position and velocity limits (``smoothing.smooth_joint_trajectory``),
    and of the root with the same low-pass (so the feet stay where the IK put them);
@@ -37,7 +37,7 @@ from wbdata.retarget.config import RetargetConfig, resolve_config
 from wbdata.retarget.contacts import detect_foot_contacts
 from wbdata.retarget.foot_lock import lock_feet, lock_weights
 from wbdata.retarget.ground import estimate_ground_height_m
-from wbdata.retarget.ik import IkResult, PlacoRetargetSolver, joint_limits
+from wbdata.retarget.ik import IkResult, joint_limits, reusable_solver
 from wbdata.retarget.quality import QualityReport, quality_report
 from wbdata.retarget.result import RetargetResult
 from wbdata.retarget.scaling import group_scales, human_targets
@@ -227,7 +227,7 @@ def retarget_human(
     """
     description = g1()
     targets, contacts, config, info = retarget_targets(human, config, description)
-    ik: IkResult = PlacoRetargetSolver(config, human.fps, description).solve(targets)
+    ik: IkResult = reusable_solver(config, human.fps).solve(targets)
     root_pos, root_quat, q = smooth_robot_trajectory(ik, human.fps, description, config.solver.velocity_limit_scale)
     source = {
         "retarget": {

@@ -29,9 +29,17 @@ def packaged_config_names() -> tuple[str, ...]:
     """
     names = []
     for path in sorted(config_dir().glob("*.yaml")):
-        if load_yaml(path).get("schema") == CONFIG_KIND:
+        stat = path.stat()
+        if _schema_kind(str(path), stat.st_mtime_ns, stat.st_size) == CONFIG_KIND:
             names.append(path.stem)
     return tuple(names)
+
+
+@cache
+def _schema_kind(path: str, mtime_ns: int, size: int) -> object:
+    """The ``schema`` key of a YAML file (cached while the file is unchanged: choosing a config per clip read every
+    packaged file several times, ~0.12 s)."""
+    return load_yaml(path).get("schema")
 
 
 @cache

@@ -11,7 +11,7 @@ import hashlib
 import json
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,15 @@ JOINT_TYPES = ("revolute", "fixed")
 Vec3 = tuple[float, float, float]
 
 
+@lru_cache(maxsize=1024)
+def _rpy_matrix(rpy_rad: tuple[float, ...]) -> np.ndarray:
+    """The read-only (3, 3) matrix of one roll-pitch-yaw (forward kinematics asks for each joint's on every call:
+    through scipy ~0.2 ms each, ~20 ms per call for the G1)."""
+    matrix = rpy_to_matrix(np.array(rpy_rad))
+    matrix.flags.writeable = False
+    return matrix
+
+
 @dataclass(frozen=True)
 class Origin:
     """A pose: ``xyz_m`` translation (m) and ``rpy_rad`` URDF roll-pitch-yaw (rad) of a child in its parent frame."""
@@ -35,8 +44,8 @@ class Origin:
     rpy_rad: Vec3 = (0.0, 0.0, 0.0)
 
     def rotation_matrix(self) -> np.ndarray:
-        """(3, 3) rotation R = Rz(yaw) Ry(pitch) Rx(roll)."""
-        return rpy_to_matrix(np.array(self.rpy_rad))
+        """(3, 3) rotation R = Rz(yaw) Ry(pitch) Rx(roll) (read-only: computed once per origin)."""
+        return _rpy_matrix(tuple(self.rpy_rad))
 
     def quat_wxyz(self) -> np.ndarray:
         """(4,) the rotation as a unit quaternion wxyz."""
