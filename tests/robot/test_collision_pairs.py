@@ -8,8 +8,13 @@ from pathlib import Path
 import pytest
 
 from wbdata.errors import SchemaError
-from wbdata.robot.collision_geometry import g1_collision_capsules
-from wbdata.robot.collision_pairs import G1_COLLISION_PAIRS, g1_collision_pairs, load_collision_pairs
+from wbdata.robot.collision_geometry import G1_COLLISION, G1_COLLISION_HULLS, g1_collision_capsules
+from wbdata.robot.collision_pairs import (
+    G1_COLLISION_PAIRS,
+    g1_collision_pairs,
+    geometry_sha256,
+    load_collision_pairs,
+)
 from wbdata.schema import load_yaml, schemas_root
 
 REPO = Path(__file__).resolve().parents[2]
@@ -25,6 +30,13 @@ def _tool():
 def test_the_file_is_the_tool_output():
     path = schemas_root() / G1_COLLISION_PAIRS
     assert path.read_text(encoding="utf-8") == _tool().render(), "run: python tools/collision_pairs.py"
+
+
+def test_the_file_records_the_geometry_it_was_derived_from():
+    """A changed capsule or hull file without a regenerated pair list fails here (the regeneration test is slow)."""
+    recorded = load_yaml(schemas_root() / G1_COLLISION_PAIRS)["geometry_sha256"]
+    assert recorded == geometry_sha256(), "run: python tools/collision_pairs.py"
+    assert geometry_sha256(G1_COLLISION) != geometry_sha256(G1_COLLISION, G1_COLLISION_HULLS)
 
 
 def test_pairs_that_can_touch_are_listed_and_adjacent_links_are_not():

@@ -31,6 +31,7 @@ from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt
 from wbdata.errors import SchemaError
 from wbdata.robot.collision_geometry import (
     G1_COLLISION,
+    G1_COLLISION_HULLS,
     CollisionCapsules,
     capsule_distances_m,
     capsules_world_m,
@@ -92,10 +93,12 @@ class CollisionPairs:
         return np.array(a, dtype=np.int64), np.array(b, dtype=np.int64)
 
 
-def geometry_sha256(path: str | Path = G1_COLLISION) -> str:
-    """sha256 of a capsule file's bytes (absolute, or relative to ``schemas/``): the pair list records it."""
-    path = Path(path)
-    return hashlib.sha256((path if path.is_absolute() else schemas_root() / path).read_bytes()).hexdigest()
+def geometry_sha256(*paths: str | Path) -> str:
+    """sha256 of the geometry a pair list was derived from: of the files' own sha256s, in order (each absolute, or
+    relative to ``schemas/``; default: the G1's capsules and embedded hulls). The pair list records it."""
+    files = [Path(p) for p in (paths or (G1_COLLISION, G1_COLLISION_HULLS))]
+    digests = [hashlib.sha256((p if p.is_absolute() else schemas_root() / p).read_bytes()).hexdigest() for p in files]
+    return hashlib.sha256("\n".join(digests).encode()).hexdigest()
 
 
 def load_collision_pairs(path: str | Path) -> CollisionPairs:
