@@ -36,7 +36,7 @@ from pipelines.stage import (
 )
 from wbdata.workspace import Workspace
 
-RETARGET_STAGE_VERSION = 1
+RETARGET_STAGE_VERSION = 2
 ROBOT_FILE = "robot.npz"
 QUALITY_FILE = "quality.json"
 TARGETS_FILE = "targets.npz"
