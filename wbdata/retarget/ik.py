@@ -45,10 +45,10 @@ the trajectory solved again with placo's ``AvoidSelfCollisionsConstraint``: per 
 step of the first frame), the shape pairs closer than twice ``trigger_m`` are selected, and each QP step keeps those
 closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
 ``wbdata.retarget.avoidance``). Past the run, the re-solve stops at the first frame that is back on the first pass
-(within 1e-6), whose later frames stand. This gives the single constrained pass's solution (measured within 6e-5 rad
-on CMU 01_01) at a fraction of its cost: a frame whose unconstrained solution keeps every pair ``margin_m`` apart
-satisfies the constraint's rows at its optimum, so the constraint would not move it; on the CMU clip the check
-flags ~21 % of the frames.
+(within a tenth of ``convergence_tol``), whose later frames stand. This gives the single constrained pass's
+solution (measured within 4e-4 rad on CMU 01_01) at a fraction of its cost: a frame whose unconstrained solution
+keeps every pair ``margin_m`` apart satisfies the constraint's rows at its optimum, so the constraint would not move
+it; on the CMU clip the check flags ~21 % of the frames.
 
 Frames and units: Z-up world, metres, radians; quaternions wxyz (placo's free-flyer stores xyzw internally).
 """
@@ -96,9 +96,11 @@ _CLEARANCE_SLACK_M = 0.001
 #: Frames before each flagged run that are solved again too, so the constraint acts from the approach on.
 _LEAD_FRAMES = 2
 
-#: Past a flagged run, a frame solved again within this of its first-pass solution (every coordinate, rad or m)
-#: ends the re-solve: the first pass's later frames stand. Far below ``convergence_tol``: the two continue alike.
-_MERGE_RAD = 1e-6
+#: Past a flagged run, a frame solved again within this fraction of ``convergence_tol`` of its first-pass solution
+#: (every coordinate, rad or m) ends the re-solve: the first pass's later frames stand. Both passes converge only to
+#: within the tolerance anyway (on CMU 01_01 the result is within 3.5e-4 rad of one constrained pass, p99 4e-6;
+#: merging at 1e-6 instead re-solved 10-13 % more frames).
+_MERGE_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -412,14 +414,16 @@ class PlacoRetargetSolver:
         frames before it there); the frame after the last one solved.
 
         With ``merge_with`` ((T, nq) an earlier solution of the same targets), stop after a frame ``t >=
-        merge_from`` whose solution is within ``_MERGE_RAD`` of ``merge_with[t]`` in every coordinate: the frames
-        after it are left as they are (that earlier solution), since from there both would continue alike.
+        merge_from`` whose solution is within ``_MERGE_FRACTION * convergence_tol`` of ``merge_with[t]`` in every
+        coordinate: the frames after it are left as they are (that earlier solution), since from there both would
+        continue alike.
         """
         num_frames = len(pos)
         if start == 0:
             self._first_frame(pos, rot, trajectory, avoid)
             start = 1
         tol = self.config.solver.convergence_tol
+        merge_tol = _MERGE_FRACTION * tol
         adaptive = self.config.solver.adaptive_damping.enabled
         extrapolate = self.config.solver.warm_start == "constant_velocity"
         per_frame = self.config.solver.max_iterations_per_frame
@@ -456,7 +460,7 @@ class PlacoRetargetSolver:
                 iterations[t] += n
             converged[t] = ok
             q = robot.state.q
-            if merge_with is not None and t >= merge_from and abs(q - merge_with[t]).max() < _MERGE_RAD:
+            if merge_with is not None and t >= merge_from and abs(q - merge_with[t]).max() < merge_tol:
                 q_out[t] = q
                 return t + 1
             q_out[t] = q
@@ -554,7 +558,7 @@ def extrapolated_configuration(
     model: pin.Model,
     q_before: np.ndarray,
     q_last: np.ndarray,
-    q_index: np.ndarray,
+    q_index: np.ndarray | slice,
     lower_rad: np.ndarray,
     upper_rad: np.ndarray,
 ) -> np.ndarray:
