@@ -12,14 +12,13 @@ when asked for, is built once before the tasks start (cached under ``WS/cache``)
 from __future__ import annotations
 
 import dataclasses
-import itertools
 from collections import deque
-from collections.abc import Generator, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipelines.executor import Executor, LocalExecutor
+from pipelines.executor import NOTHING_READY, Executor, LocalExecutor, NothingReady
 from pipelines.stage import INPUT_SHA_KEY, Stage, StageResult, StageTask, load_hashed, record_segment_artifact
 from wbdata.io import sha256_file
 from wbdata.workspace import Workspace
@@ -137,21 +136,118 @@ class LabelReport:
         return dataclasses.asdict(self)
 
 
+def capture_segments(catalog: Any, capture: CaptureRow) -> list[SegmentRow] | None:
+    """The robot motions of one capture to label: its segments (a robot-kind capture), or the current retarget of
+    each of its segments (a human capture: ``relpath`` and ``sha256`` are the retargeted robot motion's); None for
+    a human capture with a segment not retargeted yet."""
+    segments = catalog.segments(capture.capture_id)
+    if capture.kind == "robot":
+        return list(segments)
+    retargets = [catalog.segment_artifact(capture.capture_id, s.segment_index, "retarget") for s in segments]
+    if any(r is None for r in retargets):
+        return None
+    return [dataclasses.replace(s, relpath=r.relpath, sha256=r.sha256) for s, r in zip(segments, retargets)]
+
+
 def robot_segments(ws: Workspace, catalog: Any) -> Iterator[tuple[CaptureRow, SegmentRow | None]]:
-    """(capture, segment) for every robot motion to label: the segments of robot-kind captures, and the current
-    retarget of each segment of a human capture (its ``relpath`` and ``sha256`` are the retargeted robot motion's);
-    (capture, None) for a human capture with a segment not retargeted yet."""
+    """(capture, segment) for every robot motion to label (:func:`capture_segments` of each capture in catalog
+    order); (capture, None) for a human capture with a segment not retargeted yet."""
     for capture in catalog.captures():
-        segments = catalog.segments(capture.capture_id)
-        if capture.kind == "robot":
-            yield from ((capture, segment) for segment in segments)
-            continue
-        retargets = [catalog.segment_artifact(capture.capture_id, s.segment_index, "retarget") for s in segments]
-        if any(r is None for r in retargets):
+        segments = capture_segments(catalog, capture)
+        if segments is None:
             yield capture, None
-            continue
-        for segment, retarget in zip(segments, retargets):
-            yield capture, dataclasses.replace(segment, relpath=retarget.relpath, sha256=retarget.sha256)
+        else:
+            yield from ((capture, segment) for segment in segments)
+
+
+class LabelRun:
+    """The driver's side of a label run: plans a capture's tasks, records each result in the catalog, and makes a
+    capture's report once its last segment is in (a capture that cannot be labelled yet waits in ``skipped``)."""
+
+    def __init__(self, ws: Workspace, catalog: Any, config: dict[str, Any], cache_dir: Path):
+        self.ws, self.catalog, self.config, self.cache_dir = ws, catalog, config, cache_dir
+        self.entries: dict[str, list[dict[str, Any]]] = {}  # capture id -> the entries of its finished segments
+        self.remaining: dict[str, int] = {}  # capture id -> its segments not finished yet
+        self.captures: dict[str, CaptureRow] = {}
+        self.skipped: deque[LabelReport] = deque()
+
+    def plan(self, capture: CaptureRow) -> list[StageTask]:
+        """The label tasks of one capture (none for a capture without segments, or one skipped)."""
+        segments = capture_segments(self.catalog, capture)
+        if segments is None:
+            reason = f"a {capture.kind} capture: retarget it to a robot motion first"
+            self.skipped.append(
+                LabelReport(capture.capture_id, capture.path, "skipped", kind=capture.kind, reason=reason)
+            )
+            return []
+        tasks = [_task(self.ws, capture, segment, self.config, self.cache_dir) for segment in segments]
+        if tasks:
+            cid = capture.capture_id
+            self.captures[cid], self.entries[cid], self.remaining[cid] = capture, [], len(tasks)
+        return tasks
+
+    def record(self, result: StageResult) -> tuple[dict[str, Any], LabelReport | None]:
+        """Record one label result: its segment entry, and the capture's report when it was the last segment."""
+        cid = result.task.tag["capture_id"]
+        entry = _record(self.ws, self.catalog, result)
+        self.entries[cid].append(entry)
+        self.remaining[cid] -= 1
+        if self.remaining[cid]:
+            return entry, None
+        del self.remaining[cid]
+        return entry, _capture_report(self.captures.pop(cid), self.entries.pop(cid))
+
+
+class RetargetFirst:
+    """A task source that retargets the human captures and labels each as soon as its segments are retargeted, in one
+    executor stream (``label-uwbc --retarget``): the retarget tasks of ``retarget --ws`` (same planning, same
+    recording), a capture's label tasks once its last retarget result is recorded (planned then by
+    :meth:`LabelRun.plan`, as a label run after ``retarget --ws`` plans them), ready label tasks before further
+    retargets; :data:`NOTHING_READY` while every remaining label waits on a retarget in flight."""
+
+    def __init__(self, run: LabelRun, config: Any, hand_model: str | None):
+        from pipelines.retarget import fixed_config
+
+        self.run, self.config, self.hand_model = run, fixed_config(config), hand_model
+        self.ready: deque[StageTask] = deque()
+        self.waiting: dict[str, list[Any]] = {}  # capture id -> [capture, its retargets not recorded yet]
+        self.settled: list[Any] = []  # RetargetReports of segments that could not be planned
+
+    def tasks(self) -> Iterator[StageTask | NothingReady]:
+        from pipelines.retarget import plan_capture
+
+        run = self.run
+        for capture in run.catalog.captures():
+            retargets: list[StageTask] = []
+            if capture.kind == "human":
+                retargets = list(plan_capture(run.ws, run.catalog, capture, self.config, self.hand_model, self.settled))
+            if retargets:
+                self.waiting[capture.capture_id] = [capture, len(retargets)]
+            else:
+                self.ready.extend(run.plan(capture))
+            for task in retargets:
+                yield from self._ready()
+                yield task
+            yield from self._ready()
+        while self.waiting or self.ready:
+            yield self.ready.popleft() if self.ready else NOTHING_READY
+
+    def _ready(self) -> Iterator[StageTask]:
+        while self.ready:
+            yield self.ready.popleft()
+
+    def record(self, result: StageResult) -> Any:
+        """Record a retarget result (:func:`pipelines.retarget.record_result`); the capture's label tasks become
+        ready with its last one. Returns the RetargetReport."""
+        from pipelines.retarget import record_result
+
+        report = record_result(self.run.ws, self.run.catalog, result)
+        cid = result.task.tag["capture"].capture_id
+        self.waiting[cid][1] -= 1
+        if not self.waiting[cid][1]:
+            capture, _ = self.waiting.pop(cid)
+            self.ready.extend(self.run.plan(capture))
+        return report
 
 
 def label_workspace(
@@ -165,14 +261,23 @@ def label_workspace(
     fps: float | str | None = None,
     progress: Any = None,
     executor: Executor | None = None,
+    retarget: bool = False,
+    retarget_config: Any = None,
+    on_retarget: Callable[[Any], None] | None = None,
 ) -> Generator[LabelReport, None, None]:
     """Label every robot-motion segment of ``ws``; yield one report per capture as its last segment finishes.
     ``fps``: the label rate (Hz, "source", or None for the profiles' common control rate).
 
+    With ``retarget``, every segment of every human capture is retargeted first in the same stream
+    (:class:`RetargetFirst`: as ``retarget --ws`` with ``retarget_config`` and ``hand_model``, then this label run,
+    with each capture labelled as soon as its retargets are recorded); ``on_retarget`` sees each segment's
+    :class:`pipelines.retarget.RetargetReport`.
+
     Never raises for bad input of one capture (its report says ``failed`` with the reason); raises for a bad
     config (unknown profile) before anything runs. ``progress`` is called after each segment with its outcome
-    (done | failed | cached) and frames (e.g. a :class:`pipelines.progress.StageProgress`); ``executor`` runs the
-    tasks (default: a LocalExecutor of ``jobs`` processes) while the catalog is written here.
+    (done | failed | cached; ``retarget <outcome>`` for a retarget) and frames (e.g. a
+    :class:`pipelines.progress.StageProgress`); ``executor`` runs the tasks (default: a LocalExecutor of ``jobs``
+    processes) while the catalog is written here.
     """
     config = label_config(profile_names, gate=gate, gate_params=gate_params, hand_model=hand_model, fps=fps)
     cache_dir = ws.root / GATE_CACHE_SUBDIR
@@ -181,49 +286,37 @@ def label_workspace(
 
         load_or_build_gate_map(GateParams.from_mapping(config["gate"]["params"], "label config"), cache_dir)
     tick = progress or (lambda outcome, frames=0: None)
+    seen = on_retarget or (lambda report: None)
     with ws.writer_lock(), ws.catalog() as catalog:
-        pending: dict[str, list[dict[str, Any]]] = {}  # capture id -> the entries of its finished segments
-        remaining: dict[str, int] = {}  # capture id -> its segments not finished yet
-        captures: dict[str, CaptureRow] = {}
-        skipped: deque[LabelReport] = deque()
+        run = LabelRun(ws, catalog, config, cache_dir)
+        first = RetargetFirst(run, retarget_config, hand_model) if retarget else None
 
         def plan() -> Iterator[StageTask]:
             """The tasks, one capture's together, planned as the executor asks for them (its bounded window)."""
-            for _, group in itertools.groupby(robot_segments(ws, catalog), key=lambda cs: cs[0].capture_id):
-                items = list(group)
-                capture, segments = items[0][0], [segment for _, segment in items]
-                if any(segment is None for segment in segments):
-                    skipped.append(
-                        LabelReport(
-                            capture.capture_id,
-                            capture.path,
-                            "skipped",
-                            kind=capture.kind,
-                            reason=f"a {capture.kind} capture: retarget it to a robot motion first",
-                        )
-                    )
-                    continue
-                tasks = [_task(ws, capture, segment, config, cache_dir) for segment in segments if segment]
-                captures[capture.capture_id], pending[capture.capture_id] = capture, []
-                remaining[capture.capture_id] = len(tasks)
-                yield from tasks
+            for capture in catalog.captures():
+                yield from run.plan(capture)
 
-        def flush_skipped() -> Iterator[LabelReport]:
-            while skipped:
+        def settled() -> Iterator[LabelReport]:
+            while first is not None and first.settled:
+                report = first.settled.pop(0)
+                tick(f"retarget {report.status}", 0)
+                seen(report)
+            while run.skipped:
                 tick("skipped", 0)
-                yield skipped.popleft()
+                yield run.skipped.popleft()
 
-        for result in (executor or LocalExecutor(jobs)).map(plan()):
-            yield from flush_skipped()
-            cid = result.task.tag["capture_id"]
-            entry = _record(ws, catalog, result)
-            pending[cid].append(entry)
+        for result in (executor or LocalExecutor(jobs)).map(first.tasks() if first is not None else plan()):
+            yield from settled()
+            if first is not None and result.task.stage.name != LABEL_STAGE.name:
+                report = first.record(result)
+                tick(f"retarget {report.status}", 0)
+                seen(report)
+                continue
+            entry, capture_report = run.record(result)
             tick(entry["status"] if entry["status"] != "labelled" else "done", entry.get("frames") or 0)
-            remaining[cid] -= 1
-            if remaining[cid] == 0:
-                yield _capture_report(captures.pop(cid), pending.pop(cid))
-                del remaining[cid]
-        yield from flush_skipped()
+            if capture_report is not None:
+                yield capture_report
+        yield from settled()
 
 
 def _task(

@@ -103,6 +103,9 @@ def label_and_publish(
     progress: Any = None,
     executor: Any = None,
     on_report: Callable[[LabelReport], None] | None = None,
+    retarget: bool = False,
+    retarget_config: Any = None,
+    on_retarget: Callable[[Any], None] | None = None,
     **publish_options: Any,
 ) -> tuple[PublishedVersion, list[dict[str, Any]]]:
     """Label every robot-motion segment of ``ws`` (as :func:`label_workspace` with these label options) and publish
@@ -111,7 +114,10 @@ def label_and_publish(
     the segments skipped.
 
     ``selection``: the dataset lineage's selection record (default ``{"workspace": ws.root, "select": []}``; its
-    ``skipped`` count is added at the end). ``on_report`` sees each capture's label report as it arrives.
+    ``skipped`` count is added at the end). ``on_report`` sees each capture's label report as it arrives. With
+    ``retarget``, the human captures are retargeted in the same stream (``retarget_config``, ``on_retarget``: as
+    :func:`label_workspace`), so the version is the one ``retarget --ws``, ``label-uwbc --ws`` and ``publish --ws``
+    write one after the other, with publishing overlapping the retarget too.
 
     Raises:
         VersionExistsError, RegistryError: before anything is labelled. DatasetError: an episode cannot be written,
@@ -131,6 +137,9 @@ def label_and_publish(
         fps=fps,
         progress=progress,
         executor=executor,
+        retarget=retarget,
+        retarget_config=retarget_config,
+        on_retarget=on_retarget,
     )
     episodes = stream_episodes(ws, reports, skipped, on_report)
     try:

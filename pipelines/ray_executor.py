@@ -6,11 +6,12 @@ worker process, so a retried or duplicated task can never leave a partial artifa
 catalog: each result comes back to the driver, whose loop records it, so the SQLite catalog keeps one writer.
 
 The driver keeps at most ``in_flight_per_cpu`` x the cluster's CPUs tasks submitted and streams results back with
-``ray.wait`` as they complete (memory does not grow with the number of tasks). A worker process or node that dies
-mid-task is re-run by Ray (``max_retries``); after the last retry the task's result is a ``WorkerError`` naming the
-node(s) and worker pid(s) it died on, which each attempt notes on the shared workspace when it starts (Ray's error
-does not name the node). Stage errors are not retried (``retry_exceptions`` off): ``run_task`` returns them as
-data, and a bad input fails the same way every time.
+``ray.wait`` as they complete (memory does not grow with the number of tasks); after a source's
+:data:`pipelines.executor.NOTHING_READY` it is asked again once a result has been handed back. A worker process or
+node that dies mid-task is re-run by Ray (``max_retries``); after the last retry the task's result is a
+``WorkerError`` naming the node(s) and worker pid(s) it died on, which each attempt notes on the shared workspace
+when it starts (Ray's error does not name the node). Stage errors are not retried (``retry_exceptions`` off):
+``run_task`` returns them as data, and a bad input fails the same way every time.
 
 The cluster itself failing is a :class:`wbdata.errors.ClusterError` naming the address (the CLI's one line, exit 3):
 an address where nothing listens is refused before Ray is asked (Ray would retry for minutes), and a head (GCS) that
@@ -28,11 +29,11 @@ import logging
 import os
 import socket
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from pipelines.executor import default_jobs
+from pipelines.executor import NothingReady, SourceStalledError, TaskSource, default_jobs
 from pipelines.executor_config import ExecutorSettings, executor_settings
 from pipelines.stage import StageResult, StageTask, run_task
 from wbdata.errors import ClusterError
@@ -229,12 +230,15 @@ class RayExecutor:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         return max(1, self.settings.in_flight_per_cpu * cpus)
 
-    def map(self, tasks: Iterable[StageTask]) -> Iterator[StageResult]:
-        """Yield one result per task, in completion order (``tasks`` is consumed lazily, a bounded window ahead)."""
+    def map(self, tasks: TaskSource) -> Iterator[StageResult]:
+        """Yield one result per task, in completion order (``tasks`` is consumed lazily, a bounded window ahead; a
+        :data:`pipelines.executor.NOTHING_READY` stops taking tasks until a result has been handed back)."""
         source = iter(tasks)
         first = next(source, None)
         if first is None:  # nothing to run: no Ray instance started, no cluster joined
             return
+        if isinstance(first, NothingReady):
+            raise SourceStalledError()
         source = itertools.chain([first], source)
         import ray
         from ray.exceptions import RayError
@@ -245,26 +249,35 @@ class RayExecutor:
         window = self.max_in_flight()
         pending: dict[Any, StageTask] = {}
         keys_in_flight: dict[str, int] = {}
+        exhausted = False
 
-        def submit() -> bool:
-            task = next(source, None)
-            if task is None:
-                return False
-            options = self.settings.resources(task.stage.name).ray_options()
-            ref = remote.options(
-                name=f"wbdata-{task.stage.name}", max_retries=retries, retry_exceptions=False, **options
-            ).remote(dataclasses.replace(task, tag=None))  # the tag stays with the driver
-            pending[ref] = task
-            keys_in_flight[task.key] = keys_in_flight.get(task.key, 0) + 1
-            return True
+        def fill() -> None:
+            """Submit tasks until the window is full, the source is exhausted or has nothing ready."""
+            nonlocal exhausted
+            while not exhausted and len(pending) < window:
+                task = next(source, None)
+                if task is None:
+                    exhausted = True
+                    return
+                if isinstance(task, NothingReady):
+                    return
+                options = self.settings.resources(task.stage.name).ray_options()
+                ref = remote.options(
+                    name=f"wbdata-{task.stage.name}", max_retries=retries, retry_exceptions=False, **options
+                ).remote(dataclasses.replace(task, tag=None))  # the tag stays with the driver
+                pending[ref] = task
+                keys_in_flight[task.key] = keys_in_flight.get(task.key, 0) + 1
 
         watch = GcsWatch(
             self.settings.ray_address or ray.get_runtime_context().gcs_address, self.settings.gcs_lost_after_s
         )
         try:
-            while len(pending) < window and submit():
-                pass
-            while pending:
+            while True:
+                fill()
+                if not pending:
+                    if exhausted:
+                        return
+                    raise SourceStalledError()
                 watch.check()
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=watch.period_s)
                 if not ready:
@@ -279,7 +292,7 @@ class RayExecutor:
                 if not keys_in_flight[task.key]:
                     del keys_in_flight[task.key]
                     _discard_attempts(task)
-                submit()
+                fill()
                 yield result
         except ClusterError:
             self._lost = True

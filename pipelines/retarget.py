@@ -223,20 +223,35 @@ def _plan(
     return None, task
 
 
+def plan_capture(
+    ws: Workspace, catalog: Any, capture: Any, config: Any, hand_model: str | None, settled: list[RetargetReport]
+) -> Iterator[StageTask]:
+    """The retarget task of each segment of one human capture (a catalog row), lazily; a segment that cannot be
+    planned goes to ``settled`` instead. ``config``: a RetargetConfig (:func:`fixed_config`), or None to choose per
+    segment by its source."""
+    for segment in catalog.segments(capture.capture_id):
+        report, task = _plan(ws, catalog, capture, segment, config, hand_model)
+        if report is not None:
+            settled.append(report)
+        elif task is not None:
+            yield task
+
+
 def plan_tasks(
     ws: Workspace, catalog: Any, config: Any, hand_model: str | None, settled: list[RetargetReport]
 ) -> Iterator[StageTask]:
     """The retarget task of each segment of each human capture, lazily (one catalog row at a time, as the
     executor's bounded window takes them); a segment that cannot be planned goes to ``settled`` instead."""
     for capture in catalog.captures():
-        if capture.kind != "human":
-            continue
-        for segment in catalog.segments(capture.capture_id):
-            report, task = _plan(ws, catalog, capture, segment, config, hand_model)
-            if report is not None:
-                settled.append(report)
-            elif task is not None:
-                yield task
+        if capture.kind == "human":
+            yield from plan_capture(ws, catalog, capture, config, hand_model, settled)
+
+
+def fixed_config(config: Any) -> Any:
+    """The RetargetConfig for every segment from a config, name or path; None (choose per segment) for None."""
+    from wbdata.retarget.config import resolve_config
+
+    return resolve_config(config, {}) if config is not None else None
 
 
 def _report(ws: Workspace, result: StageResult) -> RetargetReport:
@@ -255,6 +270,24 @@ def _report(ws: Workspace, result: StageResult) -> RetargetReport:
     report.robot_file = f"{report.artifact_dir}/{summary['file']}"
     for name in ("frames", "fps", "verdict", "reasons", "solve_seconds", "frames_per_second"):
         setattr(report, name, summary.get(name))
+    return report
+
+
+def record_result(ws: Workspace, catalog: Any, result: StageResult) -> RetargetReport:
+    """The report of one retarget result; a success is recorded in the catalog first (the driver's job, one
+    transaction), as the segment's current retarget."""
+    report = _report(ws, result)
+    if result.ok:
+        tag = result.task.tag
+        record_segment_artifact(
+            ws,
+            catalog,
+            result,
+            inputs=[segment_input_id(tag["capture"].artifact_key, tag["segment_index"])],
+            capture_id=tag["capture"].capture_id,
+            segment_index=tag["segment_index"],
+            file=result.summary["file"],
+        )
     return report
 
 
@@ -282,9 +315,7 @@ def retarget_workspace(
     Never raises for a bad segment (it is reported as failed); WorkspaceError/SchemaError for a bad workspace or
     config.
     """
-    from wbdata.retarget.config import resolve_config
-
-    fixed = resolve_config(config, {}) if config is not None else None
+    fixed = fixed_config(config)
     tick: Callable[[str, int], None] = progress or (lambda outcome, frames: None)
     with ws.writer_lock(), ws.catalog() as catalog:
         if on_total is not None:
@@ -299,19 +330,7 @@ def retarget_workspace(
         tasks = plan_tasks(ws, catalog, fixed, hand_model, settled)
         for result in (executor or LocalExecutor(jobs)).map(tasks):
             yield from drain()
-            report = _report(ws, result)
-            if result.ok:
-                tag = result.task.tag
-                segment_id = segment_input_id(tag["capture"].artifact_key, tag["segment_index"])
-                record_segment_artifact(
-                    ws,
-                    catalog,
-                    result,
-                    inputs=[segment_id],
-                    capture_id=tag["capture"].capture_id,
-                    segment_index=tag["segment_index"],
-                    file=result.summary["file"],
-                )
+            report = record_result(ws, catalog, result)
             tick(report.status, report.frames or 0)
             yield report
         yield from drain()

@@ -7,6 +7,12 @@ Errors in input data are printed as one line, never a traceback.
 (pipelines/label_publish.py); ``--json`` then prints one line per capture and, last, ``wbdata publish --json``'s
 object. A capture that fails is left out of the version (exit 1); nothing published (version exists, no episode)
 is exit 1 with no version written.
+
+``--retarget`` (with --ws) first retargets every segment of every human capture in the same stream, each capture
+labelled (and, with --publish, published) as soon as its segments are retargeted: the outcome of ``wbdata retarget
+--ws WS [--config C] [--hand-model H]`` then ``label-uwbc --ws`` (then ``publish --ws``); a segment that failed to
+retarget or whose motion was rejected is exit 1 too, as for ``wbdata retarget``. ``--json`` adds one line per
+retargeted segment: ``{"stage": "retarget", ...}`` with ``wbdata retarget --ws --json``'s fields.
 """
 
 from __future__ import annotations
@@ -182,6 +188,19 @@ def _label_file(
     help="With --ws: also publish the workspace's labelled episodes as this version while labelling (each "
     "capture written as its labels complete; the same version as `wbdata publish --ws WS` afterwards).",
 )
+@click.option(
+    "--retarget",
+    "retarget",
+    is_flag=True,
+    help="With --ws: first retarget every human capture (as `wbdata retarget --ws`, with --hand-model) in the same "
+    "stream, labelling each capture as soon as its segments are retargeted.",
+)
+@click.option(
+    "--retarget-config",
+    "retarget_config",
+    default=None,
+    help="With --retarget: as `wbdata retarget --config` [default: chosen by the capture format].",
+)
 @root_option
 @click.option("--parent", default=None, help="With --publish: as `wbdata publish --parent`.")
 @click.option("--target-profile", default=None, help="With --publish: as `wbdata publish --target-profile`.")
@@ -204,6 +223,8 @@ def label_uwbc(
     gate_cache: Path | None,
     fps_text: str | None,
     publish_ref: str | None,
+    retarget: bool,
+    retarget_config: str | None,
     root: Path,
     parent: str | None,
     target_profile: str | None,
@@ -216,6 +237,7 @@ def label_uwbc(
     FILE: a robot-motion file (BeyondMimic npz, GMR pkl with --trust-pickle, robot CSV) -> OUT.npz (-o).
     --ws WS: every robot-motion segment of the workspace, as resumable content-addressed artifacts.
     --ws WS --publish NAME@X.Y.Z [--root DIR]: and publish them as that version while labelling.
+    --ws WS --retarget [--publish ...]: retarget the human captures first, in the same stream.
     """
     if (file is None) == (ws_dir is None):
         raise click.UsageError("give either FILE (with -o OUT.npz) or --ws WS")
@@ -223,6 +245,10 @@ def label_uwbc(
         raise click.UsageError("--parent, --target-profile, --action-profile and --description apply with --publish")
     if publish_ref is not None and ws_dir is None:
         raise click.UsageError("--publish is for --ws WS")
+    if (retarget or retarget_config is not None) and ws_dir is None:
+        raise click.UsageError("--retarget is for --ws WS")
+    if retarget_config is not None and not retarget:
+        raise click.UsageError("--retarget-config applies with --retarget")
     from wbdata.errors import WbdataError
     from wbdata.uwbc.rate import parse_rate
 
@@ -250,7 +276,7 @@ def label_uwbc(
     failed = 0
     with (
         command_executor(ws.root, executor_kind, ray_address, jobs) as executor,
-        StageProgress("label", unit="segment") as bar,
+        StageProgress("retarget+label" if retarget else "label", unit="segment") as bar,
     ):
 
         def show(report: LabelReport) -> None:
@@ -269,7 +295,19 @@ def label_uwbc(
                     f"{frames} frames)"
                 )
 
+        def show_retarget(report: Any) -> None:
+            from wbdata.commands.retarget import _report_line
+
+            nonlocal failed
+            failed += report.status == "failed" or report.verdict == "reject"
+            if as_json:
+                click.echo(json.dumps({"stage": "retarget", **report.as_json()}))
+            elif report.status == "failed" or report.verdict == "reject":
+                bar.write(_report_line(report))
+
         options: dict[str, Any] = dict(jobs=jobs, gate=gate, hand_model=hand_model, fps=fps, progress=bar)
+        if retarget:
+            options.update(retarget=True, retarget_config=retarget_config, on_retarget=show_retarget)
         if publish_ref is None:
             for report in label_workspace(ws, names, executor=executor, **options):
                 show(report)
