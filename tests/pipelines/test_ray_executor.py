@@ -210,6 +210,24 @@ def test_ray_cluster_outputs_are_byte_identical_to_the_local_executor(ray_cluste
     assert {p.name for p in ws.artifacts_dir.glob("ingest/*/*")} and not list(ws.staging_dir.iterdir())
 
 
+def test_retarget_then_label_in_one_stream_on_the_cluster_is_byte_identical(ray_cluster, local_reference, tmp_path):
+    """``label-uwbc --retarget``'s stream on Ray (each label task submitted once its retarget is recorded, the source
+    waiting meanwhile): the artifacts of retarget then label on the local executor."""
+    ws = Workspace.init(tmp_path / "ws")
+    retargets: list = []
+    with _ray(ray_cluster) as executor:
+        ingested = ingest_paths(ws, [sample_capture_path()], IngestConfig.defaults(), executor=executor)
+        assert {r.status for r in ingested} == {"accepted"}
+        stream = label_workspace(
+            ws, PROFILES, hand_model="dex3", executor=executor, retarget=True, on_retarget=retargets.append
+        )
+        assert {r.status for r in stream} == {"labelled"}
+    assert retargets and {r.status for r in retargets} == {"done"}
+    got = _artifacts(ws)
+    assert sorted(got) == sorted(local_reference)
+    assert {k for k in got if got[k] != local_reference[k]} == set()
+
+
 def _kill_first_attempt(task_dir_of, stage: str, found: dict) -> threading.Thread:
     """A thread that waits for the first attempt of a ``stage`` task to note its pid, freezes that worker, checks
     the artifact is not there yet (so it really dies mid-task), and kills it with SIGKILL."""
