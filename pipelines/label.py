@@ -7,6 +7,8 @@ an executor (content-addressed: the artifact key is a hash of the segment conten
 content hashes, the robot model hash, the gate parameters and the stage version, so a re-run is a no-op and an
 interrupted run resumes), records every artifact in the catalog, and yields one report per capture. The gate map,
 when asked for, is built once before the tasks start (cached under ``WS/cache``) and only loaded by the workers.
+With ``retarget`` (``label-uwbc --retarget``) the same executor stream first runs the retarget stage's own tasks and
+recording (pipelines/retarget.py), and plans a capture's label tasks as soon as its retargets are recorded.
 """
 
 from __future__ import annotations

@@ -12,7 +12,8 @@ Orchestration (``retarget_workspace``) plans one task per segment of every human
 catalog row alone (the segment file's sha256 and source, recorded at ingest: no segment is read in the driver),
 lazily as the executor's bounded window takes them, runs them on an executor (processes), records each artifact in
 the catalog and yields one report per segment; a task already done is a cache hit. A failing segment is reported
-(and recorded nowhere) and the others go on.
+(and recorded nowhere) and the others go on. Its steps (:func:`plan_capture`, :func:`record_result`) are also what
+``label-uwbc --retarget`` runs, in one stream with the labels (pipelines/label.py).
 """
 
 from __future__ import annotations
