@@ -4,6 +4,7 @@ the parquet writer that rolls over to the next ``chunk-CCC/file-FFF`` file by si
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -61,8 +62,10 @@ class RollingParquetWriter:
     Before an append, if the open file's size plus its average size per row times the new rows reaches
     ``max_mb``, or the file holds ``max_appends`` row groups already, the file is closed and the next index starts
     (``file_index`` up to ``chunks_size - 1``, then the next chunk). Each append is one row group. The row-group cap
-    bounds the parquet footer the writer keeps in memory (about 2 KB per data row group, 26 KB per episodes row
-    group), so memory does not grow with the number of episodes (lerobot caps by size only).
+    bounds the parquet footer the writer keeps in memory (pyarrow holds every row group's column-chunk metadata
+    until the file closes, and builds the whole footer again to write it: measured ~3 KB per data row group and
+    ~30 KB per episodes row group of 289 columns, serialised), so memory does not grow with the number of episodes
+    (lerobot caps by size only). ``statistics``: the columns whose min/max go into the footer (None: every column).
     """
 
     def __init__(
@@ -75,8 +78,10 @@ class RollingParquetWriter:
         chunks_size: int,
         max_appends: int,
         on_file: FileCallback | None = None,
+        statistics: Sequence[str] | None = None,
     ):
         self.root, self.template, self.schema = root, template, schema
+        self.statistics: bool | list[str] = True if statistics is None else list(statistics)
         self.max_bytes = max_mb * 1024 * 1024
         self.max_appends = max_appends
         self.chunks_size = chunks_size
@@ -123,7 +128,11 @@ class RollingParquetWriter:
             path.parent.mkdir(parents=True, exist_ok=True)
             self._sink = pa.OSFile(str(path), "wb")
             self._writer = pq.ParquetWriter(
-                self._sink, self.schema, compression=PARQUET_COMPRESSION, use_dictionary=self.dictionary_columns
+                self._sink,
+                self.schema,
+                compression=PARQUET_COMPRESSION,
+                use_dictionary=self.dictionary_columns,
+                write_statistics=self.statistics,
             )
             self._rows_in_file = self._appends_in_file = 0
         self._writer.write_table(table, row_group_size=max(table.num_rows, 1))

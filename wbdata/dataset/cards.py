@@ -12,11 +12,13 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
+import pyarrow.parquet as pq
 import pydantic
 
 from wbdata.dataset.errors import DatasetError
@@ -249,14 +251,46 @@ def _stats_table(reader: LeRobotReader) -> str:
 def gate_distribution_text(reader: LeRobotReader) -> str:
     """The coordination gate's distribution over the dataset's frames with a task direction (``label.gate_valid``
     and a capability ``label.gate_c_arm_m_s`` > 0 on either arm: c >= lambda > 0 where defined, 0-filled where
-    not), as one line; "not computed" without the gate's parts."""
+    not), as one line; "not computed" without the gate's parts. Read one row group at a time, the quantiles exact
+    (:func:`wbdata.dataset.quantiles.streamed_quantiles`): memory does not grow with the dataset."""
     if "label.gate_c_arm_m_s" not in reader.features:
         return "not computed"
-    from wbdata.uwbc.gate import format_gate_distribution, gate_distribution
+    from wbdata.dataset.arrow import column_to_numpy
+    from wbdata.dataset.quantiles import streamed_quantiles
+    from wbdata.uwbc.gate import DISTRIBUTION_QUANTILES, format_gate_distribution, gate_distribution
 
-    columns = reader.read_all(["label.gate", "label.gate_valid", "label.gate_c_arm_m_s"])
-    valid = columns["label.gate_valid"].astype(bool) & (columns["label.gate_c_arm_m_s"] > 0).any(axis=1)
-    return format_gate_distribution(gate_distribution(columns["label.gate"], valid))
+    columns = ["label.gate", "label.gate_valid", "label.gate_c_arm_m_s"]
+
+    def gates() -> Iterator[np.ndarray]:
+        """g (float64) of the frames counted, one row group at a time (memory flat in the dataset's size)."""
+        for path in reader.data_files():
+            pf = pq.ParquetFile(path)
+            for group in range(pf.num_row_groups):
+                t = pf.read_row_group(group, columns=columns)
+                g, valid, c_arm = (column_to_numpy(t.column(name)) for name in columns)
+                g = np.asarray(g, dtype=np.float64)
+                yield g[valid.astype(bool) & (c_arm > 0).any(axis=1) & np.isfinite(g)]
+
+    count = zero = above_half = 0
+    total, lo, hi = 0.0, np.inf, -np.inf
+    for g in gates():
+        if len(g):
+            count += len(g)
+            zero += int(np.count_nonzero(g == 0.0))
+            above_half += int(np.count_nonzero(g > 0.5))
+            total += float(g.sum())
+            lo, hi = min(lo, float(g.min())), max(hi, float(g.max()))
+    if not count:
+        return format_gate_distribution(gate_distribution(np.zeros(0), np.zeros(0, bool)))
+    q = streamed_quantiles(gates, DISTRIBUTION_QUANTILES, count, lo, hi)
+    summary = {
+        "frames": count,
+        "fraction_zero": zero / count,
+        "fraction_above_half": above_half / count,
+        "mean": total / count,
+        "quantiles": {f"q{round(100 * p)}": float(v) for p, v in zip(DISTRIBUTION_QUANTILES, q)},
+    }
+    return format_gate_distribution(summary)
 
 
 def train_command(record: Mapping[str, Any], policy: str = "act") -> list[str]:

@@ -6,8 +6,9 @@ torch < 2.12 (not this environment), builds a ``datasets.Dataset`` per episode (
 into the final directory, so a crash leaves a half dataset. This writer appends whole episodes as Arrow row groups
 (vectorised, no per-frame Python), rolls data and episode files over by size like lerobot (before appending,
 ``size + size_per_row * rows >= limit`` starts the next file) and also after ``max_episodes_per_file`` episodes, and
-keeps bounded state: statistics are folded as they come, episode rows are flushed in batches of 10, lineage is
-streamed to disk; only the set of episode ids (to refuse duplicates, ~100 bytes per episode) grows. It writes into
+keeps bounded state: statistics are folded as they come, episode rows are flushed in batches of
+``EPISODE_ROWS_PER_FLUSH``, lineage is streamed to disk; only the set of episode ids (to refuse duplicates, ~100
+bytes per episode) grows. It writes into
 whatever directory it is given; :func:`wbdata.dataset.publishing.publish` gives it a staging directory and renames
 the finished dataset into place.
 """
@@ -63,8 +64,11 @@ from wbdata.io import sha256_file
 from wbdata.robot.description import g1, model_hash
 from wbdata.uwbc.spec import default_spec
 
-#: Episode rows buffered before they are written as one row group of the episodes parquet (lerobot buffers 10).
-EPISODE_ROWS_PER_FLUSH = 10
+#: Episode rows buffered before they are written as one row group of the episodes parquet. lerobot buffers 10; the
+#: footer pyarrow keeps in memory grows by ~30 KB (serialised; several times that in memory) per row group of these
+#: 289 columns, so 100 rows per group keep it ~10x smaller (with the footer statistics below and the card's streamed
+#: gate quantiles, publish's peak RSS growth at 100 / 1,000 / 3,000 episodes went 45 / 122 / 204 -> 48 / 55 / 60 MB).
+EPISODE_ROWS_PER_FLUSH = 100
 
 
 class LeRobotWriter:
@@ -331,6 +335,8 @@ class LeRobotWriter:
             chunks_size=spec.chunks_size,
             max_appends=max(1, spec.max_episodes_per_file // EPISODE_ROWS_PER_FLUSH),
             on_file=self.on_file,
+            # min/max in the footer for the index columns only (readers filter on them), not for the stats columns
+            statistics=[n for n in self._episode_schema.names if not n.startswith("stats/")],
         )
         path = self.root / LINEAGE_PATH
         path.parent.mkdir(parents=True, exist_ok=True)
