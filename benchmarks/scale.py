@@ -13,11 +13,12 @@ What it does:
   the command's default; the gate map is built once beforehand and copied in, like the user cache) and publish,
   each timed on its own; prints frames/s per stage and end to end, per core, peak RSS of the driver and of the
   largest worker (VmHWM of every descendant process, sampled), and the scaling efficiency from 1 to 2 workers;
-- the streamed variant beside it: label+publish overlapped (``label-uwbc --publish``, pipelines/label_publish.py) on
-  a copy of the same retargeted workspace, timed against label then publish;
+- the streamed variants beside it: label+publish overlapped (``label-uwbc --publish``, pipelines/label_publish.py) on
+  a copy of the same retargeted workspace, timed against label then publish; and retarget+label+publish in one stream
+  (``label-uwbc --retarget --publish``) on a copy of the same ingested workspace, timed against the three commands;
 - the projection for 15K demonstrations (13.5M frames at 50 Hz) on 16 cores from the measured per-core rates: the
-  stages one after the other, label+publish streamed, and the bound if publish overlapped every stage (each the
-  slower of its parallel part and the one publishing process), the stage that limits each, and by how much the
+  stages one after the other, label+publish streamed, and retarget+label+publish streamed (each overlapped part the
+  slower of its parallel work and the one publishing process), the stage that limits each, and by how much the
   limiting stage must speed up to reach 1,400 frames/s per core for all stages together;
 - publish at scale (synthetic episodes, tests/dataset/helpers.py): ``--publish-counts`` episodes, RSS growth of each
   (must not grow with the count), and ``diff_versions`` between two versions of the largest count.
@@ -289,6 +290,8 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
             "label": lambda: label_workspace(ws, list(DEFAULT_PROFILES), gate=True, executor=executor),
         }
         for stage, run in runs.items():
+            if stage == "retarget":  # the retarget+label+publish stream starts from a copy of the ingested workspace
+                shutil.copytree(ws.root, tmp / "ws-chained", symlinks=True)
             if stage == "label":  # the streamed variant labels a copy of the retargeted workspace (below)
                 shutil.copytree(ws.root, tmp / "ws-streamed", symlinks=True)
             start = time.perf_counter()
@@ -324,6 +327,30 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
             "statuses": {**_count(reports), "published": streamed.record["episodes"], "skipped": len(skipped)},
             "same_episodes_as_serial": streamed.record["episodes"] == version.record["episodes"]
             and streamed.record["frames"] == version.record["frames"],
+        }
+        # label-uwbc --retarget --publish: retarget, label and publish in one stream from the ingested workspace
+        chained_ws = Workspace.open(tmp / "ws-chained")
+        reports, retargets = [], []
+        start = time.perf_counter()
+        chained, skipped = label_and_publish(
+            chained_ws,
+            list(DEFAULT_PROFILES),
+            name="scale",
+            version="1.0.0",
+            root=tmp / "registry-chained",
+            gate=True,
+            executor=executor,
+            on_report=reports.append,
+            retarget=True,
+            on_retarget=retargets.append,
+        )
+        out["chained"] = {
+            "seconds": time.perf_counter() - start,
+            "frames": chained.record["frames"],
+            "retarget_frames": _frames(retargets, "retarget"),
+            "statuses": {**_count(reports), "published": chained.record["episodes"], "skipped": len(skipped)},
+            "same_episodes_as_serial": chained.record["episodes"] == version.record["episodes"]
+            and chained.record["frames"] == version.record["frames"],
         }
     out["driver_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     ray_workers = executor_kind == "ray"
@@ -402,6 +429,34 @@ def publish_case(count: int, frames: int, changed: int, tmp: Path) -> dict[str, 
     }
 
 
+def publish_cases(counts: list[int], frames: int) -> list[dict[str, Any]]:
+    """Run and print the publish-at-scale cases (each in a fresh process): time, peak RSS growth per episode count,
+    and how much that growth changes per 1,000 more episodes (0 when memory is flat in the number of episodes)."""
+    print(f"\npublish at scale ({frames} frames per episode, no video; load {_load()}):")
+    cases = []
+    for count in counts:
+        changed = max(1, count // 100)
+        c = _subprocess(["--publish-case", str(count), str(frames), str(changed)])
+        cases.append(c)
+        print(
+            f"  {c['episodes']:>6} episodes, {c['frames']:>10,} frames: {c['seconds']:7.1f} s "
+            f"({c['frames'] / c['seconds']:,.0f} frames/s), RSS growth {c['rss_growth_mb']:.0f} MB "
+            f"(peak {c['rss_peak_mb']:.0f} MB); datasets diff vs a version with {c['changed']} episodes "
+            f"changed: {c['diff_s']:.2f} s, {c['diff_changed_episodes']} changed found"
+        )
+    if len(cases) > 1:
+        a, b = cases[0], cases[-1]
+        slope = (b["rss_growth_mb"] - a["rss_growth_mb"]) / (b["episodes"] - a["episodes"]) * 1000
+        print(
+            f"  memory {b['episodes']} vs {a['episodes']} episodes: RSS growth {b['rss_growth_mb']:.0f} vs "
+            f"{a['rss_growth_mb']:.0f} MB ({slope:+.1f} MB per 1,000 more episodes; growth by count: "
+            + ", ".join(f"{c['episodes']} -> {c['rss_growth_mb']:.0f} MB" for c in cases)
+            + f"); diff {b['diff_s']:.2f} vs {a['diff_s']:.2f} s; "
+            f"15K-episode publish projected at {DEMO_FRAMES / (b['frames'] / b['seconds']) / 60:.1f} min on one core"
+        )
+    return cases
+
+
 def _subprocess(args: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
     return run_worker(__file__, args, cwd=REPO, env=env)
 
@@ -457,6 +512,17 @@ def summarise(results: list[dict[str, Any]]) -> None:
             f"{serial / st['seconds']:.2f}x; {st['statuses']}"
             + ("" if st["same_episodes_as_serial"] else "  MISMATCH: not the serial run's episodes/frames")
         )
+    print("\nretarget+label+publish in one stream (label-uwbc --retarget --publish) vs retarget, label, then publish")
+    print("(both from the same ingested workspace; streamed cores = workers + the driver):")
+    for r in results:
+        ch = r["chained"]
+        serial = sum(r["stages"][s]["seconds"] for s in ("retarget", "label", "publish"))
+        rate = ch["frames"] / ch["seconds"]
+        print(
+            f"  {r['executor']:<6} x{r['workers']}: streamed {ch['seconds']:.1f} s ({rate:,.0f} frames/s, "
+            f"{rate / (r['workers'] + 1):,.0f} per core) vs serial {serial:.1f} s: {serial / ch['seconds']:.2f}x; "
+            f"{ch['statuses']}" + ("" if ch["same_episodes_as_serial"] else "  MISMATCH: not the serial run's episodes")
+        )
     best = _projection_case(results)
     print(f"\nprojection from {best['executor']} x{best['workers']} (15K demos = {DEMO_FRAMES:,} frames at 50 Hz):")
     project(best["per_core"], best["end_to_end_per_core"])
@@ -470,11 +536,12 @@ def _projection_case(results: list[dict[str, Any]]) -> dict[str, Any]:
 
 def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRAMES, cores: int = CORES) -> dict:
     """Print (and return, minutes) the wall time of ``frames`` on ``cores`` from per-core stage rates (frames/s;
-    publish: of its one process), linear in the cores, three ways: the stages one after the other (label-uwbc, then
+    publish: of its one process), linear in the cores, four ways: the stages one after the other (label-uwbc, then
     publish); label+publish streamed (label-uwbc --publish: label on cores - 1 workers while the driver writes, so
-    that phase takes the slower of the two); and the bound if publish overlapped every stage (not how the commands
-    run: ingest and retarget finish before labelling starts), the slower of the parallel stages on cores - 1 and
-    publish. Says which stage limits each and whether the < 10 min target is met."""
+    that phase takes the slower of the two); retarget+label+publish streamed (label-uwbc --retarget --publish, the
+    projection's answer: ingest on every core, then the slower of retarget+label on cores - 1 and publish); and the
+    bound if ingest overlapped too (not built). Says which stage limits each and whether the < 10 min target is
+    met."""
     par = [s for s in STAGES if s != "publish"]
     on_all = {s: frames / (per_stage[s] * cores) / 60 for s in par}
     pub = frames / per_stage["publish"] / 60
@@ -482,6 +549,10 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
     label_phase = {"label": frames / (per_stage["label"] * (cores - 1)) / 60, "publish": pub}
     label_limit = max(label_phase, key=lambda s: label_phase[s])
     streamed = on_all["ingest"] + on_all["retarget"] + label_phase[label_limit]
+    chain = {"retarget+label": sum(frames / (per_stage[s] * (cores - 1)) for s in ("retarget", "label")) / 60}
+    chain["publish"] = pub
+    chain_limit = max(chain, key=lambda s: chain[s])
+    chained = on_all["ingest"] + chain[chain_limit]
     overlap = {"ingest+retarget+label": sum(frames / (per_stage[s] * (cores - 1)) for s in par) / 60, "publish": pub}
     overlap_limit = max(overlap, key=lambda s: overlap[s])
     budget = frames / (TARGET_PER_CORE * cores) / 60
@@ -507,9 +578,14 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
         f"{verdict(streamed)}; the largest part: {steps[0]}"
     )
     print(
-        f"  bound with publish overlapping every stage (not built: needs retarget -> label -> publish chained per "
-        f"capture): max(parallel stages on {cores - 1} cores {overlap['ingest+retarget+label']:,.1f}, publish "
-        f"{pub:,.1f}) = {overlap[overlap_limit]:,.1f} min {verdict(overlap[overlap_limit])}; {overlap_limit} limits it"
+        f"  streamed from retarget on (label-uwbc --retarget --publish): ingest {on_all['ingest']:,.1f} + "
+        f"max(retarget+label on {cores - 1} cores {chain['retarget+label']:,.1f}, publish {pub:,.1f}) = "
+        f"{chained:,.1f} min {verdict(chained)}; {chain_limit} limits the stream"
+    )
+    print(
+        f"  bound if ingest overlapped too (not built): max(parallel stages on {cores - 1} cores "
+        f"{overlap['ingest+retarget+label']:,.1f}, publish {pub:,.1f}) = {overlap[overlap_limit]:,.1f} min "
+        f"{verdict(overlap[overlap_limit])}; {overlap_limit} limits it"
     )
     limit = min(per_stage, key=lambda s: per_stage[s])
     share = {s: (1 / v) / (1 / per_core) for s, v in per_stage.items()}
@@ -530,7 +606,12 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
             f"  limiting stage: {limit} ({per_stage[limit]:,.0f} frames/s per core); the other stages alone take "
             f"{rest * TARGET_PER_CORE:.1f}x the target's time budget, so every stage must speed up"
         )
-    return {"serial_min": serial, "streamed_min": streamed, "overlap_bound_min": overlap[overlap_limit]}
+    return {
+        "serial_min": serial,
+        "streamed_min": streamed,
+        "chained_min": chained,
+        "overlap_bound_min": overlap[overlap_limit],
+    }
 
 
 def main() -> None:
@@ -546,6 +627,9 @@ def main() -> None:
     parser.add_argument("--publish-frames", type=int, default=900, help="frames per synthetic episode (18 s)")
     parser.add_argument("--json", type=Path, default=None, help="also write every measured figure to this file")
     parser.add_argument("--quick", action="store_true", help="4 captures of 20-25 s, publish 50 and 500 episodes")
+    parser.add_argument(
+        "--publish-only", action="store_true", help="only the publish-at-scale cases (no pipeline, no driver memory)"
+    )
     parser.add_argument("--case", nargs=4, metavar=("EXECUTOR", "WORKERS", "CAPTURES", "GATE"), help=argparse.SUPPRESS)
     parser.add_argument("--publish-case", nargs=3, type=int, help=argparse.SUPPRESS)
     parser.add_argument("--memory-case", nargs=2, help=argparse.SUPPRESS)
@@ -570,6 +654,11 @@ def main() -> None:
         args.captures, args.duration_s = 4, (20.0, 25.0)
     if args.publish_counts is None:
         args.publish_counts = [50, 500] if args.quick else [100, 1000]
+    if args.publish_only:
+        cases = publish_cases(args.publish_counts, args.publish_frames)
+        if args.json is not None:
+            args.json.write_text(json.dumps({"load": _load(), "publish": cases}, indent=1))
+        return
     print(f"machine: {os.cpu_count()} CPUs, load {_load()}; captures {args.captures}, seed {args.seed}")
     cores = ", ".join(f"{n} -> {effective_cores(n):.2f}" for n in sorted(set(args.workers)))
     print(f"effective cores CPU-bound processes get now (processes -> cores; scaling is bounded by this): {cores}")
@@ -614,26 +703,7 @@ def main() -> None:
                     f"{m['tasks'] / m['seconds']:,.0f} tasks/s; driver peak RSS {m['rss_before_mb']:.0f} MB before, "
                     f"{m['rss_mb']:.0f} MB after"
                 )
-    cases: list[dict[str, Any]] = []
-    if args.publish_counts:
-        print(f"\npublish at scale ({args.publish_frames} frames per episode, no video; load {_load()}):")
-        for count in args.publish_counts:
-            changed = max(1, count // 100)
-            c = _subprocess(["--publish-case", str(count), str(args.publish_frames), str(changed)])
-            cases.append(c)
-            print(
-                f"  {c['episodes']:>6} episodes, {c['frames']:>10,} frames: {c['seconds']:7.1f} s "
-                f"({c['frames'] / c['seconds']:,.0f} frames/s), RSS growth {c['rss_growth_mb']:.0f} MB "
-                f"(peak {c['rss_peak_mb']:.0f} MB); datasets diff vs a version with {c['changed']} episodes "
-                f"changed: {c['diff_s']:.2f} s, {c['diff_changed_episodes']} changed found"
-            )
-        if len(cases) > 1:
-            a, b = cases[0], cases[-1]
-            print(
-                f"  memory {b['episodes']} vs {a['episodes']} episodes: RSS growth {b['rss_growth_mb']:.0f} vs "
-                f"{a['rss_growth_mb']:.0f} MB; diff {b['diff_s']:.2f} vs {a['diff_s']:.2f} s; "
-                f"15K-episode publish projected at {DEMO_FRAMES / (b['frames'] / b['seconds']) / 60:.1f} min on one core"
-            )
+    cases = publish_cases(args.publish_counts, args.publish_frames) if args.publish_counts else []
     if cases and results:
         big = max(cases, key=lambda c: c["episodes"])
         best = _projection_case(results)
