@@ -15,8 +15,9 @@ when it starts (Ray's error does not name the node). Stage errors are not retrie
 
 The cluster itself failing is a :class:`wbdata.errors.ClusterError` naming the address (the CLI's one line, exit 3):
 an address where nothing listens is refused before Ray is asked (Ray would retry for minutes), and a head (GCS) that
-stops answering mid-run for ``gcs_lost_after_s`` (schemas/pipelines/executor.yaml) ends the run (Ray itself would terminate the driver process after
-its own reconnect timeout, 60 s, with no error). What finished was recorded as it came back, so a rerun resumes.
+stops answering mid-run for ``gcs_lost_after_s`` (schemas/pipelines/executor.yaml) ends the run (Ray itself would
+terminate the driver process after its own reconnect timeout, 60 s, with no error). What finished was recorded as it
+came back, so a rerun resumes.
 """
 
 from __future__ import annotations
