@@ -2,8 +2,9 @@
 
 Exit status: 0 success; 1 some input was rejected, or an operation failed on bad data or on the machine (a full disk:
 reported as such, never recorded as the input's fault; the rest still went in);
-2 usage error (bad option, missing argument); 3 the Ray cluster cannot be reached or was lost mid-run. Errors in input data are printed as one line, never a traceback: the
-group applies that contract to every command (``wbdata.commands._errors.OneLineUsageGroup``).
+2 usage error (bad option, missing argument); 3 the Ray cluster cannot be reached or was lost mid-run. Errors in
+input data are printed as one line, never a traceback: the group applies that contract to every command
+(``wbdata.commands._errors.OneLineUsageGroup``).
 """
 
 from __future__ import annotations
