@@ -214,3 +214,163 @@ def test_published_uwbc_json_says_per_slot_whether_to_normalise(tmp_path):
     stats = json.loads((tmp_path / "ds/meta/stats.json").read_text())
     assert stats["action.uwbc"]["std"][stand["index"]] == 1.0
     assert stats["action.uwbc"]["count"] == [sum(e.num_frames for e in eps)]  # LeRobot's (1,) frame count
+
+
+def _mixed_episode(rng, n):
+    """Columns of every kind DatasetStats lays out: plain float32 (a constant and a NaN-free spread), plain bool and
+    int64, masked float32 with per-component validity (one component never valid, NaN at invalid frames), a masked
+    one-component feature with per-frame validity, and a masked feature with binary / categorical components."""
+    obs = rng.normal(size=(n, 3)).astype(np.float32)
+    obs[:, 1] = 2.5  # constant column
+    act = (rng.normal(size=(n, 5)) * 3).astype(np.float32)
+    act_valid = rng.random((n, 5)) > rng.uniform(0.05, 0.9, 5)
+    act_valid[:, 3] = False  # never valid
+    act_valid[:2, 4] = True  # at least two valid frames
+    act[~act_valid] = np.nan  # invalid frames may hold anything
+    gate = rng.random((n, 1)).astype(np.float32)
+    gate_valid = rng.random(n) > 0.3
+    gate[~gate_valid] = np.nan
+    codes = np.stack([rng.normal(size=n), rng.integers(0, 2, n), rng.integers(0, 3, n)], 1).astype(np.float32)
+    return {
+        "observation.x": obs,
+        "label.flags": rng.random((n, 4)) > 0.5,
+        "frame_index": np.arange(n, dtype=np.int64),
+        "action.a": act,
+        "label.a_valid": act_valid,
+        "label.gate": gate,
+        "label.gate_valid": gate_valid,
+        "action.x": codes,
+        "label.x_valid": rng.random((n, 3)) > 0.25,
+    }
+
+
+def _mixed_stats():
+    keys = list(_mixed_episode(np.random.default_rng(0), 4))
+    plans = {
+        "action.a": ColumnPlan("action.a", "label.a_valid", ("continuous",) * 5, (None,) * 5),
+        "label.gate": ColumnPlan("label.gate", "label.gate_valid", ("continuous",), (None,)),
+        "action.x": _plan(),
+    }
+    return DatasetStats(keys, plans, QS, KEYS), plans
+
+
+def test_dataset_stats_equal_the_per_feature_definitions_bit_for_bit():
+    """DatasetStats lays every feature side by side in one matrix and sorts once per episode; each feature's numbers
+    are still exactly those of episode_stats (the unmasked features, side by side as before) and
+    masked_episode_stats, over episodes of growing and shrinking length (its scratch buffers are reused)."""
+    from wbdata.dataset.normalization import load_normalization
+
+    rng = np.random.default_rng(21)
+    acc, plans = _mixed_stats()
+    contract = load_normalization()
+    reference = {k: RunningStats(KEYS) for k in acc.keys}
+    plain = [k for k in acc.keys if k not in plans]
+    for n in (50, 81, 3, 80, 1):
+        cols = _mixed_episode(rng, n)
+        got = acc.add_episode(cols, n)
+        assert tuple(got) == acc.keys
+        blocks = [np.asarray(cols[k], np.float64).reshape(n, -1) for k in plain]
+        together = episode_stats(np.concatenate(blocks, axis=1), QS, KEYS)
+        offsets = np.cumsum([0] + [b.shape[1] for b in blocks])
+        for key, lo, hi in zip(plain, offsets[:-1], offsets[1:]):
+            want = {s: v if s == "count" else v[lo:hi] for s, v in together.items()}
+            assert list(got[key]) == list(want)
+            for stat in want:
+                np.testing.assert_array_equal(got[key][stat], want[stat], err_msg=f"{key} {stat} T={n}")
+            reference[key].add(want)
+        for key, plan in plans.items():
+            want, counts = masked_episode_stats(cols[key], cols[plan.valid_key], QS, KEYS, contract)
+            ident = ~plan.normalize(contract)
+            if ident.any():
+                want = {
+                    s: v if s == "count" else np.where(ident, contract.identity_stats(3, QS, KEYS)[s], v)
+                    for s, v in want.items()
+                }
+            for stat in want:
+                np.testing.assert_array_equal(got[key][stat], want[stat], err_msg=f"{key} {stat} T={n}")
+            reference[key].add(want, counts)
+    out = acc.result()
+    for key, ref in reference.items():
+        want = ref.result(contract, QS)
+        if key in plans and (~plans[key].normalize(contract)).any():
+            continue  # identity components: checked in test_dataset_stats_types_and_masks
+        for stat in want:
+            np.testing.assert_array_equal(out[key][stat], want[stat], err_msg=f"{key} {stat}")
+
+
+def test_dataset_stats_equal_numpy_over_the_valid_frames():
+    """Against numpy on each component's valid frames: quantiles exactly (np.quantile), mean / std to 1e-12; a
+    constant column has std 0 and every quantile the constant; a component never valid gets identity statistics;
+    NaN at invalid frames changes nothing."""
+    rng = np.random.default_rng(4)
+    acc, plans = _mixed_stats()
+    cols = _mixed_episode(rng, 200)
+    got = acc.add_episode(cols, 200)
+    for key in ("observation.x", "label.flags", "frame_index", "action.a", "label.gate"):
+        x = np.asarray(cols[key], np.float64).reshape(200, -1)
+        valid = np.ones(x.shape, bool) if key not in plans else np.asarray(cols[plans[key].valid_key])
+        valid = np.broadcast_to(valid.reshape(200, -1), x.shape)
+        for j in range(x.shape[1]):
+            if key == "action.a" and j == 3:
+                continue
+            col = x[valid[:, j], j]
+            quantiles = [got[key][k][j] for k in KEYS]
+            np.testing.assert_array_equal(quantiles, np.quantile(col, QS), err_msg=f"{key}[{j}]")
+            np.testing.assert_allclose(got[key]["mean"][j], col.mean(), rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(got[key]["std"][j], col.std(), rtol=1e-12, atol=1e-15)
+            assert got[key]["min"][j] == col.min() and got[key]["max"][j] == col.max()
+    assert got["observation.x"]["std"][1] == 0 and {got["observation.x"][k][1] for k in KEYS} == {2.5}
+    assert [got["action.a"][k][3] for k in ("mean", "std", "min", "max", "q01", "q50", "q99")] == [
+        0,
+        1,
+        -1,
+        1,
+        -1,
+        0,
+        1,
+    ]
+    assert np.isfinite(np.concatenate([got["label.gate"][k] for k in ("mean", "std", *KEYS)])).all()
+
+
+def test_dataset_stats_nan_at_a_counted_frame_makes_the_statistics_nan():
+    """numpy's rule (np.quantile, np.mean): a NaN among the frames counted makes every statistic of that component
+    NaN, masked or not; the other components keep theirs."""
+    rng = np.random.default_rng(8)
+    acc, _ = _mixed_stats()
+    cols = _mixed_episode(rng, 40)
+    cols["observation.x"][5, 0] = np.nan
+    cols["action.a"][np.flatnonzero(cols["label.a_valid"][:, 0])[0], 0] = np.nan
+    got = acc.add_episode(cols, 40)
+    for key in ("observation.x", "action.a"):
+        assert all(np.isnan(got[key][k][0]) for k in ("mean", "std", *KEYS)), key
+        assert np.isfinite(got[key]["q50"][2]), key
+
+
+def test_dataset_stats_refuse_a_feature_that_changes_width():
+    acc, _ = _mixed_stats()
+    rng = np.random.default_rng(1)
+    acc.add_episode(_mixed_episode(rng, 10), 10)
+    cols = _mixed_episode(rng, 10)
+    cols["observation.x"] = cols["observation.x"][:, :2]
+    with pytest.raises(ValueError, match="observation.x"):
+        acc.add_episode(cols, 10)
+
+
+def test_code_counts_with_many_distinct_values_count_each_column():
+    """More distinct values than MAX_CODES_AT_ONCE: counted per column, the same numbers as with few."""
+    from wbdata.dataset.stats import MAX_CODES_AT_ONCE
+
+    rng = np.random.default_rng(2)
+    x = rng.integers(0, MAX_CODES_AT_ONCE + 9, size=(300, 3)).astype(np.float32)
+    v = rng.random((300, 3)) > 0.2
+    counts = CodeCounts(_plan())
+    counts.add(x, v)
+    few = CodeCounts(_plan())
+    few.add(np.minimum(x, 2), v)
+    for i in (1, 2):
+        uniq, cnt = np.unique(x[v[:, i], i], return_counts=True)
+        assert sum(counts.result()[i].values()) == v[:, i].sum()
+        assert counts._counts[i] == dict(zip(uniq.tolist(), cnt.tolist()))
+        assert few._counts[i] == dict(
+            zip(*[a.tolist() for a in np.unique(np.minimum(x, 2)[v[:, i], i], return_counts=True)])
+        )

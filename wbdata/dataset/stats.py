@@ -22,11 +22,15 @@ count-weighted mean of each per-episode quantile (an approximation of the pooled
 variance), per component with that component's valid counts as weights, so memory does not grow with the number of
 episodes. For unmasked features the result equals lerobot's ``aggregate_stats`` of the episode statistics; for
 masked ones stats.json is exact and authoritative (lerobot would weight by the (1,) frame count).
+
+``DatasetStats`` computes all of an episode's features at once (one matrix, one sort), with the float operations of
+the per-feature functions above, so its numbers are theirs bit for bit.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -67,6 +71,43 @@ def _lerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.where(t >= 0.5, b - diff * (1 - t), out)
 
 
+def _order_positions(n: np.ndarray, quantiles: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """numpy's 'linear' quantile positions in each of R sorted samples of n[r] values: (Q, R) lower and upper
+    indices (clipped to the valid values) and the interpolation weight (``np.quantile``'s arithmetic)."""
+    q = np.asarray(quantiles, dtype=np.float64)[:, None]
+    last = np.maximum(n - 1, 0)
+    virtual = (n - 1) * q  # numpy's virtual index of method 'linear'
+    below = np.floor(virtual)
+    lo = np.clip(below, 0, last).astype(np.int64)
+    hi = np.where(virtual >= n - 1, lo, np.minimum(lo + 1, last))
+    return lo, hi, virtual - below
+
+
+def sorted_quantiles(rows: np.ndarray, n: np.ndarray, quantiles: Sequence[float]) -> np.ndarray:
+    """(Q, R) float64 quantiles of R samples given sorted: row r of ``rows`` (R, T), any real dtype, holds its n[r]
+    values ascending first (what follows is ignored); 0 where n[r] == 0; NaN where row r ends in NaN (numpy's
+    rule: NaN sorts last and makes every quantile NaN). Bit-identical to ``np.quantile`` of the float64 values."""
+    lo, hi, gamma = _order_positions(n, quantiles)
+    r = np.arange(len(rows))
+    a, b = rows[r, lo].astype(np.float64), rows[r, hi].astype(np.float64)
+    empty = n == 0
+    if empty.any():
+        a[:, empty], b[:, empty] = 0.0, 0.0
+    with np.errstate(invalid="ignore"):  # inf - inf: a NaN row's padding, set to NaN below
+        out = _lerp(a, b, gamma)
+    if rows.dtype.kind == "f" and rows.shape[1]:
+        out[:, np.isnan(rows[:, -1])] = np.nan
+    return out
+
+
+def binary_quantiles(ones: np.ndarray, n: np.ndarray, quantiles: Sequence[float]) -> np.ndarray:
+    """(Q, R) float64 quantiles of R samples of 0/1 values with ones[r] ones among n[r] values (their sorted
+    sample is n - ones zeros then the ones; no sort needed); 0 where n[r] == 0."""
+    lo, hi, gamma = _order_positions(n, quantiles)
+    first_one = np.where(n > 0, n - ones, np.iinfo(np.int64).max)
+    return _lerp((lo >= first_one).astype(np.float64), (hi >= first_one).astype(np.float64), gamma)
+
+
 def masked_quantiles(x: np.ndarray, valid: np.ndarray, quantiles: Sequence[float]) -> np.ndarray:
     """(len(quantiles), k) quantiles of each column of ``x`` over its valid rows (``np.quantile``'s linear method,
     vectorised over columns); 0 for a column without a valid row.
@@ -75,19 +116,9 @@ def masked_quantiles(x: np.ndarray, valid: np.ndarray, quantiles: Sequence[float
         x: (T, k) float64.
         valid: (T, k) bool.
     """
-    n = valid.sum(axis=0)
-    s = np.sort(np.where(valid, x, np.inf), axis=0)  # valid values first, in order
-    s = np.where(np.isinf(s) & (np.arange(len(s))[:, None] >= n), 0.0, s)  # the padding (no inf - inf below)
-    cols = np.arange(x.shape[1])
-    last = np.maximum(n - 1, 0)
-    out = np.zeros((len(quantiles), x.shape[1]))
-    for i, q in enumerate(np.asarray(quantiles, dtype=np.float64)):
-        virtual = (n - 1) * q  # numpy's virtual index of method 'linear'
-        lo = np.clip(np.floor(virtual), 0, last).astype(np.int64)
-        hi = np.where(virtual >= n - 1, lo, np.minimum(lo + 1, last))
-        gamma = virtual - np.floor(virtual)
-        out[i] = np.where(n > 0, _lerp(s[lo, cols], s[hi, cols], gamma), 0.0)
-    return out
+    rows = np.where(valid, x, np.inf).T.copy()  # (k, T) C-contiguous: each column's sort is over contiguous memory
+    rows.sort(axis=1)  # valid values first, in order (NaN after the padding: NaN quantiles, as numpy's)
+    return sorted_quantiles(rows, valid.sum(axis=0), quantiles)
 
 
 def masked_episode_stats(
@@ -226,6 +257,10 @@ class RunningStats:
         return out
 
 
+#: Distinct values up to which :meth:`CodeCounts.add` counts all components in one pass per value.
+MAX_CODES_AT_ONCE = 32
+
+
 class CodeCounts:
     """Frames per code of the binary / categorical components of one feature, over their valid frames (streamed:
     memory bounded by the number of distinct values)."""
@@ -238,6 +273,18 @@ class CodeCounts:
         """Count one episode: values (T, k); valid (T, k), (T, 1), (T,) or None."""
         x = np.asarray(values).reshape(len(values), -1)
         v = None if valid is None else np.broadcast_to(np.asarray(valid, bool).reshape(len(values), -1), x.shape)
+        components = list(self._counts)
+        block = x[:, components]
+        block_valid = None if v is None else v[:, components]
+        seen = np.unique(block if block_valid is None else block[block_valid])
+        if len(seen) <= MAX_CODES_AT_ONCE and not np.isnan(seen).any():  # a few codes: one pass per code value
+            for value, u in zip(seen.tolist(), seen):
+                hits = block == u
+                per = (hits if block_valid is None else hits & block_valid).sum(axis=0)
+                for i, c in zip(components, per.tolist()):
+                    if c:
+                        self._counts[i][value] = self._counts[i].get(value, 0) + c
+            return
         for i, counts in self._counts.items():
             col = x[:, i] if v is None else x[v[:, i], i]
             uniq, cnt = np.unique(col, return_counts=True)
@@ -259,9 +306,41 @@ class CodeCounts:
         return out
 
 
+@dataclass(frozen=True)
+class _SortGroup:
+    """Components whose quantiles come from one sort per episode: ``dtype`` the sort's (float32 values sort as
+    float32: their order statistics are the float64 ones, at half the work), ``parts`` (key, local component
+    indices, first row) and ``columns`` their (R,) places in the episode matrix."""
+
+    dtype: np.dtype
+    parts: tuple[tuple[str, np.ndarray, int], ...]
+    columns: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each feature's components sit in one episode's (T, K) statistics matrix: the features without a
+    validity feature first (columns ``[0, plain)``), then the masked ones, each feature contiguous."""
+
+    blocks: Mapping[str, tuple[int, int]]
+    plain: int
+    width: int
+    identity: np.ndarray  # (K,) bool: components published with identity statistics (by type)
+    sorted_groups: tuple[_SortGroup, ...]
+    binary: np.ndarray  # columns of bool features: quantiles from their counts
+    single: tuple[int, ...]  # masked columns (from ``plain``) that are a whole one-component feature
+    valid_keys: Mapping[str, str]  # masked feature -> its validity feature
+    dtypes: Mapping[str, np.dtype]  # each feature's dtype (fixed by the first episode)
+
+
 class DatasetStats:
     """Every feature's statistics of one dataset: per-episode numbers for the episodes parquet, folded into the
     stats.json numbers, with validity masks and types applied per :class:`ColumnPlan`.
+
+    An episode's features are laid side by side in one (T, K) float64 matrix, so each statistic is one numpy pass
+    over it and all quantiles come from one row-wise sort (bool features from their counts), whatever the number of
+    features; the results are bit-identical to :func:`episode_stats` / :func:`masked_episode_stats` per feature
+    (the same float operations in the same order, per component).
 
     Args:
         keys: the per-frame columns (stats.json keys, in order).
@@ -282,52 +361,218 @@ class DatasetStats:
         self.plans = dict(plans)
         self.quantiles, self.quantile_keys = tuple(quantiles), tuple(quantile_keys)
         self.contract = contract or load_normalization()
-        self.running: dict[str, RunningStats] = {k: RunningStats(quantile_keys) for k in self.keys}
         self.codes = {k: CodeCounts(p) for k, p in self.plans.items() if p.code_components}
         self._identity = {k: ~p.normalize(self.contract) for k, p in self.plans.items()}
+        self._columns = RunningStats(quantile_keys)  # every column key's components, laid out as in _layout
+        self._external: dict[str, RunningStats] = {}
+        self._layout: _Layout | None = None
+        self._identity_values: dict[str, np.ndarray] = {}
+        self._buffers: dict[str, np.ndarray] = {}
+
+    def _valid_key(self, key: str) -> str | None:
+        plan = self.plans.get(key)
+        return None if plan is None else plan.valid_key
+
+    def _plan_layout(self, columns: Mapping[str, np.ndarray], num_frames: int) -> _Layout:
+        order = [k for k in self.keys if self._valid_key(k) is None]
+        plain_keys = len(order)
+        order += [k for k in self.keys if self._valid_key(k) is not None]
+        blocks: dict[str, tuple[int, int]] = {}
+        identity: list[np.ndarray] = []
+        groups: dict[np.dtype, list[tuple[str, np.ndarray, int]]] = {}
+        group_columns: dict[np.dtype, list[np.ndarray]] = {}
+        binary: list[np.ndarray] = []
+        start = plain = 0
+        for i, key in enumerate(order):
+            values = np.asarray(columns[key])
+            width = int(np.prod(values.shape[1:], dtype=np.int64))
+            blocks[key] = (start, start + width)
+            fixed = self._identity.get(key, np.zeros(width, bool))
+            if len(fixed) != width:
+                raise ValueError(f"feature '{key}': {width} components, its column plan types {len(fixed)}")
+            identity.append(fixed)
+            computed = np.flatnonzero(~fixed)  # identity components: their statistics are replaced anyway
+            if values.dtype == np.bool_:
+                binary.append(start + computed)
+            else:
+                dtype = np.dtype(np.float32 if values.dtype in (np.float32, np.float16) else np.float64)
+                rows = sum(len(c) for c in group_columns.get(dtype, []))
+                groups.setdefault(dtype, []).append((key, computed, rows))
+                group_columns.setdefault(dtype, []).append(start + computed)
+            start += width
+            if i + 1 == plain_keys:
+                plain = start
+        sorted_groups = tuple(
+            _SortGroup(dtype, tuple(parts), np.concatenate(group_columns[dtype])) for dtype, parts in groups.items()
+        )
+        self._identity_values = self.contract.identity_stats(start, self.quantiles, self.quantile_keys)
+        return _Layout(
+            blocks,
+            plain,
+            start,
+            np.concatenate(identity) if identity else np.zeros(0, bool),
+            sorted_groups,
+            np.concatenate(binary) if binary else np.zeros(0, np.int64),
+            tuple(lo - plain for lo, hi in blocks.values() if lo >= plain and hi - lo == 1),
+            {k: v for k in order if (v := self._valid_key(k)) is not None},
+            {k: np.asarray(columns[k]).dtype for k in order},
+        )
+
+    def _buffer(self, name: str, shape: tuple[int, ...], dtype: Any = np.float64) -> np.ndarray:
+        """A C-contiguous scratch array of ``shape``, reused from episode to episode: a fresh multi-MB array per
+        step costs more in page faults than the arithmetic on it."""
+        size = int(np.prod(shape))
+        flat = self._buffers.get(name)
+        if flat is None or flat.size < size or flat.dtype != dtype:
+            flat = self._buffers[name] = np.empty(size + size // 4, dtype)
+        return flat[:size].reshape(shape)
+
+    def _matrix(
+        self, columns: Mapping[str, np.ndarray], num_frames: int, layout: _Layout
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(T, plain) float64 values of the unmasked columns; (T, K - plain) float64 values of the masked ones (0.0
+        at their invalid frames), their validity and its negation."""
+        width = layout.width - layout.plain
+        plain = self._buffer("plain", (num_frames, layout.plain))
+        masked = self._buffer("masked", (num_frames, width))
+        valid = self._buffer("valid", (num_frames, width), np.bool_)
+        for key, (lo, hi) in layout.blocks.items():
+            values = np.asarray(columns[key]).reshape(num_frames, -1)
+            if values.shape[1] != hi - lo or values.dtype != layout.dtypes[key]:
+                raise ValueError(
+                    f"feature '{key}': {values.shape[1]} components of {values.dtype}, the first episode had "
+                    f"{hi - lo} of {layout.dtypes[key]}"
+                )
+            if lo < layout.plain:
+                plain[:, lo:hi] = values
+                continue
+            v = np.asarray(columns[layout.valid_keys[key]], dtype=np.bool_).reshape(num_frames, -1)
+            if v.shape[1] not in (1, values.shape[1]):
+                raise ValueError(f"validity of shape {v.shape} for values of shape {values.shape} ('{key}')")
+            masked[:, lo - layout.plain : hi - layout.plain] = values
+            valid[:, lo - layout.plain : hi - layout.plain] = v
+        invalid = np.logical_not(valid, out=self._buffer("invalid", valid.shape, np.bool_))
+        np.copyto(masked, 0.0, where=invalid)
+        return plain, masked, valid, invalid
+
+    def _quantiles(
+        self,
+        columns: Mapping[str, np.ndarray],
+        num_frames: int,
+        layout: _Layout,
+        invalid: np.ndarray,
+        n: np.ndarray,
+        total: np.ndarray,
+    ) -> np.ndarray:
+        """(Q, K) quantiles over the valid frames (0 for the identity components, replaced later); ``total`` (K,):
+        the sums over the valid frames (of a bool column: its True count)."""
+        out = np.zeros((len(self.quantiles), layout.width))
+        for group in layout.sorted_groups:
+            rows = self._buffer(f"rows {group.dtype}", (len(group.columns), num_frames), group.dtype)
+            for key, computed, first in group.parts:
+                lo, hi = layout.blocks[key]
+                values = np.asarray(columns[key]).reshape(num_frames, -1)
+                every = len(computed) == hi - lo
+                dest = rows[first : first + len(computed)]
+                dest[...] = (values if every else values[:, computed]).T
+                if lo >= layout.plain:  # invalid frames sort last, after every valid value
+                    skip = invalid[:, lo - layout.plain : hi - layout.plain]
+                    np.copyto(dest, np.inf, where=(skip if every else skip[:, computed]).T)
+            rows.sort(axis=1)
+            out[:, group.columns] = sorted_quantiles(rows, n[group.columns], self.quantiles)
+        if len(layout.binary):
+            ones = total[layout.binary].astype(np.int64)
+            out[:, layout.binary] = binary_quantiles(ones, n[layout.binary], self.quantiles)
+        return out
 
     def add_episode(self, columns: Mapping[str, np.ndarray], num_frames: int) -> dict[str, dict[str, np.ndarray]]:
         """Fold one episode's columns (key -> (T, ...) arrays); returns key -> its episode statistics."""
-        plain = [k for k in self.keys if self.plans.get(k) is None or self.plans[k].valid_key is None]
-        out: dict[str, dict[str, np.ndarray]] = {}
-        counts: dict[str, np.ndarray | None] = {}
-        if plain:  # one pass over one (T, K) float64 matrix: one quantile call per episode
-            blocks = [np.asarray(columns[k], dtype=np.float64).reshape(num_frames, -1) for k in plain]
-            all_stats = episode_stats(np.concatenate(blocks, axis=1), self.quantiles, self.quantile_keys)
-            offsets = np.cumsum([0] + [b.shape[1] for b in blocks])
-            for key, lo, hi in zip(plain, offsets[:-1], offsets[1:]):
-                out[key] = {stat: v if stat == "count" else v[lo:hi] for stat, v in all_stats.items()}
-                counts[key] = None
-        for key in self.keys:
-            plan = self.plans.get(key)
-            if plan is not None and plan.valid_key is not None:
-                out[key], counts[key] = masked_episode_stats(
-                    columns[key], columns[plan.valid_key], self.quantiles, self.quantile_keys, self.contract
-                )
-            if plan is not None and self._identity[key].any():
-                out[key] = with_identity(
-                    out[key], self._identity[key], self.quantiles, self.quantile_keys, self.contract
-                )
-            if key in self.codes:
-                self.codes[key].add(columns[key], None if plan.valid_key is None else columns[plan.valid_key])
-            self.running[key].add(out[key], counts[key])
-        return {k: out[k] for k in self.keys}
+        if self._layout is None:
+            self._layout = self._plan_layout(columns, num_frames)
+        layout = self._layout
+        plain, masked, valid, invalid = self._matrix(columns, num_frames, layout)
+        width, p = layout.width, layout.plain
+        n = np.empty(width, np.int64)
+        n[:p] = num_frames
+        n[p:] = valid.sum(axis=0)
+        safe_n = np.maximum(n[p:], 1)
+        total, mean, std = np.empty(width), np.empty(width), np.empty(width)
+        lowest, highest = np.empty(width), np.empty(width)
+        # per column the float operations of x.mean(0) / x.std(0) (plain) and masked_episode_stats (masked)
+        total[:p] = plain.sum(axis=0)
+        mean[:p] = total[:p] / num_frames
+        dev = np.subtract(plain, mean[:p], out=self._buffer("dev plain", plain.shape))
+        np.multiply(dev, dev, out=dev)
+        std[:p] = np.sqrt(dev.sum(axis=0) / num_frames)
+        lowest[:p], highest[:p] = plain.min(axis=0), plain.max(axis=0)
+        total[p:] = masked.sum(axis=0)
+        mean[p:] = total[p:] / safe_n
+        dev = np.subtract(masked, mean[p:], out=self._buffer("dev masked", masked.shape))
+        np.multiply(dev, dev, out=dev)
+        np.copyto(dev, 0.0, where=invalid)
+        sq = dev.sum(axis=0)
+        for j in layout.single:  # a one-component feature's own sums run along contiguous memory: numpy's pairwise
+            total[p + j] = np.ascontiguousarray(masked[:, j]).sum()
+            mean[p + j] = total[p + j] / safe_n[j]
+            sq[j] = np.square(np.ascontiguousarray(np.where(valid[:, j], masked[:, j] - mean[p + j], 0.0))).sum()
+        std[p:] = np.sqrt(sq / safe_n)
+        np.copyto(dev, masked)
+        np.copyto(dev, np.inf, where=invalid)
+        lowest[p:] = dev.min(axis=0)
+        np.copyto(dev, -np.inf, where=invalid)
+        highest[p:] = dev.max(axis=0)
+        qs = self._quantiles(columns, num_frames, layout, invalid, n, total)
+        stats = {"min": lowest, "max": highest, "mean": mean, "std": std, "count": np.array([num_frames], np.int64)}
+        stats.update(zip(self.quantile_keys, qs))
+        identity = layout.identity.copy()
+        identity[p:] |= n[p:] == 0  # no valid frame: identity statistics
+        if identity.any():
+            for stat, value in self._identity_values.items():
+                stats[stat] = np.where(identity, value, stats[stat])
+        self._columns.add(stats, n)
+        for key, counts in self.codes.items():
+            valid_key = self._valid_key(key)
+            counts.add(columns[key], None if valid_key is None else columns[valid_key])
+        return {
+            key: {
+                stat: np.array([num_frames], np.int64) if stat == "count" else value[slice(*layout.blocks[key])]
+                for stat, value in stats.items()
+            }
+            for key in self.keys
+        }
 
     def add_external(self, key: str, stats: Mapping[str, np.ndarray]) -> None:
         """Fold statistics computed elsewhere (video features) under a new or existing key."""
-        if key not in self.running:
-            self.running[key] = RunningStats(self.quantile_keys)
-        self.running[key].add(stats)
+        if key in self.keys:
+            raise ValueError(f"'{key}' is a column of the episodes: its statistics are computed here")
+        if key not in self._external:
+            self._external[key] = RunningStats(self.quantile_keys)
+        self._external[key].add(stats)
 
     def result(self) -> dict[str, dict[str, np.ndarray]]:
         """key -> stats.json statistics (identity for non-normalised components and those without a valid frame)."""
         out = {}
-        for key, acc in self.running.items():
-            st = acc.result(self.contract, self.quantiles)
+        if self.keys:
+            if self._layout is None:
+                raise ValueError("no episode was added")
+            columns = self._columns.result(self.contract, self.quantiles)
+            for key in self.keys:
+                lo, hi = self._layout.blocks[key]
+                out[key] = {stat: v if stat == "count" else v[lo:hi] for stat, v in columns.items()}
+        for key, acc in self._external.items():
+            out[key] = acc.result(self.contract, self.quantiles)
+        for key, st in out.items():
             if key in self._identity and self._identity[key].any():
-                st = with_identity(st, self._identity[key], self.quantiles, self.quantile_keys, self.contract)
-            out[key] = st
+                out[key] = with_identity(st, self._identity[key], self.quantiles, self.quantile_keys, self.contract)
         return out
+
+    def _valid_counts(self, key: str) -> tuple[np.ndarray, int]:
+        if key in self._external:
+            return self._external[key].valid_counts, self._external[key].count
+        if self._layout is None:
+            raise ValueError("no episode was added")
+        lo, hi = self._layout.blocks[key]
+        return self._columns.valid_counts[lo:hi], self._columns.count
 
     def normalization(self, slot_names: Mapping[str, Sequence[str]] | None = None) -> dict[str, Any]:
         """meta/uwbc.json ``normalization``: per planned feature, per component: type, normalize, reason, valid
@@ -338,7 +583,7 @@ class DatasetStats:
         """
         features: dict[str, Any] = {}
         for key, plan in self.plans.items():
-            valid = self.running[key].valid_counts
+            valid, frames = self._valid_counts(key)
             codes = self.codes[key].result() if key in self.codes else {}
             names = (slot_names or {}).get(key) or [str(i) for i in range(len(plan.types))]
             comps = []
@@ -357,7 +602,7 @@ class DatasetStats:
                 if i in codes:
                     entry["code_counts"] = codes[i]
                 comps.append(entry)
-            features[key] = {"valid_feature": plan.valid_key, "frames": self.running[key].count, "components": comps}
+            features[key] = {"valid_feature": plan.valid_key, "frames": frames, "components": comps}
         return {
             "rule": (
                 "statistics of a feature with a valid_feature use, per component, only its valid frames "
