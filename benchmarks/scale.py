@@ -539,9 +539,8 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
     publish: of its one process), linear in the cores, four ways: the stages one after the other (label-uwbc, then
     publish); label+publish streamed (label-uwbc --publish: label on cores - 1 workers while the driver writes, so
     that phase takes the slower of the two); retarget+label+publish streamed (label-uwbc --retarget --publish, the
-    projection's answer: ingest on every core, then the slower of retarget+label on cores - 1 and publish); and the
-    bound if ingest overlapped too (not built). Says which stage limits each and whether the < 10 min target is
-    met."""
+    projection's answer: ingest on every core, then the slower of retarget+label on cores - 1 and publish). Says
+    which stage limits each and whether the < 10 min target is met."""
     par = [s for s in STAGES if s != "publish"]
     on_all = {s: frames / (per_stage[s] * cores) / 60 for s in par}
     pub = frames / per_stage["publish"] / 60
@@ -553,8 +552,6 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
     chain["publish"] = pub
     chain_limit = max(chain, key=lambda s: chain[s])
     chained = on_all["ingest"] + chain[chain_limit]
-    overlap = {"ingest+retarget+label": sum(frames / (per_stage[s] * (cores - 1)) for s in par) / 60, "publish": pub}
-    overlap_limit = max(overlap, key=lambda s: overlap[s])
     budget = frames / (TARGET_PER_CORE * cores) / 60
     minutes = frames / (per_core * cores) / 60
     print(f"  all stages together: {per_core:,.0f} frames/s per core -> {minutes:,.1f} min of {cores} cores' time")
@@ -582,11 +579,6 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
         f"max(retarget+label on {cores - 1} cores {chain['retarget+label']:,.1f}, publish {pub:,.1f}) = "
         f"{chained:,.1f} min {verdict(chained)}; {chain_limit} limits the stream"
     )
-    print(
-        f"  bound if ingest overlapped too (not built): max(parallel stages on {cores - 1} cores "
-        f"{overlap['ingest+retarget+label']:,.1f}, publish {pub:,.1f}) = {overlap[overlap_limit]:,.1f} min "
-        f"{verdict(overlap[overlap_limit])}; {overlap_limit} limits it"
-    )
     limit = min(per_stage, key=lambda s: per_stage[s])
     share = {s: (1 / v) / (1 / per_core) for s, v in per_stage.items()}
     print("  core-time share per stage: " + ", ".join(f"{s} {share[s]:.0%}" for s in STAGES))
@@ -610,7 +602,6 @@ def project(per_stage: dict[str, float], per_core: float, frames: int = DEMO_FRA
         "serial_min": serial,
         "streamed_min": streamed,
         "chained_min": chained,
-        "overlap_bound_min": overlap[overlap_limit],
     }
 
 
