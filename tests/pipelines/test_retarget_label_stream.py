@@ -268,3 +268,49 @@ def test_retarget_options_need_ws_and_retarget(tmp_path):
     assert out.exit_code == 2 and "--retarget is for --ws" in out.output
     out = CliRunner().invoke(label_uwbc, ["--ws", str(tmp_path), "--retarget-config", "smpl24_pico"])
     assert out.exit_code == 2 and "applies with --retarget" in out.output
+
+
+def test_a_segment_that_fails_to_retarget_is_skipped_alike(ingested, expected, tmp_path):
+    """A human segment whose retarget fails (its file damaged after ingest): its capture is skipped by the label run
+    and left out of the version, by the stream as by the three commands."""
+    from pipelines.label_publish import label_and_publish
+    from wbdata.commands.dataset import publish
+    from wbdata.commands.retarget import retarget
+    from wbdata.commands.uwbc import label_uwbc
+    from wbdata.workspace import Workspace
+
+    _, _, ws_path = expected
+
+    def damaged() -> Workspace:
+        ws = Workspace.open(fresh(ingested, ws_path))
+        with ws.catalog() as catalog:
+            human = next(c for c in catalog.captures() if c.kind == "human")
+            path = ws.resolve(catalog.segments(human.capture_id)[0].relpath)
+        path.write_bytes(path.read_bytes()[:-7])
+        return ws
+
+    ws = damaged()
+    assert invoke(retarget, "--ws", ws.root, "-j", 1).exit_code == 1
+    assert invoke(label_uwbc, "--ws", ws.root, *LABEL_ARGS, "-j", 1).exit_code == 0  # the capture is skipped
+    out = invoke(publish, "--ws", ws.root, "--name", "walks", "--version", "1.0.0", "--root", tmp_path / "plain")
+    assert out.exit_code == 0, out.output
+    serial = version_files(tmp_path / "plain" / "walks" / "1.0.0")
+
+    ws = damaged()
+    retargets, reports = [], []
+    published, skipped = label_and_publish(
+        ws,
+        ["sonic", "amo"],
+        name="walks",
+        version="1.0.0",
+        root=tmp_path / "streamed",
+        selection={"workspace": str(ws_path.absolute()), "select": []},
+        executor=LastInFirstOut(),
+        on_report=reports.append,
+        retarget=True,
+        on_retarget=retargets.append,
+    )
+    assert sorted(r.status for r in retargets) == ["done"] * (len(HUMAN_SLICES) - 1) + ["failed"]
+    assert sorted(r.status for r in reports) == ["labelled"] * 4 + ["skipped"]
+    assert [s["reason"] for s in skipped] == ["not retargeted (run `wbdata retarget --ws WS`)"]
+    assert published.record["episodes"] == 4 and version_files(published.path) == serial
