@@ -76,6 +76,19 @@ def test_episodes_parquet_ranges(written):
     assert pq.ParquetFile(root / "data/chunk-000/file-000.parquet").metadata.num_row_groups == 7
 
 
+def test_data_footer_has_index_statistics_only_and_filters_still_find_episodes(written):
+    """The data files' footer keeps min/max for the integer (index) columns only (lerobot filters on
+    episode_index); filtering by episode still selects exactly that episode's frames."""
+    root, eps, _, _ = written
+    (path,) = sorted((root / "data").rglob("*.parquet"))
+    meta = pq.ParquetFile(path).metadata
+    names = [meta.schema.column(j).path for j in range(meta.num_columns)]
+    with_stats = {n for j, n in enumerate(names) if meta.row_group(0).column(j).is_stats_set}
+    assert with_stats == {"frame_index", "episode_index", "index", "task_index"}
+    part = pq.read_table(path, filters=[("episode_index", "=", 2)])
+    assert part.num_rows == eps[2].num_frames and set(part.column("episode_index").to_pylist()) == {2}
+
+
 def test_tasks_parquet(written):
     root, eps, _, reader = written
     import pandas as pd

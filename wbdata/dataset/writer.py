@@ -309,6 +309,9 @@ class LeRobotWriter:
             chunks_size=spec.chunks_size,
             max_appends=spec.max_episodes_per_file,
             on_file=self.on_file,
+            # footer min/max for the integer (index) columns only: readers filter on them (lerobot on episode_index)
+            # to skip row groups; those of the float / bool vectors cost ~6% of the write and serve no reader
+            statistics=[f.name for f in self._arrow if pa.types.is_integer(f.type)],
         )
         self._stats = DatasetStats(
             self._arrow.names, dataset_column_plans(self.schema), spec.quantiles, spec.quantile_keys
