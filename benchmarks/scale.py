@@ -15,7 +15,7 @@ What it does:
   largest worker (VmHWM of every descendant process, sampled), and the scaling efficiency from 1 to 2 workers;
 - the streamed variants beside it: label+publish overlapped (``label-uwbc --publish``, pipelines/label_publish.py) on
   a copy of the same retargeted workspace, timed against label then publish; and retarget+label+publish in one stream
-  (``label-uwbc --retarget --publish``) on a copy of the same ingested workspace, timed against the three commands;
+  (``label-uwbc --retarget --publish``) in a fresh process and workspace, timed against the three stages;
 - the projection for 15K demonstrations (13.5M frames at 50 Hz) on 16 cores from the measured per-core rates: the
   stages one after the other, label+publish streamed, and retarget+label+publish streamed (each overlapped part the
   slower of its parallel work and the one publishing process), the stage that limits each, and by how much the
@@ -290,8 +290,6 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
             "label": lambda: label_workspace(ws, list(DEFAULT_PROFILES), gate=True, executor=executor),
         }
         for stage, run in runs.items():
-            if stage == "retarget":  # the retarget+label+publish stream starts from a copy of the ingested workspace
-                shutil.copytree(ws.root, tmp / "ws-chained", symlinks=True)
             if stage == "label":  # the streamed variant labels a copy of the retargeted workspace (below)
                 shutil.copytree(ws.root, tmp / "ws-streamed", symlinks=True)
             start = time.perf_counter()
@@ -328,34 +326,61 @@ def run_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Pa
             "same_episodes_as_serial": streamed.record["episodes"] == version.record["episodes"]
             and streamed.record["frames"] == version.record["frames"],
         }
-        # label-uwbc --retarget --publish: retarget, label and publish in one stream from the ingested workspace
-        chained_ws = Workspace.open(tmp / "ws-chained")
-        reports, retargets = [], []
+    out["driver_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    ray_workers = executor_kind == "ray"
+    out["worker_peak_rss_mb"] = rss.worker_peak_mb(ray_workers) if workers > 1 or ray_workers else None
+    return out
+
+
+def chained_case(executor_kind: str, workers: int, capture_dir: Path, gate_cache: Path, tmp: Path) -> dict[str, Any]:
+    """label-uwbc --retarget --publish (retarget, label and publish in one stream) of every capture in
+    ``capture_dir`` after ingest, on one executor, in a process of its own (no stage ran before in it, as for
+    :func:`run_case`'s retarget). Returns its seconds (the stream alone), frames and statuses."""
+    import wbdata.dataset.publishing  # noqa: F401 - the writer's imports before the clock starts, as in run_case
+    from pipelines.executor_config import executor_settings, make_executor
+    from pipelines.ingest import ingest_paths
+    from pipelines.label import GATE_CACHE_SUBDIR
+    from pipelines.label_publish import label_and_publish
+    from wbdata.capture.config import IngestConfig
+    from wbdata.uwbc.profiles import DEFAULT_PROFILES
+    from wbdata.workspace import Workspace
+
+    ws = Workspace.init(tmp / "ws")
+    shutil.copytree(gate_cache, ws.root / GATE_CACHE_SUBDIR)
+    executor = make_executor(executor_settings(ws.root, executor=executor_kind, environ={}), jobs=workers)
+    with executor:
+        if executor_kind == "ray":
+            executor._connect()
+        assert {r.status for r in ingest_paths(ws, [capture_dir], IngestConfig.defaults(), executor=executor)} == {
+            "accepted"
+        }
+        reports: list[Any] = []
+        retargets: list[Any] = []
         start = time.perf_counter()
-        chained, skipped = label_and_publish(
-            chained_ws,
+        version, skipped = label_and_publish(
+            ws,
             list(DEFAULT_PROFILES),
             name="scale",
             version="1.0.0",
-            root=tmp / "registry-chained",
+            root=tmp / "registry",
             gate=True,
             executor=executor,
             on_report=reports.append,
             retarget=True,
             on_retarget=retargets.append,
         )
-        out["chained"] = {
-            "seconds": time.perf_counter() - start,
-            "frames": chained.record["frames"],
-            "retarget_frames": _frames(retargets, "retarget"),
-            "statuses": {**_count(reports), "published": chained.record["episodes"], "skipped": len(skipped)},
-            "same_episodes_as_serial": chained.record["episodes"] == version.record["episodes"]
-            and chained.record["frames"] == version.record["frames"],
-        }
-    out["driver_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    ray_workers = executor_kind == "ray"
-    out["worker_peak_rss_mb"] = rss.worker_peak_mb(ray_workers) if workers > 1 or ray_workers else None
-    return out
+        seconds = time.perf_counter() - start
+    return {
+        "seconds": seconds,
+        "frames": version.record["frames"],
+        "retarget_frames": _frames(retargets, "retarget"),
+        "statuses": {
+            **_count(reports),
+            "retargeted": _count(retargets),
+            "published": version.record["episodes"],
+            "skipped": len(skipped),
+        },
+    }
 
 
 def _tiny_stage(inputs: dict[str, Path], config: dict[str, Any], out_dir: Path) -> dict[str, Any]:
@@ -513,15 +538,18 @@ def summarise(results: list[dict[str, Any]]) -> None:
             + ("" if st["same_episodes_as_serial"] else "  MISMATCH: not the serial run's episodes/frames")
         )
     print("\nretarget+label+publish in one stream (label-uwbc --retarget --publish) vs retarget, label, then publish")
-    print("(both from the same ingested workspace; streamed cores = workers + the driver):")
+    print("(each in a fresh process from the same captures, the stream timed after its ingest; streamed cores =")
+    print("workers + the driver; with 1 worker the local executor runs every task in the driver: nothing overlaps):")
     for r in results:
         ch = r["chained"]
+        same = ch["frames"] == r["stages"]["publish"]["frames"]
+        same = same and ch["statuses"]["published"] == r["stages"]["publish"]["statuses"]["published"]
         serial = sum(r["stages"][s]["seconds"] for s in ("retarget", "label", "publish"))
         rate = ch["frames"] / ch["seconds"]
         print(
             f"  {r['executor']:<6} x{r['workers']}: streamed {ch['seconds']:.1f} s ({rate:,.0f} frames/s, "
             f"{rate / (r['workers'] + 1):,.0f} per core) vs serial {serial:.1f} s: {serial / ch['seconds']:.2f}x; "
-            f"{ch['statuses']}" + ("" if ch["same_episodes_as_serial"] else "  MISMATCH: not the serial run's episodes")
+            f"{ch['statuses']}" + ("" if same else "  MISMATCH: not the serial run's episodes")
         )
     best = _projection_case(results)
     print(f"\nprojection from {best['executor']} x{best['workers']} (15K demos = {DEMO_FRAMES:,} frames at 50 Hz):")
@@ -622,6 +650,7 @@ def main() -> None:
         "--publish-only", action="store_true", help="only the publish-at-scale cases (no pipeline, no driver memory)"
     )
     parser.add_argument("--case", nargs=4, metavar=("EXECUTOR", "WORKERS", "CAPTURES", "GATE"), help=argparse.SUPPRESS)
+    parser.add_argument("--chained-case", nargs=4, help=argparse.SUPPRESS)
     parser.add_argument("--publish-case", nargs=3, type=int, help=argparse.SUPPRESS)
     parser.add_argument("--memory-case", nargs=2, help=argparse.SUPPRESS)
     parser.add_argument(
@@ -632,6 +661,11 @@ def main() -> None:
         kind, workers, captures, gate = args.case
         with tempfile.TemporaryDirectory() as tmp:
             print(json.dumps(run_case(kind, int(workers), Path(captures), Path(gate), Path(tmp))))
+        return
+    if args.chained_case:
+        kind, workers, captures, gate = args.chained_case
+        with tempfile.TemporaryDirectory() as tmp:
+            print(json.dumps(chained_case(kind, int(workers), Path(captures), Path(gate), Path(tmp))))
         return
     if args.memory_case:
         with tempfile.TemporaryDirectory() as tmp:
@@ -676,6 +710,7 @@ def main() -> None:
         for kind in args.executors:
             for workers in args.workers:
                 r = _subprocess(["--case", kind, str(workers), str(tmp / "captures"), str(gate)])
+                r["chained"] = _subprocess(["--chained-case", kind, str(workers), str(tmp / "captures"), str(gate)])
                 results.append(r)
                 print(
                     f"  {kind} x{workers} (load {_load()}): "
