@@ -194,6 +194,7 @@ class LeRobotWriter:
         columns["task_index"] = np.full(num_frames, self._task_index[task], dtype=np.int64)
 
         video_rows: dict[str, Any] = {}
+        video_stats: dict[str, Any] = {}
         digest = hashlib.sha256()
         for video in schema.videos:
             ref = episode.videos[video.camera]
@@ -218,7 +219,7 @@ class LeRobotWriter:
             )
             self._stats.add_external(video.key, placed.stats)
             for stat, value in image_stats_shape(placed.stats).items():
-                video_rows[f"stats/{video.key}/{stat}"] = value.tolist()
+                video_stats[f"stats/{video.key}/{stat}"] = value.tolist()
             # a rendered view is identified by what made it (motion, rig, scene, size), not by its encoder's bytes
             made_of = ref.sha256 if rendered is None else json.dumps(content_of(rendered), sort_keys=True)
             digest.update(f"{video.key}:{made_of}:{float(ref.offset_s)!r}".encode())
@@ -227,7 +228,7 @@ class LeRobotWriter:
         table = pa.Table.from_arrays(arrays, schema=self._arrow)
         chunk_index, file_index = self._data.append(table)
 
-        row: dict[str, Any] = {
+        placement: dict[str, Any] = {
             "episode_index": episode_index,
             "tasks": [task],
             "length": num_frames,
@@ -237,13 +238,14 @@ class LeRobotWriter:
             "dataset_to_index": start + num_frames,
             **video_rows,
         }
+        row = {**placement, **video_stats}
         # Statistics of every column (over valid frames where a feature names its validity; dataset/stats.py).
         for key, ep_stats in self._stats.add_episode(columns, num_frames).items():
             for stat, value in ep_stats.items():
                 row[f"stats/{key}/{stat}"] = value
             if key not in ("episode_index", "index", "task_index"):  # position in the dataset, not content
                 digest.update(key.encode())
-                digest.update(np.ascontiguousarray(columns[key]).tobytes())
+                digest.update(np.ascontiguousarray(columns[key]))  # its bytes, without a copy
         self._episode_rows.append(row)
         if len(self._episode_rows) >= EPISODE_ROWS_PER_FLUSH:
             self._flush_episode_rows()
@@ -251,7 +253,7 @@ class LeRobotWriter:
         self._write_lineage(episode, episode_index, task, digest.hexdigest(), profiles)
         self._update_summary(episode, task, num_frames)
         self._episode_ids.add(episode.episode_id)
-        return {k: v for k, v in row.items() if not k.startswith("stats/")}
+        return placement
 
     def _as_published(self, episode: EpisodeInput) -> EpisodeInput:
         """``episode`` with its labels as the dataset publishes them (the dataset's profiles; the target profile's
