@@ -235,7 +235,11 @@ def _kill_first_attempt(task_dir_of, stage: str, found: dict) -> threading.Threa
     def watch() -> None:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            for note in task_dir_of().glob(f"{stage}-*/*.json"):
+            try:  # (the attempts directory appears with the first attempt)
+                notes = list(task_dir_of().glob(f"{stage}-*/*.json"))
+            except OSError:
+                notes = []
+            for note in notes:
                 try:
                     attempt = json.loads(note.read_text())
                     pid = attempt["pid"]
