@@ -29,33 +29,34 @@ Run: python benchmarks/retarget.py [--clip PATH] [--repeat N] [--baseline-frames
 - "IK steps per warm frame": QP solves per frame after the first (one more solve of the same targets, untimed).
 - Keypoint errors are measured against the targets each method tracked; foot figures use the same human contacts.
 
-Figures (01:46 UTC 2026-12-22, shared 2-core machine, pinned to core 0, load average 0.4-0.7 at start and end;
-absolute frames/s are noisy, the ratios were measured side by side in one run; commit ce454d1: placo's constraint
-on the embedded hulls, pairs picked by the capsules then an exact hull test, 325 pairs incl. torso | upper arm):
+Figures (04:19 UTC 2026-12-22, shared 2-core machine, pinned to core 1, load average 1.1-1.2 at start and end;
+absolute frames/s are noisy (the three runs of one case spread up to 40 %), the ratios were measured side by side in
+one run; commit 22fedee: two passes - solved without the constraint, then again with placo's constraint from just
+before the frames a MuJoCo clearance check flags within margin_m + 1 mm; pairs picked per frame by MuJoCo):
 
-  case (IK frames/s per core)     avoidance on   off     GMR-style   on/GMR-style  off/GMR-style
-  CMU 01_01 BVH 120 Hz            1,956          8,585   474         4.1x          18.1x
-  same clip resampled to 50 Hz    1,604          6,099   417         3.8x          14.6x
-  as a PICO recording, 50 Hz      1,518          6,443   415         3.7x          15.5x
+  case (IK frames/s per core)     avoidance on   off     GMR-style   GMR itself   on/GMR-style  on/GMR itself
+  CMU 01_01 BVH 120 Hz            2,998          7,716   394         127          7.6x          23.6x
+  same clip resampled to 50 Hz    2,338          5,525   340         125          6.9x          18.8x
+  as a PICO recording, 50 Hz      2,536          6,227   417         152          6.1x          16.7x
 
-  official MJCF, frames > 5 mm    0.00 / 0.00 / 0.00 %    10.03 / 10.03 / 10.03 %    GMR-style 4.87 / 4.80 / 4.80 %
-  worst depth (mm)                4.2 / 3.6 / 3.7         29.9 / 29.8 / 29.7         GMR-style 16.5 / 16.1 / 15.7
-  keypoint pos err mean (m)       0.0337 (all three)      0.0336 / 0.0335 / 0.0336   GMR-style 0.0380
-  IK non-converged fraction       0.0011 / 0 / 0          0.0000
-  avoidance cost per frame        395 / 459 / 504 us (profile, CMU 120 Hz: selection ~255 us: capsule FK and
-                                  pre-filter ~150, exact hull tests of ~28 hull pairs ~65, ~10 near hull pairs kept;
-                                  a QP step with placo's constraint ~117 us vs ~55 without)
+  official MJCF, frames > 5 mm    0.00 / 0.00 / 0.00 %    off 10.03 / 10.03 / 10.03 %    GMR-style 4.87 / 4.80 / 4.80 %
+  worst depth (mm)                4.2 / 3.6 / 3.7         off 29.9 / 29.8 / 29.7         GMR-style 16.5 / 16.1 / 15.7
+  keypoint pos err mean (m)       0.0337 (all three)      off 0.0336 / 0.0335 / 0.0336   GMR-style 0.0380
+  IK non-converged fraction       0 / 0 / 0               off 0 / 0 / 0
+  avoidance cost per frame        204 / 247 / 234 us: the clearance check of every frame ~37 us, and the ~24 % (120 Hz)
+                                  / ~27 % (50 Hz) of frames solved twice, each ~0.5-0.8 ms (MuJoCo pair selection
+                                  ~0.1 ms, QP steps with placo's constraint ~130 us against ~48 us without)
+  GMR itself, IK only             189 / 174 / 222 frames/s (GMR's update_targets excluded): on 15.9x / 13.4x / 11.4x
 
-  Before (commit 076a8b1: placo's constraint on the fat capsules, 315 pairs without torso | upper arm; 01:12 UTC,
-  load 3-4): on 2,063 / 2,098 / 2,408 frames/s, 4.7x / 4.8x / 6.5x GMR-style, 0 frames > 5 mm, worst 0.0 mm,
-  keypoint error mean 0.0339 m, avoidance cost 356 / 294 / 260 us per frame. The hulls on the same pairs first cost
-  ~1,580 frames/s (every capsule-selected hull pair in placo's model, ~26 per frame: a QP step 192 us) before the
-  exact hull test cut them to ~10.
+  Before (commit ce454d1, 01:46 UTC, load 0.4-0.7: placo's constraint held on every frame, pairs picked by capsule
+  bounds and coal tests from Python): on 1,956 / 1,604 / 1,518 frames/s, 4.1x / 3.8x / 3.7x GMR-style, the same
+  penetration and keypoint figures, 0.11 % of the 120 Hz frames non-converged, avoidance cost 395 / 459 / 504 us.
   Without avoidance the deepest pairs are the right wrist in the right hip (hip_roll|wrist_yaw 162 frames at 120 Hz).
-  NOT MET: IK >= 20x GMR's frames/s with the avoidance on (3.7-4.1x against the re-implementation; off is 15-18x). GMR itself
-  (``--gmr``, its smplx_to_g1 config fed our SMPL-24 canonical joints) ran at 123 / 162 / 117 frames/s, but it is
-  not a fair speed reference here: its rotation offsets assume SMPL-X joint frames, and on ours it sits on the joint
-  limits (651-1249 position-limit samples, 14-20 % of frames self-penetrating), so it iterates more.
+  NOT MET: IK >= 20x GMR's frames/s with the avoidance on: 6.1-7.6x the re-implementation; 16.7-23.6x GMR itself
+  (``--gmr``, a fetched checkout: its smplx_to_g1 config fed our SMPL-24 canonical joints), which is not a fair speed
+  reference here: its rotation offsets assume SMPL-X joint frames, and on ours it sits on the joint limits and
+  penetrates itself on 14-20 % of frames (worst 62-67 mm, the knees and ankles), so it iterates more. With the
+  avoidance off ours is 14.9-19.6x the re-implementation: the unconstrained IK alone is at the 20x line.
 """
 
 from __future__ import annotations
