@@ -263,6 +263,13 @@ class RobotDescription:
                 f"no frame role '{role}' in robot '{self.robot}'; roles: {sorted(self.frame_roles)}"
             ) from None
 
+    @cached_property
+    def model_sha256(self) -> str:
+        """:func:`model_hash` of this (immutable) description, computed once (~25 ms for the G1: recorded with
+        every retargeted clip)."""
+        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
     def canonical(self) -> dict[str, Any]:
         """The model content as plain JSON-able data (floats everywhere, fixed key order); what model_hash hashes."""
         return {
@@ -286,5 +293,4 @@ def model_hash(description: RobotDescription) -> str:
     Independent of YAML formatting, comments, key order and int-vs-float spelling; excludes ``source`` provenance.
     Recorded with every artifact made with the robot model.
     """
-    text = json.dumps(description.canonical(), sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return description.model_sha256
