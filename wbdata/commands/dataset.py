@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -224,12 +224,20 @@ def publish(
             )
     except WbdataError as exc:
         fail(str(exc))
+    report_published(published, skipped, as_json)
+
+
+def report_published(
+    published: Any, skipped: list[dict[str, Any]], as_json: bool, write: Callable[[str], None] = click.echo
+) -> None:
+    """Print a new version as ``publish`` does: one JSON line (``--json``), else its summary (through ``write``,
+    e.g. a progress bar's) and the skipped episodes on stderr."""
     out = {**published.summary_line(), "parent": published.parent, "skipped": skipped}
     if as_json:
         click.echo(json.dumps(out))
         return
-    click.echo(f"published {published.ref}: {out['episodes']} episodes, {out['frames']} frames -> {published.path}")
-    click.echo(
+    write(f"published {published.ref}: {out['episodes']} episodes, {out['frames']} frames -> {published.path}")
+    write(
         f"  content {published.content_hash}, parent {published.parent or 'none'}, "
         f"hub tag {published.record['hub_tag']}"
     )

@@ -34,7 +34,7 @@ from wbdata.commands._options import (
     hand_model_option,
     profiles_option,
 )
-from wbdata.commands.dataset import root_option
+from wbdata.commands.dataset import report_published, root_option
 
 if TYPE_CHECKING:
     from pipelines.label import LabelReport
@@ -358,13 +358,7 @@ def _label_and_publish(
             )
     except WbdataError as exc:
         fail(str(exc))
-    out = {**published.summary_line(), "parent": published.parent, "skipped": skipped}
-    if as_json:
-        click.echo(json.dumps(out))
-        return
-    bar.write(f"published {published.ref}: {out['episodes']} episodes, {out['frames']} frames -> {published.path}")
-    for s in skipped:
-        bar.write(f"  skipped {s['episode_id']}: {s['reason']}")
+    report_published(published, skipped, as_json, bar.write)
 
 
 def _labels_for_export(
