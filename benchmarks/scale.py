@@ -25,6 +25,19 @@ What it does:
 
 Timings share the machine with whatever else runs: the load average is printed beside them. Ray runs start a local
 Ray instance of ``workers`` CPUs (its start-up is timed apart, not in the stages).
+
+Figures (04:29-04:33 UTC 2026-12-22, commit 924b410, shared 2-core VM, load 1.0-1.3 during local x1; ``--captures 8
+--executors local ray --workers 1 2``: 13,668 frames of synthetic PICO captures at 50 Hz):
+
+  local x1 per core (frames/s): ingest 6,185, retarget 2,063, label 40,862, publish at scale (1,000 episodes)
+  33,992-39,668; all stages together 1,428 frames/s per core with publish at its at-scale rate (1,388 with the
+  8-episode publish of the pipeline run, whose fixed costs dominate) -> 15K demonstrations: ingest 2.3 min + max(
+  retarget+label on 15 cores 7.6, publish 6.6) = 9.9 min with ``label-uwbc --retarget --publish``; retarget is 69 %
+  of the core time. A run at 04:28 gave 1,406 per core; two runs at 04:27, when the whole VM was ~40 % slower (the
+  capture generation, untouched code, took 8.5 s instead of 6.0-6.2 s), gave 986 and 1,050.
+  Driver peak RSS 169 MB for 300 and 3,000 tasks on both executors; publish RSS growth 55 / 63 MB at 100 / 1,000
+  episodes; ``datasets diff`` 0.06 s between two 1,000-episode versions. Scaling 1 -> 2 workers is not measurable
+  on this VM (its two cores are shared with the driver and the OS).
 """
 
 from __future__ import annotations
