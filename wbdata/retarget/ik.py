@@ -136,8 +136,13 @@ def _urdf(description: RobotDescription) -> str:
 def joint_limits(description: RobotDescription) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(J,) lower, upper position limits (rad) and (J,) speed limits (rad/s) of the actuated joints, SDK order."""
     joints = description.actuated_joints
-    lower = np.array([j.position_limits_rad[0] for j in joints])
-    upper = np.array([j.position_limits_rad[1] for j in joints])
+    limits = []
+    for joint in joints:
+        if joint.position_limits_rad is None:
+            raise RetargetError(f"robot '{description.robot}': actuated joint '{joint.name}' has no position limits")
+        limits.append(joint.position_limits_rad)
+    lower = np.array([low for low, _ in limits])
+    upper = np.array([high for _, high in limits])
     velocity = np.array([j.velocity_limit_rad_s for j in joints])
     return lower, upper, velocity
 
