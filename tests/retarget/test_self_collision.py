@@ -100,13 +100,19 @@ def wrist_into_hip(robot):
     """Targets of the G1 itself: standing, then the right arm moving (1 s) into a pose with the wrist inside the hip,
     held for 0.4 s."""
     config = load_config(CONFIG)
+    return config, _targets(robot, config, _standing_then_moving_to(robot, config, INTO_HIP_RAD))
+
+
+def _standing_then_moving_to(robot, config, pose_rad: dict[str, float]) -> np.ndarray:
+    """(70, nq) configurations at FPS: the standing pose, the joints of ``pose_rad`` moving linearly to their
+    values (rad) over 50 frames (1 s), then held for 20."""
     standing = _standing(robot, config)
     frames = np.repeat(standing[None], 70, axis=0)
     blend = np.clip(np.arange(70) / 50.0, 0.0, 1.0)
-    for name, value in INTO_HIP_RAD.items():
+    for name, value in pose_rad.items():
         i = robot.get_joint_offset(name)
         frames[:, i] = (1 - blend) * standing[i] + blend * value
-    return config, _targets(robot, config, frames)
+    return frames
 
 
 def test_avoidance_is_on_in_the_packaged_configs():
@@ -169,13 +175,7 @@ INTO_TORSO_RAD = {
 
 def test_an_upper_arm_asked_into_the_torso_is_pushed_out(robot):
     config = load_config(CONFIG)
-    standing = _standing(robot, config)
-    frames = np.repeat(standing[None], 70, axis=0)
-    blend = np.clip(np.arange(70) / 50.0, 0.0, 1.0)
-    for name, value in INTO_TORSO_RAD.items():
-        i = robot.get_joint_offset(name)
-        frames[:, i] = (1 - blend) * standing[i] + blend * value
-    targets = _targets(robot, config, frames)
+    targets = _targets(robot, config, _standing_then_moving_to(robot, config, INTO_TORSO_RAD))
     off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
     on = PlacoRetargetSolver(config, FPS).solve(targets)
     d_off = _pair_distances_m(robot, off, "left_shoulder_yaw_link", "torso_link")

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 import placo
 
-from wbdata.retarget.clearance import ClearanceCheck
+from wbdata.retarget.clearance import ClearanceCheck, mujoco_qpos_index
 from wbdata.retarget.config import SelfCollisionConfig
 from wbdata.robot.collision_geometry import CollisionHulls, body_collision_shapes
 from wbdata.robot.collision_pairs import CollisionPairs
@@ -52,14 +52,12 @@ class HullAvoidance:
         excluded = set(settings.excluded_pairs)
         kept = tuple(p for p in pairs.link_pairs if p not in excluded)
         self.robot = robot
-        self.trigger_m = settings.trigger_m
         self.select_m = 2.0 * settings.trigger_m
         self.near_check = ClearanceCheck.of_pairs(description, pairs, settings.excluded_pairs, self.select_m)
         model, geometry_model = robot.model, robot.collision_model
         if geometry_model.ngeoms:
             raise ValueError("HullAvoidance: the robot's collision model already holds geometry")
-        # placo's q = [xyz, quat xyzw, joints at q_index] -> MuJoCo's qpos = [xyz, quat wxyz, joints in SDK order]
-        self._qpos_from_q = np.concatenate([[0, 1, 2, 6, 3, 4, 5], q_index]).astype(np.int64)
+        self._qpos_from_q = mujoco_qpos_index(q_index, model.nq)
         # the exact shapes of every link of a kept pair, each under the name of the same shape's MuJoCo geom
         # (wbdata.robot.mjcf: "<link>_collision_hull_<k>" for the k-th hull, "<link>_collision_<i>" for the i-th
         # collision geometry of the description's link, a primitive), so that MuJoCo's contacts map onto them

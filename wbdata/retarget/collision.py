@@ -158,7 +158,7 @@ class SelfCollisionChecker:
             tuple(sorted((self.body_names[a], self.body_names[b]))) if hit else None
             for hit, (a, b) in zip(overlapping, bodies.tolist())
         )
-        return SelfPenetration(frames, depth, tuple(pairs), stride)
+        return SelfPenetration(frames, depth, pairs, stride)
 
 
 @lru_cache(maxsize=4)

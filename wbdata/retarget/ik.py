@@ -66,7 +66,7 @@ import placo
 
 from wbdata.errors import RetargetError
 from wbdata.retarget.avoidance import HullAvoidance
-from wbdata.retarget.clearance import ClearanceCheck
+from wbdata.retarget.clearance import ClearanceCheck, mujoco_qpos_index
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.collision_geometry import g1_collision_hulls
@@ -464,11 +464,9 @@ class PlacoRetargetSolver:
                 n, ok = self._iterate(stage, max_iter, tol, adaptive, avoid=avoid)
                 iterations[t] += n
             converged[t] = ok
-            q = robot.state.q
-            if merge_with is not None and t >= merge_from and abs(q - merge_with[t]).max() < merge_tol:
-                q_out[t] = q
+            q_out[t] = robot.state.q
+            if merge_with is not None and t >= merge_from and abs(q_out[t] - merge_with[t]).max() < merge_tol:
                 return t + 1
-            q_out[t] = q
         return num_frames
 
     def _avoid_self_collisions(self, pos: np.ndarray, rot: np.ndarray, trajectory: _Trajectory) -> None:
@@ -476,7 +474,8 @@ class PlacoRetargetSolver:
         a listed pair comes closer than ``margin_m + _CLEARANCE_SLACK_M``; see the module docstring."""
         assert self.clearance is not None
         first_pass = trajectory.q.copy()
-        flagged = self.clearance.min_distance_m(mujoco_qpos(first_pass, self.q_index)) < self.clearance.threshold_m
+        qpos = first_pass[:, mujoco_qpos_index(self.q_index, self.model.nq)]
+        flagged = np.isfinite(self.clearance.min_distance_m(qpos))  # (+inf: no pair under the threshold)
         self.resolved_frames = 0
         t = 0
         while True:
@@ -551,12 +550,6 @@ class _Trajectory:
     q: np.ndarray
     converged: np.ndarray
     iterations: np.ndarray
-
-
-def mujoco_qpos(q_placo: np.ndarray, q_index: np.ndarray) -> np.ndarray:
-    """(T, 7 + J) MuJoCo qpos ([xyz, quat wxyz, joints in SDK order]) of (T, nq) placo configurations ([xyz, quat
-    xyzw, joints at ``q_index``])."""
-    return np.concatenate([q_placo[:, :3], quat_xyzw_to_wxyz(q_placo[:, 3:7]), q_placo[:, q_index]], axis=1)
 
 
 def extrapolated_configuration(
