@@ -272,6 +272,8 @@ def test_the_clearance_check_reads_the_exact_shapes_distance(robot, wrist_into_h
     measured = ClearanceCheck.of_pairs(g1(), only, (), 0.03).min_distance_m(qpos)
     near = exact < 0.03
     assert near.any() and (~near).any()
+    # pairs farther than half the threshold are reported too (MuJoCo's pair margin is the sum of the two geoms')
+    assert (near & (exact > 0.015)).any()
     np.testing.assert_allclose(measured[near], exact[near], rtol=0, atol=2e-4)
     assert np.isinf(measured[~near]).all()
     excluded = ClearanceCheck.of_pairs(g1(), only, only.link_pairs, 0.03).min_distance_m(qpos)

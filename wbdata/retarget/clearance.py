@@ -5,8 +5,9 @@ some listed link pair (``wbdata.robot.collision_pairs``, less the config's exclu
 on the embedded convex hulls, the IK's own collision shapes; only those frames are solved again with the
 constraint (``wbdata.retarget.ik``). MuJoCo's collision pipeline does it: the model of ``wbdata.robot.mjcf`` on
 the embedded hulls and primitives (the same shapes placo's constraint gets, collided as the same convex hulls),
-every geom's margin set to the threshold so that a contact reports any pair closer than it, with its distance;
-MuJoCo's broad phase drops the far pairs in C, which a per-pair test from Python could not (~5 us a call).
+every geom's margin set to half the threshold (a pair's margin is the sum of its geoms') so that a contact reports
+any pair closer than it, with its distance; MuJoCo's broad phase drops the far pairs in C, which a per-pair test
+from Python could not (~5 us a call).
 
 Units: metres; a distance is a MuJoCo contact's ``dist`` (negative: overlap depth).
 """
@@ -33,7 +34,7 @@ class ClearanceCheck:
 
     Args:
         model: a model of ``wbdata.robot.mjcf`` (qpos: [pelvis xyz (m), pelvis quat wxyz, joints (rad, SDK order)]);
-            its geom margins are set to the threshold.
+            its geom margins are set to half the threshold (a pair's margin is the sum of its two geoms').
         checked: (nbody, nbody) bool, symmetric: the body pairs that count.
         threshold_m: pairs closer than this are reported, m (0: overlapping pairs only).
     """
@@ -45,7 +46,9 @@ class ClearanceCheck:
             raise ValueError(f"checked: expected ({model.nbody}, {model.nbody}), got {checked.shape}")
         self.threshold_m = float(threshold_m)
         self.model = model
-        self.model.geom_margin[:] = self.threshold_m
+        # a geom pair's margin is the sum of its geoms' (MuJoCo 4: a contact's includemargin), so each geom gets
+        # half the threshold: a whole threshold each made the narrow phase test pairs up to twice as far apart
+        self.model.geom_margin[:] = 0.5 * self.threshold_m
         self.data = mujoco.MjData(self.model)
         self.checked = checked
         self.num_joints = model.nq - 7
