@@ -80,7 +80,7 @@
 #                          convex hulls (enclosing the official collision meshes, within ~3 mm;
 #                          wbdata/retarget/avoidance.py), over the pairs that can touch
 #                          (schemas/robots/unitree_g1_collision_pairs.yaml, from tools/collision_pairs.py): the
-#                          trajectory is solved without it, then again with it from just before the frames where a
+#                          trajectory is solved without it, then again with it from the first of the frames where a
 #                          pair comes within margin_m (wbdata/retarget/ik.py). enabled: on/off (`wbdata retarget
 #                          --no-self-collision` turns it off); margin_m: the hulls of a near pair are kept this far
 #                          apart (m); trigger_m: a pair is checked in a frame when it is closer than twice this at

@@ -248,7 +248,7 @@ def _single_constrained_pass(solver: PlacoRetargetSolver, targets: RetargetTarge
 
 
 def test_the_two_passes_give_the_single_constrained_pass(wrist_into_hip):
-    """Solving without the constraint, then again from just before the frames that come within the margin, gives
+    """Solving without the constraint, then again from the first of the frames that come within the margin, gives
     the trajectory of one pass with the constraint everywhere, and solves only part of it twice."""
     config, targets = wrist_into_hip
     solver = PlacoRetargetSolver(config, FPS)

@@ -40,8 +40,8 @@ Self-collision avoidance (``solver.self_collision``, on in the packaged configs)
 (within ~3 mm of the official collision meshes, enclosing them) and primitives over its list of link pairs that can
 touch (``schemas/robots/unitree_g1_collision_pairs.yaml``), in two passes. The whole trajectory is solved without
 the constraint first; a clearance check (``wbdata.retarget.clearance``, MuJoCo on the same shapes) then flags the
-frames where some pair is closer than ``margin_m`` (+ 1 mm). Only from just before each run of flagged frames is
-the trajectory solved again with placo's ``AvoidSelfCollisionsConstraint``: per frame, at the warm start (every
+frames where some pair is closer than ``margin_m`` (+ 1 mm). Only from the first frame of each run of flagged frames
+is the trajectory solved again with placo's ``AvoidSelfCollisionsConstraint``: per frame, at the warm start (every
 step of the first frame), the shape pairs closer than twice ``trigger_m`` are selected, and each QP step keeps those
 closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
 ``wbdata.retarget.avoidance``). Past the run, the re-solve stops at the first frame that is back on the first pass
@@ -92,9 +92,6 @@ _REVERSAL_SHRINK = 0.5
 #: satisfies the constraint's rows at its optimum, so the constrained solve has the same optimum there; the slack
 #: covers the step-size convergence tolerance.
 _CLEARANCE_SLACK_M = 0.001
-
-#: Frames before each flagged run that are solved again too, so the constraint acts from the approach on.
-_LEAD_FRAMES = 2
 
 #: Past a flagged run, a frame solved again within this fraction of ``convergence_tol`` of its first-pass solution
 #: (every coordinate, rad or m) ends the re-solve: the first pass's later frames stand. Both passes converge only to
@@ -482,12 +479,12 @@ class PlacoRetargetSolver:
             ahead = np.flatnonzero(flagged[t:])
             if not len(ahead):
                 return
+            # (the frames before it are not flagged: the constraint would leave them where they are)
             first = t + int(ahead[0])
-            begin = max(0, first - _LEAD_FRAMES)
             # the run of flagged frames from `first`: past its end, merge back into the first pass
             run_end = first + int(np.argmin(flagged[first:])) if not flagged[first:].all() else len(flagged)
-            t = self._solve_frames(pos, rot, trajectory, begin, True, first_pass, run_end)
-            self.resolved_frames += t - begin
+            t = self._solve_frames(pos, rot, trajectory, first, True, first_pass, run_end)
+            self.resolved_frames += t - first
 
     def solve(self, targets: RetargetTargets) -> IkResult:
         """Track ``targets`` (whose frame names must be the config's) over all its frames.
