@@ -14,6 +14,8 @@ Units: metres; a distance is a MuJoCo contact's ``dist`` (negative: overlap dept
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
@@ -80,6 +82,10 @@ class ClearanceCheck:
             i, j = model.body(a).id, model.body(b).id
             checked[i, j] = checked[j, i] = True
         return cls(model, checked, threshold_m)
+
+    def with_threshold(self, threshold_m: float) -> ClearanceCheck:
+        """The same check (model, body pairs) at another threshold, on a copy of the model: no second build."""
+        return ClearanceCheck(copy.copy(self.model), self.checked, threshold_m)
 
     def contacts(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The checked geom pairs closer than the threshold in one pose: (N, 2) MuJoCo geom ids and (N,) their

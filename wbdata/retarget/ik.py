@@ -273,14 +273,20 @@ class PlacoRetargetSolver:
                     f"self-collision avoidance: no collision geometry for robot '{self.description.robot}' "
                     f"(the embedded hulls are for '{hulls.robot}')"
                 )
-            self.avoidance = HullAvoidance(
-                self.robot, hulls, g1_collision_pairs(), self_collision, self.description, self.q_index
-            )
             self.clearance = ClearanceCheck.of_pairs(
                 self.description,
                 g1_collision_pairs(),
                 self_collision.excluded_pairs,
                 self_collision.margin_m + _CLEARANCE_SLACK_M,
+            )
+            self.avoidance = HullAvoidance(
+                self.robot,
+                hulls,
+                g1_collision_pairs(),
+                self_collision,
+                self.description,
+                self.q_index,
+                self.clearance,
             )
         self.lower_rad, self.upper_rad, velocity = joint_limits(self.description)
         self.velocity_limit_rad_s = velocity * config.solver.velocity_limit_scale
@@ -574,8 +580,8 @@ def extrapolated_configuration(
     return q
 
 
-#: Solvers kept per thread, by (config hash, frame rate): building one costs ~0.2 s (the placo model, its collision
-#: shapes, two MuJoCo compiles), as much as solving ~1,000 frames; a batch of clips reuses it.
+#: Solvers kept per thread, by (config hash, frame rate): building one costs ~0.07 s (the placo model, its collision
+#: shapes, a MuJoCo compile), as much as solving ~200 frames; a batch of clips reuses it.
 _SOLVER_CACHE_SIZE = 4
 _solvers = threading.local()
 
