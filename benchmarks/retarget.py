@@ -13,6 +13,11 @@ Run: python benchmarks/retarget.py [--clip PATH] [--repeat N] [--baseline-frames
   so "frames/s" is per core. The IK figure is the IK loop alone (``QualityReport.solve_seconds``, first-frame
   convergence included), best of ``--repeat`` runs; the pipeline figure is the whole ``retarget_motion`` call
   (targets, contacts, locking, IK, smoothing, quality report). "avoidance cost" is the IK time per frame on minus off.
+- Speed ratios are paired: each reference (GMR-style, GMR itself) runs ``--repeat`` times, each run right after one of
+  ours with the avoidance on, and the ratio printed is the median over these rounds (their range beside it), so that
+  the machine's slow spells (up to 40 % on the shared VM) fall on both sides of a ratio; "off" ratios divide the best
+  runs. Nothing else may run on the machine meanwhile: on the 2-core VM a test run on the other core slowed GMR itself
+  on the pinned one from 139 to 83 frames/s.
 - Self-penetration under the OFFICIAL MJCF (``--robots`` or ``$WBDATA_ROBOTS``, else ``../shared/robots/unitree_g1``):
   the official ``g1_29dof_rev_1_0.xml`` loaded by MuJoCo (its collision geoms: official mesh hulls, shoulder
   cylinders, foot spheres), every frame, contacts between two robot bodies that are neither parent and child nor a
@@ -29,34 +34,39 @@ Run: python benchmarks/retarget.py [--clip PATH] [--repeat N] [--baseline-frames
 - "IK steps per warm frame": QP solves per frame after the first (one more solve of the same targets, untimed).
 - Keypoint errors are measured against the targets each method tracked; foot figures use the same human contacts.
 
-Figures (04:19 UTC 2026-12-22, shared 2-core machine, pinned to core 1, load average 1.1-1.2 at start and end;
-absolute frames/s are noisy (the three runs of one case spread up to 40 %), the ratios were measured side by side in
-one run; commit 22fedee: two passes - solved without the constraint, then again with placo's constraint from just
-before the frames a MuJoCo clearance check flags within margin_m + 1 mm; pairs picked per frame by MuJoCo):
+Figures (05:54 UTC 2026-12-22, shared 2-core machine with nothing else running, pinned to core 1; the IK of 3f4946a:
+two passes - solved without the constraint, then again with placo's constraint from the first of the frames a
+MuJoCo clearance check flags within margin_m + 1 mm; pairs picked per frame by MuJoCo; ratios: the median of 3
+paired rounds, their range in brackets):
 
-  case (IK frames/s per core)     avoidance on   off     GMR-style   GMR itself   on/GMR-style  on/GMR itself
-  CMU 01_01 BVH 120 Hz            2,998          7,716   394         127          7.6x          23.6x
-  same clip resampled to 50 Hz    2,338          5,525   340         125          6.9x          18.8x
-  as a PICO recording, 50 Hz      2,536          6,227   417         152          6.1x          16.7x
+  case (IK frames/s per core)     avoidance on   off     GMR-style   GMR itself   on/GMR-style     on/GMR itself
+  CMU 01_01 BVH 120 Hz            3,877          8,068   372         137          9.0x (6.7-11.7)  26.8x (15.0-28.1)
+  same clip resampled to 50 Hz    2,853          6,197   417         161          6.9x (6.8-7.4)   19.8x (18.5-21.0)
+  as a PICO recording, 50 Hz      2,834          6,273   403         141          6.7x (6.2-6.9)   19.4x (17.1-19.9)
 
   official MJCF, frames > 5 mm    0.00 / 0.00 / 0.00 %    off 10.03 / 10.03 / 10.03 %    GMR-style 4.87 / 4.80 / 4.80 %
   worst depth (mm)                4.2 / 3.6 / 3.7         off 29.9 / 29.8 / 29.7         GMR-style 16.5 / 16.1 / 15.7
   keypoint pos err mean (m)       0.0337 (all three)      off 0.0336 / 0.0335 / 0.0336   GMR-style 0.0380
   IK non-converged fraction       0 / 0 / 0               off 0 / 0 / 0
-  avoidance cost per frame        204 / 247 / 234 us: the clearance check of every frame ~37 us, and the ~24 % (120 Hz)
-                                  / ~27 % (50 Hz) of frames solved twice, each ~0.5-0.8 ms (MuJoCo pair selection
-                                  ~0.1 ms, QP steps with placo's constraint ~130 us against ~48 us without)
-  GMR itself, IK only             189 / 174 / 222 frames/s (GMR's update_targets excluded): on 15.9x / 13.4x / 11.4x
+  avoidance cost per frame        134 / 189 / 194 us: the clearance check of every frame ~24 us, and the re-solve of
+                                  23 % (120 Hz: 621 frames) / 24 % (50 Hz: 279) of the frames, each ~0.6 ms (2.8-3.0
+                                  QP steps of ~137 us with placo's constraint against ~40 us without, and the MuJoCo
+                                  pair selection ~140 us)
+  GMR itself, IK only             214 / 250 / 214 frames/s (GMR's update_targets excluded): on 19.0x / 14.3x / 12.7x
 
-  Before (commit ce454d1, 01:46 UTC, load 0.4-0.7: placo's constraint held on every frame, pairs picked by capsule
-  bounds and coal tests from Python): on 1,956 / 1,604 / 1,518 frames/s, 4.1x / 3.8x / 3.7x GMR-style, the same
-  penetration and keypoint figures, 0.11 % of the 120 Hz frames non-converged, avoidance cost 395 / 459 / 504 us.
+  Where the IK's time goes (50 Hz, avoidance on, ~350 us a frame): the unconstrained pass ~160 us (2.8 placo QP
+  steps of ~40 us, the rest Python around them), the clearance check ~24 us, the re-solve ~165 us.
+  Before this stop (commit 9fdee13), measured in turns with this commit (3 rounds, best of 4 solves each): IK
+  3,066-3,221 -> 3,476-4,061 frames/s at 120 Hz, 2,200-2,505 -> 2,861-3,059 at 50 Hz (x1.26 / x1.22, median of the
+  rounds). The gains: MuJoCo's pair margin is the sum of the two geoms' (the clearance check and the pair selection
+  had tested pairs up to twice as far as asked: 25 -> 18 and 95 -> 38 us a pose), and no re-solve of the 2 frames
+  before each flagged run (their first-pass solution stands: 659 -> 621 and 315 -> 279 frames solved again).
   Without avoidance the deepest pairs are the right wrist in the right hip (hip_roll|wrist_yaw 162 frames at 120 Hz).
-  NOT MET: IK >= 20x GMR's frames/s with the avoidance on: 6.1-7.6x the re-implementation; 16.7-23.6x GMR itself
-  (``--gmr``, a fetched checkout: its smplx_to_g1 config fed our SMPL-24 canonical joints), which is not a fair speed
-  reference here: its rotation offsets assume SMPL-X joint frames, and on ours it sits on the joint limits and
-  penetrates itself on 14-20 % of frames (worst 62-67 mm, the knees and ankles), so it iterates more. With the
-  avoidance off ours is 14.9-19.6x the re-implementation: the unconstrained IK alone is at the 20x line.
+  NOT MET: IK >= 20x GMR's frames/s with the avoidance on. Against the re-implementation 6.7-9.0x; against GMR itself
+  (``--gmr``, a fetched checkout: its smplx_to_g1 config fed our SMPL-24 canonical joints, on which it sits on the
+  joint limits and penetrates itself on 14-20 % of frames, so it may iterate more than on its own input) 26.8x at
+  120 Hz but 19.8x at 50 Hz: at the line, not over it. With the avoidance off ours is 14.9-21.7x the
+  re-implementation: the unconstrained IK alone is at the 20x line.
 """
 
 from __future__ import annotations
@@ -249,7 +259,12 @@ def penetration_summary(depth: np.ndarray, pairs: list, threshold_m: float = 0.0
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clip", type=Path, default=DEFAULT_CLIP)
-    parser.add_argument("--repeat", type=int, default=3, help="runs of our pipeline (best IK time is reported)")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        help="runs of our pipeline and of each reference (best IK times; paired ratios)",
+    )
     parser.add_argument("--baseline-frames", type=int, default=None, help="limit the baseline to the first N frames")
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument(
@@ -333,6 +348,14 @@ def main() -> None:
                 f"{max(pipeline_fps):,.0f} frames/s"
             )
             rows[name] = (report, limit_violations(robot.joint_pos_rad, robot.fps), max(ik_fps), steps, pen)
+        # each reference is timed `--repeat` times, every run right after one of ours (avoidance on): the speed
+        # ratio is the median of these paired rounds, so that the shared machine's slow spells (up to 40 % on
+        # this VM) fall on both sides of a ratio rather than on one
+        paired: dict[str, list[tuple[float, float]]] = {}
+
+        def ours_on_fps() -> float:
+            return retarget_motion(human, packaged)[1].frames_per_second
+
         if args.no_baseline:
             print("  baseline: skipped (--no-baseline)")
         else:
@@ -357,47 +380,66 @@ def main() -> None:
                     )
                 feet = [raw.index(config.feet.left_frame), raw.index(config.feet.right_frame)]
                 contacts = detect_foot_contacts(raw.pos_world_m[:, feet], human.fps)
-                root_pos, root_quat, q, seconds = gmr_style_baseline(raw, config)
+                rounds = []
+                for _ in range(max(1, args.repeat)):
+                    ours = ours_on_fps()
+                    root_pos, root_quat, q, seconds = gmr_style_baseline(raw, config)
+                    rounds.append((ours, n / seconds))
+                paired["GMR-style"] = rounds
                 base = RobotMotion(root_pos, root_quat, q, human.fps)
                 base_report = quality_report(
                     raw, base, contacts, solve_seconds=seconds, ik_converged=np.ones(n, dtype=bool)
                 )
                 pen = penetration_summary(*official.depths(root_pos, root_quat, q)) if official else None
-                rows["GMR-style"] = (base_report, limit_violations(q, human.fps), n / seconds, None, pen)
+                best = max(fps for _, fps in rounds)
+                rows["GMR-style"] = (base_report, limit_violations(q, human.fps), best, None, pen)
                 print(
                     f"  baseline (re-implementation of GMR's algorithm: mink + daqp, 2 stages, <= 10 iterations, no "
-                    f"smoothing): {n / seconds:,.1f} frames/s per core on {n} frames"
+                    f"smoothing): {best:,.1f} frames/s per core on {n} frames (best of {len(rounds)}; runs "
+                    f"{', '.join(f'{fps:,.0f}' for _, fps in rounds)})"
                 )
         if args.gmr is not None:
-            root_pos, root_quat, q, seconds, targets_seconds = gmr_itself(
-                load_gmr(args.gmr), human, args.baseline_frames
-            )
-            n = len(q)
+            gmr_class = load_gmr(args.gmr)
+            rounds, rounds_ik = [], []
+            for _ in range(max(1, args.repeat)):
+                ours = ours_on_fps()
+                root_pos, root_quat, q, seconds, targets_seconds = gmr_itself(gmr_class, human, args.baseline_frames)
+                n = len(q)
+                rounds.append((ours, n / seconds))
+                rounds_ik.append((ours, n / (seconds - targets_seconds)))
+            paired["GMR itself"], paired["GMR itself, IK only"] = rounds, rounds_ik
             pen = penetration_summary(*official.depths(root_pos, root_quat, q)) if official else None
-            rows["GMR itself"] = (None, limit_violations(q, human.fps), n / seconds, None, pen)
-            rows["GMR itself, IK only"] = (None, None, n / (seconds - targets_seconds), None, None)
+            best, best_ik = max(fps for _, fps in rounds), max(fps for _, fps in rounds_ik)
+            rows["GMR itself"] = (None, limit_violations(q, human.fps), best, None, pen)
+            rows["GMR itself, IK only"] = (None, None, best_ik, None, None)
             print(
-                f"  GMR itself ({args.gmr}, smplx_to_g1 on our SMPL-24 joints): retarget() {n / seconds:,.1f} "
-                f"frames/s per core, of which update_targets() {targets_seconds / seconds:.0%}: IK alone "
-                f"{n / (seconds - targets_seconds):,.1f} frames/s"
+                f"  GMR itself ({args.gmr}, smplx_to_g1 on our SMPL-24 joints): retarget() {best:,.1f} frames/s per "
+                f"core (best of {len(rounds)}; runs {', '.join(f'{fps:,.0f}' for _, fps in rounds)}), of which "
+                f"update_targets() {targets_seconds / seconds:.0%}: IK alone {best_ik:,.1f} frames/s"
             )
         print_table(rows)
         on, off = rows["ours, avoidance on"], rows["ours, avoidance off"]
         cost_us = (1 / on[2] - 1 / off[2]) * 1e6
         print(f"{'avoidance cost (IK s/frame on - off)':<40}{cost_us:.1f} us per frame")
-        for reference in ("GMR-style", "GMR itself", "GMR itself, IK only"):
-            if reference in rows:
-                gmr = rows[reference][2]
-                ratios.append((f"{label} / {reference}", on[2] / gmr, off[2] / gmr))
-                print(f"{'IK speed / ' + reference:<40}avoidance on {on[2] / gmr:.1f}x, off {off[2] / gmr:.1f}x")
+        for reference, rounds in paired.items():
+            gmr = rows[reference][2]
+            each = sorted(ours / theirs for ours, theirs in rounds)
+            ratios.append((f"{label} / {reference}", float(np.median(each)), each, off[2] / gmr))
+            print(
+                f"{'IK speed / ' + reference:<40}avoidance on {np.median(each):.1f}x (median of {len(each)} paired "
+                f"rounds: {', '.join(f'{r:.1f}' for r in each)}), off {off[2] / gmr:.1f}x (best of each)"
+            )
         for name, row in rows.items():
             if row[4] is not None and row[4]["top"]:
                 print(f"  {name}: deepest pairs (frames > 5 mm): " + ", ".join(f"{p} {c}" for p, c in row[4]["top"]))
         print("  flags (avoidance on): " + ("; ".join(on[0].reasons) or "none"))
     if ratios:
         print()
-        for label, r_on, r_off in ratios:
-            print(f"IK speed, {label}: avoidance on {r_on:.1f}x, off {r_off:.1f}x")
+        for label, r_on, each, r_off in ratios:
+            print(
+                f"IK speed, {label}: avoidance on {r_on:.1f}x (paired rounds {each[0]:.1f}-{each[-1]:.1f}x), "
+                f"off {r_off:.1f}x"
+            )
         print(
             "baseline: IK convergence is not tracked (GMR stops on error improvement); keypoint errors are against "
             "the raw scaled targets it tracked, ours against the grounded, locked, filtered targets."
