@@ -201,3 +201,18 @@ def test_without_the_official_directory_the_embedded_hulls_collide(description, 
         for geom in link.collisions:
             if geom.type != "mesh":
                 assert any(model.geom(g).name.startswith(f"{link.name}_collision_") for g in range(model.ngeom))
+
+
+def test_a_shape_without_its_size_is_refused_naming_it(description):
+    """A description built in code (past the file contract, which requires the size of each shape type) that gives
+    a sphere no radius fails naming the geom, instead of a MuJoCo error about ``None``."""
+    import dataclasses
+
+    from wbdata.robot.description import Geometry
+    from wbdata.robot.mjcf import build_spec
+
+    link = description.links[0]
+    broken = dataclasses.replace(link, collisions=(Geometry(type="sphere"),) + link.collisions)
+    links = (broken,) + description.links[1:]
+    with pytest.raises(ValueError, match=rf"{link.name}_collision_0: radius_m is missing"):
+        build_spec(dataclasses.replace(description, links=links), embedded_geometry=True)

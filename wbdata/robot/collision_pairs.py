@@ -214,13 +214,14 @@ def derive_pairs(
         return parent
 
     adjacent_bodies = {frozenset((j, geometric_parent(j))) for j in has_capsules}
-    candidates, adjacent, one_chain = [], 0, set()
+    candidates: list[tuple[str, str]] = []
+    adjacent, one_chain = 0, set()
     for i in range(len(links)):
         for j in range(i + 1, len(links)):
             if body[i] == body[j] or frozenset((body[i], body[j])) in adjacent_bodies:
                 adjacent += 1
                 continue
-            pair = tuple(sorted((links[i], links[j])))
+            pair = (min(links[i], links[j]), max(links[i], links[j]))
             candidates.append(pair)
             if body[i] in model.supports[body[j]] or body[j] in model.supports[body[i]]:
                 one_chain.add(pair)
@@ -270,9 +271,11 @@ def derive_pairs(
         )
         d = d.reshape(n, -1)
         pair_d = np.full((n, len(candidates)), np.inf)
-        np.minimum.at(pair_d, (slice(None), owner_arr), d)
+        np.minimum.at(pair_d.T, owner_arr, d.T)  # (per candidate: the least over its capsule pairs)
         min_distance = np.minimum(min_distance, pair_d.min(axis=0))
-    kept, by_design, out = [], [], 0
+    kept: list[tuple[tuple[str, str], float]] = []
+    by_design: list[tuple[str, str]] = []
+    out = 0
     for p, pair in enumerate(candidates):
         if exact_at_zero[p] <= 0 or (pair in one_chain and exact_high[p] - exact_low[p] < near_spread_m):
             by_design.append(pair)

@@ -19,6 +19,7 @@ qpos layout: [root xyz (m), root quat wxyz, actuated joints in ``description.act
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypeVar
 
 import mujoco
 
@@ -32,6 +33,16 @@ VISUAL_GROUP = 1
 SITE_SIZE_M = 0.005
 
 
+_T = TypeVar("_T")
+
+
+def _present(value: _T | None, what: str) -> _T:
+    """``value``, which the description's contract requires for this geometry or joint type (else a clear error)."""
+    if value is None:
+        raise ValueError(f"robot description: {what} is missing")
+    return value
+
+
 def _place(element, origin: Origin) -> None:
     element.pos = list(origin.xyz_m)
     element.quat = list(origin.quat_wxyz())
@@ -41,16 +52,18 @@ def _add_geom(spec: mujoco.MjSpec, body, geom: Geometry, *, visual: bool, mesh_d
     if geom.type == "mesh":
         if mesh_dir is None:
             return
-        name = Path(geom.mesh_file).stem
+        mesh_file = _present(geom.mesh_file, f"{key}: mesh_file")
+        name = Path(mesh_file).stem
         if spec.mesh(name) is None:
-            spec.add_mesh(name=name, file=str(mesh_path(mesh_dir, geom.mesh_file)))
+            spec.add_mesh(name=name, file=str(mesh_path(mesh_dir, mesh_file)))
         g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name)
     elif geom.type == "sphere":
-        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[geom.radius_m, 0, 0])
+        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[_present(geom.radius_m, f"{key}: radius_m"), 0, 0])
     elif geom.type == "cylinder":
-        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[geom.radius_m, geom.length_m / 2, 0])
+        radius, length = _present(geom.radius_m, f"{key}: radius_m"), _present(geom.length_m, f"{key}: length_m")
+        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[radius, length / 2, 0])
     else:
-        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in geom.size_m])
+        g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in _present(geom.size_m, f"{key}: size_m")])
     g.name = key
     _place(g, geom.origin)
     if geom.rgba is not None:
@@ -122,13 +135,14 @@ def build_spec(
         if joint.type == "fixed":
             body.add_site(name=joint.child, size=[SITE_SIZE_M, 0, 0])
         else:
+            effort = _present(joint.mujoco_effort_limit_nm, f"joint {joint.name}: effort limit")
             body.add_joint(
                 name=joint.name,
                 type=mujoco.mjtJoint.mjJNT_HINGE,
-                axis=list(joint.axis),
-                range=list(joint.mujoco_position_limits_rad),
+                axis=list(_present(joint.axis, f"joint {joint.name}: axis")),
+                range=list(_present(joint.mujoco_position_limits_rad, f"joint {joint.name}: position limits")),
                 limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                actfrcrange=[-joint.mujoco_effort_limit_nm, joint.mujoco_effort_limit_nm],
+                actfrcrange=[-effort, effort],
                 actfrclimited=mujoco.mjtLimited.mjLIMITED_TRUE,
             )
     for frame in description.extra_frames:
