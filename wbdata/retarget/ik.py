@@ -5,6 +5,11 @@ base), so switching stage costs nothing. Each stage holds soft position and orie
 entries with a non-zero cost in that stage (QP weight = cost^2, GMR/mink-style costs), a regularization task
 (``damping``, GMR's solve_ik damping) and optionally a posture task.
 
+The steps without self-collision rows (the first pass over every warm frame, see below) are placo's QP for these
+tasks and limits solved by :mod:`wbdata.retarget.qp_step`, compiled: the same step as placo's solve (to 1e-10 in
+its tests) in about half the time; the first frame (its LM term) and the steps holding self-collision rows go
+through placo. ``PlacoRetargetSolver(..., compiled_steps=False)`` sends every step through placo.
+
 Limits, always on:
 
 - placo's joint position limits and joint velocity limits (``solver.dt = 1 / fps``, the model's speed limits times
@@ -68,6 +73,7 @@ from wbdata.errors import RetargetError
 from wbdata.retarget.avoidance import HullAvoidance
 from wbdata.retarget.clearance import ClearanceCheck, mujoco_qpos_index
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
+from wbdata.retarget.qp_step import KinematicTree, qp_step
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.collision_geometry import g1_collision_hulls
 from wbdata.robot.collision_pairs import g1_collision_pairs
@@ -162,6 +168,8 @@ class _StageSolver:
         self.solver.enable_velocity_limits(True)
         self.solver.dt = dt_s
         pos_cost, ori_cost = config.stage_costs(stage)
+        self.pos_weight = np.asarray(pos_cost, dtype=np.float64) ** 2  # (K,) QP weights, for qp_step
+        self.ori_weight = np.asarray(ori_cost, dtype=np.float64) ** 2
         self.weighted_tasks: list[tuple[float, placo.Task]] = []
         self.position_tasks: list[tuple[int, placo.PositionTask]] = []
         self.orientation_tasks: list[tuple[int, placo.OrientationTask]] = []
@@ -185,6 +193,10 @@ class _StageSolver:
         self.damping = config.solver.damping
         self.lm_damping = 0.0
         self.regularization = self.solver.add_regularization_task(max(self.damping, 1e-12))
+        # placo's regularization task weighs |dq_joints|^2 by its configured weight times the magnitude it was
+        # created with (its rows are sqrt(magnitude) I): the joint regularization qp_step is given
+        self.regularization_magnitude = max(self.damping, 1e-12)
+        self.has_posture = config.solver.posture_cost > 0
         self.lm_cost = 0.0
         self._weight: float | None = None  # the regularization weight last configured (None: not yet by step)
         if config.solver.posture_cost > 0:
@@ -198,8 +210,12 @@ class _StageSolver:
         self.collision_settings = collision
         self.collision: placo.AvoidSelfCollisionsKinematicsConstraint | None = None
 
-    def set_targets(self, pos_world_m: np.ndarray, rot_world: np.ndarray) -> None:
-        """Write one frame's (K, 3) positions and (K, 3, 3) rotations into the tasks of this stage."""
+    def set_targets(self, pos_world_m: np.ndarray, rot_world: np.ndarray, tasks: bool = True) -> None:
+        """Take one frame's (K, 3) positions and (K, 3, 3) rotations as this stage's targets (written into placo's
+        tasks unless ``tasks`` is False: the compiled step reads them here)."""
+        self.target_pos_world_m, self.target_rot_world = pos_world_m, rot_world
+        if not tasks:
+            return
         for k, task in self.position_tasks:
             task.target_world = pos_world_m[k]
         for k, task in self.orientation_tasks:
@@ -244,8 +260,14 @@ class PlacoRetargetSolver:
         config: RetargetConfig,
         fps: float,
         description: RobotDescription | None = None,
+        compiled_steps: bool = True,
     ):
         """
+        Args:
+            compiled_steps: solve the steps without self-collision rows with the compiled step
+                (:mod:`wbdata.retarget.qp_step`); False: every step through placo (the reference it is tested
+                against).
+
         Raises:
             RetargetError: the config is for another robot, or self-collision avoidance is on for a robot without
                 embedded collision geometry.
@@ -300,6 +322,11 @@ class PlacoRetargetSolver:
         self._contiguous = bool(contiguous)
         self._joints = slice(int(self.q_index[0]), int(self.q_index[0]) + n) if contiguous else self.q_index
         self._lower_view, self._upper_view = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        # the compiled step (wbdata.retarget.qp_step) of the steps without self-collision rows: the model's joints
+        # after the free-flyer, the same limit views (the box), placo's per-step speed bound dt v
+        self._tree = KinematicTree.of_model(self.model, config.frame_names) if compiled_steps else None
+        self._lower_joints, self._upper_joints = self._lower_view[7:], self._upper_view[7:]
+        self._step_bound_rad = np.array(self.model.velocityLimit[6:]) / self.fps
         self.stages = [
             _StageSolver(self.robot, config, s, 1.0 / self.fps, self.q_index, self.description, self_collision)
             for s in range(config.num_stages)
@@ -367,13 +394,32 @@ class PlacoRetargetSolver:
         avoidance = self.avoidance if avoid else None
         if not avoid:
             stage.set_collision(False)
+        # the steps without self-collision rows, LM term or posture task are placo's QP solved by the compiled step
+        compiled = avoidance is None and stage.lm_damping == 0.0 and not stage.has_posture
+        tree = self._tree if compiled else None
         try:
             for i in range(max_iterations):
-                robot.update_kinematics()
-                if avoidance is not None and (i == 0 or reselect):
-                    stage.set_collision(avoidance.select() > 0)
-                stage.damping = damping * ratio
-                step = stage.step()
+                if tree is not None:
+                    q = robot.state.q
+                    step = qp_step(
+                        tree,
+                        q,
+                        stage.target_pos_world_m,
+                        stage.target_rot_world,
+                        stage.pos_weight,
+                        stage.ori_weight,
+                        stage.regularization_magnitude * damping * ratio,
+                        self._lower_joints,
+                        self._upper_joints,
+                        self._step_bound_rad,
+                    )
+                    robot.state.q = pin.integrate(self.model, q, step)
+                else:
+                    robot.update_kinematics()
+                    if avoidance is not None and (i == 0 or reselect):
+                        stage.set_collision(avoidance.select() > 0)
+                    stage.damping = damping * ratio
+                    step = stage.step()
                 if abs(step).max() * (ratio if stage.collision is None else 1.0) < tol:
                     return i + 1, True
                 if not adaptive:
@@ -463,7 +509,7 @@ class PlacoRetargetSolver:
             for stage, max_iter in zip(self.stages, per_frame):
                 if max_iter == 0:
                     continue
-                stage.set_targets(pos[t], rot[t])
+                stage.set_targets(pos[t], rot[t], tasks=avoid or stage.has_posture or self._tree is None)
                 n, ok = self._iterate(stage, max_iter, tol, adaptive, avoid=avoid)
                 iterations[t] += n
             converged[t] = ok

@@ -1,0 +1,391 @@
+"""One step of the retargeting IK without self-collision rows, compiled: placo's QP for the IK's tasks, solved exactly.
+
+The step is the minimiser of
+
+    sum_k w_pos[k] |J_pos,k dq - (p*_k - p_k)|^2 + w_ori[k] |J_ori,k dq - log3(R*_k R_k^T)|^2 + r |dq_joints|^2
+    + 1e-8 |dq|^2
+
+under ``lower - q <= dq_joints <= upper - q`` and ``|dq_joints| <= dt v``: what ``placo.KinematicsSolver.solve``
+computes for the IK's position and orientation tasks (world-aligned frame Jacobians, placo's orientation error), its
+joint regularization task and its joint position and speed limits (``tests/retarget/test_qp_step.py`` checks the
+two against each other). Every constraint bounds one variable, so the QP is a bound-constrained least squares, which
+an exact active-set method solves on the 35 variables of the free-flying G1.
+
+Why by hand: placo rebuilds its problem from its task and constraint objects at every step and hands it to a
+general QP solver, ~40 us a step with the kinematics update, most of the IK's time; the same arithmetic compiled
+with numba (the kinematics, Jacobians and Cholesky factorisations written out as loops) takes ~20 us, of which ~3
+are the call itself. The steps with self-collision rows stay placo's (``wbdata.retarget.ik``). Note placo's
+regularization task: its rows are sqrt(magnitude) I with the magnitude it was created with, so a configured weight
+w penalises |dq_joints|^2 by w * magnitude (the IK passes that product here).
+
+Configurations are placo's (pinocchio's): q = [xyz, quat xyzw, joints], dq = [base linear and angular velocity in
+the base frame, joints]; metres, radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+
+#: placo's problem regularization (``Problem.regularization``): added to every variable's diagonal.
+PROBLEM_REGULARIZATION = 1e-8
+
+
+@dataclass(frozen=True)
+class KinematicTree:
+    """A pinocchio model with a free-flyer (joint 1) and revolute joints about x, y or z, as arrays, and the frames
+    the IK tracks. Joint arrays are indexed by pinocchio joint id (0: the universe, unused).
+
+    Attributes:
+        parent: (nj,) parent joint ids.
+        placement_rotation, placement_translation_m: (nj, 3, 3), (nj, 3) each joint's placement in its parent.
+        axis: (nj, 3) revolute axis in the joint frame (zero for the universe and the free-flyer).
+        q_index, v_index: (nj,) the joint's first index in q and in dq.
+        frame_joint: (K,) the joint each tracked frame is attached to.
+        frame_rotation, frame_translation_m: (K, 3, 3), (K, 3) the frames' placements in their joints.
+    """
+
+    parent: np.ndarray
+    placement_rotation: np.ndarray
+    placement_translation_m: np.ndarray
+    axis: np.ndarray
+    q_index: np.ndarray
+    v_index: np.ndarray
+    frame_joint: np.ndarray
+    frame_rotation: np.ndarray
+    frame_translation_m: np.ndarray
+
+    @classmethod
+    def of_model(cls, model: pin.Model, frame_names: tuple[str, ...]) -> KinematicTree:
+        """Raises ValueError for a model this step does not cover (joint 1 not a free-flyer, another joint type)."""
+        nj = model.njoints
+        if nj < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
+            raise ValueError("KinematicTree: joint 1 must be the free-flyer")
+        axis = np.zeros((nj, 3))
+        for j in range(2, nj):
+            kind = model.joints[j].shortname()
+            if kind not in _AXES:
+                raise ValueError(
+                    f"KinematicTree: joint '{model.names[j]}' is a {kind}, not a revolute joint about x/y/z"
+                )
+            axis[j] = _AXES[kind]
+        frames = [model.frames[model.getFrameId(name)] for name in frame_names]
+        return cls(
+            parent=np.array(model.parents, dtype=np.int64),
+            placement_rotation=np.array([model.jointPlacements[j].rotation for j in range(nj)]),
+            placement_translation_m=np.array([model.jointPlacements[j].translation for j in range(nj)]),
+            axis=axis,
+            q_index=np.array([max(model.joints[j].idx_q, 0) for j in range(nj)], dtype=np.int64),
+            v_index=np.array([max(model.joints[j].idx_v, 0) for j in range(nj)], dtype=np.int64),
+            frame_joint=np.array([f.parentJoint for f in frames], dtype=np.int64),
+            frame_rotation=np.array([f.placement.rotation for f in frames]),
+            frame_translation_m=np.array([f.placement.translation for f in frames]),
+        )
+
+
+def qp_step(
+    tree: KinematicTree,
+    q: np.ndarray,
+    target_pos_world_m: np.ndarray,
+    target_rot_world: np.ndarray,
+    pos_weight: np.ndarray,
+    ori_weight: np.ndarray,
+    joint_regularization: float,
+    lower_rad: np.ndarray,
+    upper_rad: np.ndarray,
+    step_bound_rad: np.ndarray,
+) -> np.ndarray:
+    """(nv,) the step from ``q`` ((nq,)) towards (K, 3) target positions and (K, 3, 3) rotations of the tree's frames.
+
+    Args:
+        pos_weight, ori_weight: (K,) QP weights (0: no task).
+        joint_regularization: r, the weight of |dq_joints|^2.
+        lower_rad, upper_rad: (nq - 7,) joint position bounds of q + dq; step_bound_rad: (nv - 6,) |dq_joints|
+            bound (dt v).
+    """
+    return _step(
+        tree.parent,
+        tree.placement_rotation,
+        tree.placement_translation_m,
+        tree.axis,
+        tree.q_index,
+        tree.v_index,
+        tree.frame_joint,
+        tree.frame_rotation,
+        tree.frame_translation_m,
+        q,
+        target_pos_world_m,
+        target_rot_world,
+        pos_weight,
+        ori_weight,
+        float(joint_regularization),
+        lower_rad,
+        upper_rad,
+        step_bound_rad,
+    )
+
+
+@numba.njit(cache=True)
+def _log3_into(m, out):
+    """``out`` = the rotation vector of the 3 x 3 rotation matrix ``m`` (pinocchio ``log3``)."""
+    cos = min(1.0, max(-1.0, 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)))
+    theta = np.arccos(cos)
+    w0, w1, w2 = m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]
+    if theta < np.pi - 1e-3:
+        scale = 0.5 + theta * theta / 12.0 if theta < 1e-4 else 0.5 * theta / np.sin(theta)
+        out[0], out[1], out[2] = w0 * scale, w1 * scale, w2 * scale
+        return
+    # near pi the antisymmetric part vanishes: the axis from the diagonal, its sign from sin(theta) * axis
+    k = 0
+    for i in range(3):
+        out[i] = np.sqrt(max(0.0, (m[i, i] - cos) / (1.0 - cos)))
+        if out[i] > out[k]:
+            k = i
+    for i in range(3):
+        if i != k:
+            out[i] = (m[k, i] + m[i, k]) / (2.0 * (1.0 - cos) * out[k])
+    sign = -1.0 if (w0, w1, w2)[k] < 0 else 1.0
+    for i in range(3):
+        out[i] *= sign * theta
+
+
+@numba.njit(cache=True)
+def _step(
+    parent,
+    placement_rotation,
+    placement_translation,
+    axis,
+    q_index,
+    v_index,
+    frame_joint,
+    frame_rotation,
+    frame_translation,
+    q,
+    target_pos,
+    target_rot,
+    pos_weight,
+    ori_weight,
+    joint_regularization,
+    lower,
+    upper,
+    step_bound,
+):
+    # (explicit loops throughout: numba's small matrix products and temporaries cost ~1 us each)
+    nj = parent.shape[0]
+    nv = q.shape[0] - 1
+    rot = np.empty((nj, 3, 3))
+    org = np.empty((nj, 3))
+    # the free-flyer: quaternion xyzw
+    x, y, z, w = q[3], q[4], q[5], q[6]
+    rot[1, 0, 0], rot[1, 0, 1], rot[1, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    rot[1, 1, 0], rot[1, 1, 1], rot[1, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    rot[1, 2, 0], rot[1, 2, 1], rot[1, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    org[1, 0], org[1, 1], org[1, 2] = q[0], q[1], q[2]
+    axis_column = np.zeros(nj, dtype=np.int64)
+    m = np.empty((3, 3))
+    for j in range(2, nj):
+        p = parent[j]
+        for r in range(3):
+            org[j, r] = org[p, r]
+            for c in range(3):
+                org[j, r] += rot[p, r, c] * placement_translation[j, c]
+                acc = 0.0
+                for i in range(3):
+                    acc += rot[p, r, i] * placement_rotation[j, i, c]
+                m[r, c] = acc
+        # times the rotation about the joint's axis (a basis vector): the other two columns turn
+        a = 0 if axis[j, 0] != 0.0 else (1 if axis[j, 1] != 0.0 else 2)
+        axis_column[j] = a
+        b, c2 = (a + 1) % 3, (a + 2) % 3
+        cos, sin = np.cos(q[q_index[j]]), np.sin(q[q_index[j]])
+        for r in range(3):
+            rot[j, r, a] = m[r, a]
+            rot[j, r, b] = cos * m[r, b] + sin * m[r, c2]
+            rot[j, r, c2] = -sin * m[r, b] + cos * m[r, c2]
+    hessian = np.zeros((nv, nv))
+    gradient = np.zeros(nv)
+    jac = np.zeros((6, nv))  # linear rows 0-2, angular rows 3-5, of one frame (world-aligned, at its origin)
+    columns = np.empty(nv, dtype=np.int64)
+    frame_rot = np.empty((3, 3))
+    frame_pos = np.empty(3)
+    error = np.empty(3)
+    relative = np.empty((3, 3))
+    for k in range(frame_joint.shape[0]):
+        if pos_weight[k] == 0.0 and ori_weight[k] == 0.0:
+            continue
+        j = frame_joint[k]
+        for r in range(3):
+            frame_pos[r] = org[j, r]
+            for c in range(3):
+                frame_pos[r] += rot[j, r, c] * frame_translation[k, c]
+                acc = 0.0
+                for i in range(3):
+                    acc += rot[j, r, i] * frame_rotation[k, i, c]
+                frame_rot[r, c] = acc
+        # the columns of the frame's chain: its revolute ancestors (a x (p - c) per radian, a), then the free-flyer
+        # (its linear and angular velocity in the base frame)
+        count = 0
+        i = j
+        while i > 1:
+            col = v_index[i]
+            a = axis_column[i]
+            ax, ay, az = rot[i, 0, a], rot[i, 1, a], rot[i, 2, a]
+            dx, dy, dz = frame_pos[0] - org[i, 0], frame_pos[1] - org[i, 1], frame_pos[2] - org[i, 2]
+            jac[0, col], jac[1, col], jac[2, col] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+            jac[3, col], jac[4, col], jac[5, col] = ax, ay, az
+            columns[count] = col
+            count += 1
+            i = parent[i]
+        dx, dy, dz = frame_pos[0] - org[1, 0], frame_pos[1] - org[1, 1], frame_pos[2] - org[1, 2]
+        for c in range(3):
+            ax, ay, az = rot[1, 0, c], rot[1, 1, c], rot[1, 2, c]
+            jac[0, c], jac[1, c], jac[2, c] = ax, ay, az
+            jac[3, c] = jac[4, c] = jac[5, c] = 0.0
+            jac[0, 3 + c], jac[1, 3 + c], jac[2, 3 + c] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+            jac[3, 3 + c], jac[4, 3 + c], jac[5, 3 + c] = ax, ay, az
+            columns[count], columns[count + 1] = c, 3 + c
+            count += 2
+        for part in range(2):
+            weight = pos_weight[k] if part == 0 else ori_weight[k]
+            if weight == 0.0:
+                continue
+            if part == 0:
+                for r in range(3):
+                    error[r] = target_pos[k, r] - frame_pos[r]
+            else:
+                for r in range(3):  # R* R^T
+                    for c in range(3):
+                        acc = 0.0
+                        for i in range(3):
+                            acc += target_rot[k, r, i] * frame_rot[c, i]
+                        relative[r, c] = acc
+                _log3_into(relative, error)
+            row = 3 * part
+            for u in range(count):
+                cu = columns[u]
+                gradient[cu] += weight * (
+                    jac[row, cu] * error[0] + jac[row + 1, cu] * error[1] + jac[row + 2, cu] * error[2]
+                )
+                for v in range(count):
+                    cv = columns[v]
+                    hessian[cu, cv] += weight * (
+                        jac[row, cu] * jac[row, cv]
+                        + jac[row + 1, cu] * jac[row + 1, cv]
+                        + jac[row + 2, cu] * jac[row + 2, cv]
+                    )
+    for v in range(nv):
+        hessian[v, v] += PROBLEM_REGULARIZATION + (joint_regularization if v >= 6 else 0.0)
+    low = np.full(nv, -np.inf)
+    high = np.full(nv, np.inf)
+    for v in range(6, nv):
+        low[v] = max(lower[v - 6] - q[v + 1], -step_bound[v - 6])
+        high[v] = min(upper[v - 6] - q[v + 1], step_bound[v - 6])
+    return _bounded_least_squares(hessian, gradient, low, high)
+
+
+@numba.njit(cache=True, fastmath=True)
+def _cholesky_solve(matrix, rhs, m):
+    """Solve ``matrix[:m, :m] x = rhs[:m]`` (symmetric positive definite) in place of ``rhs``; ``matrix``'s lower
+    triangle is overwritten by the Cholesky factor. Written out: at 35 x 35 LAPACK's call overhead costs more than
+    the arithmetic (fastmath: only finite values reach here, the bounds' infinities stay out)."""
+    for j in range(m):
+        s = matrix[j, j]
+        for k in range(j):
+            s -= matrix[j, k] * matrix[j, k]
+        matrix[j, j] = np.sqrt(s)
+        for i in range(j + 1, m):
+            s = matrix[i, j]
+            for k in range(j):
+                s -= matrix[i, k] * matrix[j, k]
+            matrix[i, j] = s / matrix[j, j]
+    for i in range(m):  # L y = rhs
+        s = rhs[i]
+        for k in range(i):
+            s -= matrix[i, k] * rhs[k]
+        rhs[i] = s / matrix[i, i]
+    for i in range(m - 1, -1, -1):  # L^T x = y
+        s = rhs[i]
+        for k in range(i + 1, m):
+            s -= matrix[k, i] * rhs[k]
+        rhs[i] = s / matrix[i, i]
+
+
+@numba.njit(cache=True)
+def _solve_free(hessian, gradient, x, state, factor, rhs, out):
+    """``out`` = x with its free variables (state 0) replaced by the minimiser over them (the others held)."""
+    n = gradient.shape[0]
+    free = np.empty(n, dtype=np.int64)
+    m = 0
+    for i in range(n):
+        out[i] = x[i]
+        if state[i] == 0:
+            free[m] = i
+            m += 1
+    for a in range(m):
+        i = free[a]
+        acc = gradient[i]
+        for j in range(n):
+            if state[j] != 0:
+                acc -= hessian[i, j] * x[j]
+        rhs[a] = acc
+        for b in range(a + 1):
+            factor[a, b] = hessian[i, free[b]]
+    _cholesky_solve(factor, rhs, m)
+    for a in range(m):
+        out[free[a]] = rhs[a]
+
+
+@numba.njit(cache=True)
+def _bounded_least_squares(hessian, gradient, low, high):
+    """argmin 1/2 x^T H x - g^T x over low <= x <= high (H positive definite): a primal active-set method (each
+    bound is one variable's, so the working set is which variables sit on which bound), exact."""
+    n = gradient.shape[0]
+    x = np.minimum(np.maximum(np.zeros(n), low), high)
+    state = np.zeros(n, dtype=np.int64)  # 0 free, -1 on its lower bound, +1 on its upper bound
+    for i in range(n):
+        if x[i] == low[i] and low[i] == high[i]:
+            state[i] = -1
+    factor = np.empty((n, n))
+    rhs = np.empty(n)
+    target = np.empty(n)
+    for _ in range(4 * n + 10):
+        _solve_free(hessian, gradient, x, state, factor, rhs, target)
+        # step from x towards the working set's optimum until a bound blocks
+        alpha, blocking, side = 1.0, -1, 0
+        for i in range(n):
+            if state[i] != 0:
+                continue
+            if target[i] < low[i]:
+                ratio, bound = (low[i] - x[i]) / (target[i] - x[i]), -1
+            elif target[i] > high[i]:
+                ratio, bound = (high[i] - x[i]) / (target[i] - x[i]), 1
+            else:
+                continue
+            if ratio < alpha:
+                alpha, blocking, side = ratio, i, bound
+        for i in range(n):
+            x[i] += alpha * (target[i] - x[i])
+        if blocking >= 0:
+            state[blocking] = side
+            x[blocking] = low[blocking] if side < 0 else high[blocking]
+            continue
+        # optimal on the working set: release the bound whose multiplier has the wrong sign, if any
+        worst, release = 0.0, -1
+        for i in range(n):
+            if state[i] == 0:
+                continue
+            residual = gradient[i]  # minus the objective's gradient
+            for j in range(n):
+                residual -= hessian[i, j] * x[j]
+            pull = residual * (-state[i])  # > 0: the objective pulls the variable off its bound
+            if pull > worst:
+                worst, release = pull, i
+        if release < 0:
+            return x
+        state[release] = 0
+    return x
