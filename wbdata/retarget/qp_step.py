@@ -16,7 +16,9 @@ general QP solver, ~40 us a step with the kinematics update, most of the IK's ti
 with numba (the kinematics, Jacobians and Cholesky factorisations written out as loops) takes ~20 us, of which ~3
 are the call itself. The steps with self-collision rows stay placo's (``wbdata.retarget.ik``). Note placo's
 regularization task: its rows are sqrt(magnitude) I with the magnitude it was created with, so a configured weight
-w penalises |dq_joints|^2 by w * magnitude (the IK passes that product here).
+w penalises |dq_joints|^2 by w * magnitude (the IK passes that product here). The few rotation formulas the step
+needs (quaternion to matrix, rotation about an axis, log3) are written out in it: numba cannot call
+``wbdata.rotations``' numpy code, and they are checked against pinocchio's.
 
 Configurations are placo's (pinocchio's): q = [xyz, quat xyzw, joints], dq = [base linear and angular velocity in
 the base frame, joints]; metres, radians.
