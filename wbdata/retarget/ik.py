@@ -327,6 +327,22 @@ class PlacoRetargetSolver:
         self._tree = KinematicTree.of_model(self.model, config.frame_names) if compiled_steps else None
         self._lower_joints, self._upper_joints = self._lower_view[7:], self._upper_view[7:]
         self._step_bound_rad = np.array(self.model.velocityLimit[6:]) / self.fps
+        if self._tree is not None:
+            # one step now, so that numba's compile (~6 s, once per machine) or its cache load (~0.2 s, once per
+            # process) is not counted in a solve's time
+            k = len(config.frame_names)
+            qp_step(
+                self._tree,
+                pin.neutral(self.model),
+                np.zeros((k, 3)),
+                np.tile(np.eye(3), (k, 1, 1)),
+                np.zeros(k),
+                np.zeros(k),
+                1.0,
+                self._lower_joints,
+                self._upper_joints,
+                self._step_bound_rad,
+            )
         self.stages = [
             _StageSolver(self.robot, config, s, 1.0 / self.fps, self.q_index, self.description, self_collision)
             for s in range(config.num_stages)
@@ -552,7 +568,7 @@ class PlacoRetargetSolver:
         if not np.isclose(targets.fps, self.fps):
             raise RetargetError(f"targets at {targets.fps} fps, solver built for {self.fps} fps")
         num_frames = targets.num_frames
-        pos = np.ascontiguousarray(targets.pos_world_m)
+        pos = np.array(targets.pos_world_m, dtype=np.float64, order="C")  # (writable: the compiled step's type)
         rot = np.ascontiguousarray(quat_wxyz_to_matrix(targets.quat_world_wxyz))
         trajectory = _Trajectory(
             np.empty((num_frames, self.robot.model.nq)),
