@@ -43,14 +43,13 @@ def _frame_targets(solver, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array([t[:3, 3] for t in transforms]), np.array([t[:3, :3] for t in transforms])
 
 
-def _placo_step(solver, stage, q, pos, rot, lambda_weight) -> np.ndarray:
-    """placo's step from ``q`` with the regularization weight the IK configures for damping ``lambda_weight``."""
+def _placo_step(solver, stage, q, pos, rot, damping) -> np.ndarray:
+    """placo's step from ``q`` for damping ``damping``, through the IK's own stage (``_StageSolver.step``)."""
     stage.set_targets(pos, rot)
-    stage.regularization.configure("regularization", "soft", lambda_weight)
-    stage._weight = lambda_weight  # (so that a later stage.step() configures its own weight again)
+    stage.damping, stage.lm_damping = damping, 0.0
     solver.robot.state.q = q
     solver.robot.update_kinematics()
-    return stage.solver.solve(False)
+    return stage.step()
 
 
 @pytest.mark.parametrize("box_rad", [None, 0.02])
@@ -60,7 +59,7 @@ def test_the_step_is_placos(solver, box_rad):
     rng = np.random.default_rng(11)
     stage = solver.stages[-1]
     tree = KinematicTree.of_model(solver.model, solver.config.frame_names)
-    active = 0
+    active, configured = 0, stage.damping
     try:
         for _ in range(8):
             q = _random_state(solver, rng)
@@ -94,6 +93,7 @@ def test_the_step_is_placos(solver, box_rad):
             active += int(np.sum(np.isclose(got[6:], low) | np.isclose(got[6:], high)))
     finally:
         solver.set_box(solver.lower_rad, solver.upper_rad)
+        stage.damping = configured
     if box_rad is not None:
         assert active >= 8, active  # (the box binds: the active-set path is exercised)
 

@@ -46,17 +46,15 @@ class HullAvoidance:
         settings: SelfCollisionConfig,
         description: RobotDescription,
         q_index: np.ndarray,
-        check: ClearanceCheck | None = None,
+        check: ClearanceCheck,
     ):
         """Adds the exact shapes (hulls, primitives) of the links of the listed pairs to ``robot.collision_model``
         (which must hold no geometry). ``check``: the clearance check of the same pairs (``ClearanceCheck.of_pairs``
-        with ``settings.excluded_pairs``) at any threshold, whose model is reused (else one is built)."""
+        with ``settings.excluded_pairs``) at any threshold, whose model is reused."""
         excluded = set(settings.excluded_pairs)
         kept = tuple(p for p in pairs.link_pairs if p not in excluded)
         self.robot = robot
         self.select_m = 2.0 * settings.trigger_m
-        if check is None:
-            check = ClearanceCheck.of_pairs(description, pairs, settings.excluded_pairs, self.select_m)
         self.near_check = check.with_threshold(self.select_m)
         model, geometry_model = robot.model, robot.collision_model
         if geometry_model.ngeoms:

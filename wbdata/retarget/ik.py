@@ -374,6 +374,13 @@ class PlacoRetargetSolver:
         self.robot.state.qd[:] = 0.0
         self.robot.update_kinematics()
 
+    def _compiled_tree(self, stage: _StageSolver, avoid: bool) -> KinematicTree | None:
+        """The tree of the compiled step where this stage's steps are the QP it solves (no self-collision rows, LM
+        term or posture task), else None (placo's steps)."""
+        if (avoid and self.avoidance is not None) or stage.lm_damping != 0.0 or stage.has_posture:
+            return None
+        return self._tree
+
     def _iterate(
         self,
         stage: _StageSolver,
@@ -410,9 +417,7 @@ class PlacoRetargetSolver:
         avoidance = self.avoidance if avoid else None
         if not avoid:
             stage.set_collision(False)
-        # the steps without self-collision rows, LM term or posture task are placo's QP solved by the compiled step
-        compiled = avoidance is None and stage.lm_damping == 0.0 and not stage.has_posture
-        tree = self._tree if compiled else None
+        tree = self._compiled_tree(stage, avoid)
         try:
             for i in range(max_iterations):
                 if tree is not None:
@@ -525,7 +530,7 @@ class PlacoRetargetSolver:
             for stage, max_iter in zip(self.stages, per_frame):
                 if max_iter == 0:
                     continue
-                stage.set_targets(pos[t], rot[t], tasks=avoid or stage.has_posture or self._tree is None)
+                stage.set_targets(pos[t], rot[t], tasks=self._compiled_tree(stage, avoid) is None)
                 n, ok = self._iterate(stage, max_iter, tol, adaptive, avoid=avoid)
                 iterations[t] += n
             converged[t] = ok
