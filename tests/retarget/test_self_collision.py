@@ -280,25 +280,6 @@ def test_the_clearance_check_reads_the_exact_shapes_distance(robot, wrist_into_h
     assert np.isinf(excluded).all()
 
 
-def test_a_clearance_check_at_another_threshold_is_the_one_built_for_it(wrist_into_hip):
-    """``with_threshold`` (a copy of the model: the IK's pair selection reuses its clearance check's build) reports
-    what a check built at that threshold reports, and leaves the original's threshold alone."""
-    from wbdata.retarget.clearance import ClearanceCheck
-
-    config, targets = wrist_into_hip
-    off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
-    qpos = np.concatenate([off.root_pos_world_m, off.root_quat_world_wxyz, off.joint_pos_rad], axis=1)
-    pairs = g1_collision_pairs()
-    near = ClearanceCheck.of_pairs(g1(), pairs, (), 0.006)
-    far = near.with_threshold(0.04)
-    built = ClearanceCheck.of_pairs(g1(), pairs, (), 0.04)
-    np.testing.assert_array_equal(far.min_distance_m(qpos), built.min_distance_m(qpos))
-    assert np.isfinite(far.min_distance_m(qpos)).sum() > np.isfinite(near.min_distance_m(qpos)).sum()
-    np.testing.assert_array_equal(
-        near.min_distance_m(qpos), ClearanceCheck.of_pairs(g1(), pairs, (), 0.006).min_distance_m(qpos)
-    )
-
-
 def _only_pair(a: str, b: str):
     from wbdata.robot.collision_pairs import CollisionPairs
 

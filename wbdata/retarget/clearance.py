@@ -14,8 +14,6 @@ Units: metres; a distance is a MuJoCo contact's ``dist`` (negative: overlap dept
 
 from __future__ import annotations
 
-import copy
-
 import mujoco
 import numpy as np
 
@@ -82,26 +80,6 @@ class ClearanceCheck:
             i, j = model.body(a).id, model.body(b).id
             checked[i, j] = checked[j, i] = True
         return cls(model, checked, threshold_m)
-
-    def with_threshold(self, threshold_m: float) -> ClearanceCheck:
-        """The same check (model, body pairs) at another threshold, on a copy of the model: no second build."""
-        return ClearanceCheck(copy.copy(self.model), self.checked, threshold_m)
-
-    def contacts(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The checked geom pairs closer than the threshold in one pose: (N, 2) MuJoCo geom ids and (N,) their
-        distances, m (a pair may appear more than once: MuJoCo may report several contacts of one pair).
-
-        Args:
-            qpos: (7 + J,) a MuJoCo configuration.
-        """
-        model, data = self.model, self.data
-        data.qpos[:] = qpos
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_collision(model, data)
-        geoms = data.contact.geom
-        body = model.geom_bodyid
-        counted = self.checked[body[geoms[:, 0]], body[geoms[:, 1]]] & (data.contact.dist < self.threshold_m)
-        return geoms[counted], data.contact.dist[counted]
 
     def closest(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The closest checked pair of each frame: (T,) its distance, m (+inf where none is under the threshold),

@@ -301,15 +301,7 @@ class PlacoRetargetSolver:
                 self_collision.excluded_pairs,
                 self_collision.margin_m + _CLEARANCE_SLACK_M,
             )
-            self.avoidance = HullAvoidance(
-                self.robot,
-                hulls,
-                g1_collision_pairs(),
-                self_collision,
-                self.description,
-                self.q_index,
-                self.clearance,
-            )
+            self.avoidance = HullAvoidance(self.robot, hulls, g1_collision_pairs(), self_collision, self.description)
         self.lower_rad, self.upper_rad, velocity = joint_limits(self.description)
         self.velocity_limit_rad_s = velocity * config.solver.velocity_limit_scale
         for name, v in zip(names, self.velocity_limit_rad_s):
@@ -377,7 +369,8 @@ class PlacoRetargetSolver:
     def _compiled_tree(self, stage: _StageSolver, avoid: bool) -> KinematicTree | None:
         """The tree of the compiled step where this stage's steps are the QP it solves (no self-collision rows, LM
         term or posture task), else None (placo's steps)."""
-        if (avoid and self.avoidance is not None) or stage.lm_damping != 0.0 or stage.has_posture:
+        hard_rows = avoid and self.avoidance is not None and self.avoidance.settings.weight <= 0
+        if hard_rows or stage.lm_damping != 0.0 or stage.has_posture:
             return None
         return self._tree
 
@@ -415,11 +408,13 @@ class PlacoRetargetSolver:
         ratio, previous, previous_sq = 1.0, None, 0.0  # lambda / damping (no effect when damping is 0)
         settings = self.config.solver.adaptive_damping
         avoidance = self.avoidance if avoid else None
-        if not avoid:
-            stage.set_collision(False)
+        holding = False  # the steps hold the rows of the frame's near pairs
         tree = self._compiled_tree(stage, avoid)
         try:
             for i in range(max_iterations):
+                if avoidance is not None and (i == 0 or reselect):
+                    holding = avoidance.select() > 0
+                step = None
                 if tree is not None:
                     q = robot.state.q
                     step = qp_step(
@@ -433,15 +428,20 @@ class PlacoRetargetSolver:
                         self._lower_joints,
                         self._upper_joints,
                         self._step_bound_rad,
+                        avoidance.separation if avoidance is not None and holding else None,
                     )
-                    robot.state.q = pin.integrate(self.model, q, step)
-                else:
+                    if step is not None:
+                        robot.state.q = pin.integrate(self.model, q, step)
+                    else:  # (its separation rows' active set did not settle: placo's step, whose tasks need targets)
+                        stage.set_targets(stage.target_pos_world_m, stage.target_rot_world)
+                if step is None:
                     robot.update_kinematics()
-                    if avoidance is not None and (i == 0 or reselect):
-                        stage.set_collision(avoidance.select() > 0)
+                    if avoidance is not None and holding:
+                        avoidance.use_in_placo()
+                    stage.set_collision(holding)
                     stage.damping = damping * ratio
                     step = stage.step()
-                if abs(step).max() * (ratio if stage.collision is None else 1.0) < tol:
+                if abs(step).max() * (1.0 if holding else ratio) < tol:
                     return i + 1, True
                 if not adaptive:
                     continue
@@ -449,7 +449,7 @@ class PlacoRetargetSolver:
                     # back to the midpoint of this step: q_after (-) step / 2 (exact on the free-flyer's SE(3) too)
                     robot.state.q = pin.integrate(self.model, robot.state.q, -0.5 * step)
                     ratio = min(ratio * settings.reversal_factor, settings.max_factor)
-                elif stage.collision is None:
+                elif not holding:
                     ratio = max(1.0, ratio / settings.recovery_factor)
                 previous = step  # (halved after a reversal: a next step back across the midpoint reverses again)
                 previous_sq = float(step.dot(step))
@@ -586,6 +586,8 @@ class PlacoRetargetSolver:
         collecting = gc.isenabled()
         gc.disable()
         start = time.perf_counter()
+        if self.avoidance is not None:
+            self.avoidance.reset()
         try:
             self._solve_frames(pos, rot, trajectory, 0, False)
             if self.avoidance is not None:

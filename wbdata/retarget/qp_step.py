@@ -32,10 +32,68 @@ import numba
 import numpy as np
 import pinocchio as pin
 
+from wbdata.retarget.convex_distance import ConvexShapes, pair_distance, shape_poses
+
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 
 #: placo's problem regularization (``Problem.regularization``): added to every variable's diagonal.
 PROBLEM_REGULARIZATION = 1e-8
+
+#: Guesses of the violated separation rows before a step gives up (None: placo's step instead).
+_MAX_ROW_SETS = 20
+
+
+@dataclass(frozen=True)
+class SeparationPairs:
+    """The shape pairs whose separation rows a step holds: placo's soft ``AvoidSelfCollisionsConstraint`` (its slack
+    eliminated). For each pair k closer than ``trigger_m`` (their distance d_k and nearest points p_a, p_b by
+    :func:`wbdata.retarget.convex_distance.pair_distance`) the step's objective adds
+    ``weight * min(0, d_k + n_k^T (J_b(p_b) - J_a(p_a)) dq - margin_m)^2``, n_k the unit vector from p_a to p_b and
+    J the Jacobian of a point's world velocity: the row placo builds from coal's distance.
+
+    Attributes:
+        shapes: the robot's collision shapes; candidates: (P, 2) shape pairs; near: (m,) the indices of the step's
+            pairs among them.
+        directions, hints: (P, 3), (P, 2) each candidate's distance search state, updated by every step (see
+            :func:`wbdata.retarget.convex_distance.pair_distance`).
+        margin_m: the distance each row asks for; trigger_m: pairs farther than this hold no row; weight: the rows'
+            QP weight.
+    """
+
+    shapes: ConvexShapes
+    candidates: np.ndarray
+    near: np.ndarray
+    directions: np.ndarray
+    hints: np.ndarray
+    margin_m: float
+    trigger_m: float
+    weight: float
+
+
+_NO_SHAPES = ConvexShapes(
+    kind=np.zeros(0, dtype=np.int64),
+    joint=np.zeros(0, dtype=np.int64),
+    rotation=np.zeros((0, 3, 3)),
+    translation_m=np.zeros((0, 3)),
+    size_m=np.zeros((0, 3)),
+    vertex_offset=np.zeros(1, dtype=np.int64),
+    vertices_m=np.zeros((0, 3)),
+    neighbor_offset=np.zeros(1, dtype=np.int64),
+    neighbors=np.zeros(0, dtype=np.int64),
+    bound_center_m=np.zeros((0, 3)),
+    bound_radius_m=np.zeros(0),
+    names=(),
+)
+_NO_PAIRS = SeparationPairs(
+    _NO_SHAPES,
+    np.zeros((0, 2), dtype=np.int64),
+    np.zeros(0, dtype=np.int64),
+    np.zeros((0, 3)),
+    np.zeros((0, 2), dtype=np.int64),
+    0.0,
+    0.0,
+    0.0,
+)
 
 
 @dataclass(frozen=True)
@@ -101,16 +159,22 @@ def qp_step(
     lower_rad: np.ndarray,
     upper_rad: np.ndarray,
     step_bound_rad: np.ndarray,
-) -> np.ndarray:
-    """(nv,) the step from ``q`` ((nq,)) towards (K, 3) target positions and (K, 3, 3) rotations of the tree's frames.
+    separation: SeparationPairs | None = None,
+) -> np.ndarray | None:
+    """(nv,) the step from ``q`` ((nq,)) towards (K, 3) target positions and (K, 3, 3) rotations of the tree's frames;
+    None where the step needs placo's (see the module docstring): a pair of ``separation`` overlaps, or its rows'
+    active set did not settle.
 
     Args:
         pos_weight, ori_weight: (K,) QP weights (0: no task).
         joint_regularization: r, the weight of |dq_joints|^2.
         lower_rad, upper_rad: (nq - 7,) joint position bounds of q + dq; step_bound_rad: (nv - 6,) |dq_joints|
             bound (dt v).
+        separation: the shape pairs whose separation rows the step holds (None: none).
     """
-    return _step(
+    separation = separation or _NO_PAIRS
+    shapes = separation.shapes
+    step, settled = _step(
         tree.parent,
         tree.placement_rotation,
         tree.placement_translation_m,
@@ -129,7 +193,100 @@ def qp_step(
         lower_rad,
         upper_rad,
         step_bound_rad,
+        shapes.kind,
+        shapes.joint,
+        shapes.rotation,
+        shapes.translation_m,
+        shapes.size_m,
+        shapes.vertex_offset,
+        shapes.neighbor_offset,
+        shapes.neighbors,
+        shapes.vertices_m,
+        separation.candidates,
+        separation.near,
+        separation.directions,
+        separation.hints,
+        float(separation.margin_m),
+        float(separation.trigger_m),
+        float(separation.weight),
     )
+    return step if settled else None
+
+
+def joint_poses(tree: KinematicTree, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tree's joints' world rotations (nj, 3, 3) and origins (nj, 3), m, at configuration ``q`` ((nq,))."""
+    rot, org, _ = _joint_poses(
+        tree.parent, tree.placement_rotation, tree.placement_translation_m, tree.axis, tree.q_index, q
+    )
+    return rot, org
+
+
+@numba.njit(cache=True)
+def _add_point_velocity_row(row, sign, normal, joint, point, parent, rot, org, axis_column, v_index):
+    """``row`` += sign * normal^T J(point): J the (3, nv) Jacobian of the world velocity of ``point`` ((3,) world,
+    m), fixed on joint ``joint``'s body, for the tree posed in ``rot``, ``org`` (placo's ``joint_jacobian`` in the
+    world frame, moved to the point)."""
+    i = joint
+    while i > 1:  # revolute ancestors: a x (point - origin)
+        a = axis_column[i]
+        ax, ay, az = rot[i, 0, a], rot[i, 1, a], rot[i, 2, a]
+        dx, dy, dz = point[0] - org[i, 0], point[1] - org[i, 1], point[2] - org[i, 2]
+        row[v_index[i]] += sign * (
+            normal[0] * (ay * dz - az * dy) + normal[1] * (az * dx - ax * dz) + normal[2] * (ax * dy - ay * dx)
+        )
+        i = parent[i]
+    dx, dy, dz = point[0] - org[1, 0], point[1] - org[1, 1], point[2] - org[1, 2]
+    for c in range(3):  # the free-flyer: its linear and angular velocity in the base frame
+        ax, ay, az = rot[1, 0, c], rot[1, 1, c], rot[1, 2, c]
+        row[c] += sign * (normal[0] * ax + normal[1] * ay + normal[2] * az)
+        row[3 + c] += sign * (
+            normal[0] * (ay * dz - az * dy) + normal[1] * (az * dx - ax * dz) + normal[2] * (ax * dy - ay * dx)
+        )
+
+
+@numba.njit(cache=True)
+def _with_separation_rows(hessian, gradient, low, high, rows, shortfall, weight):
+    """argmin of the bounded least squares (``hessian``, ``gradient``, bounds) plus the squared hinges
+    ``weight * min(0, rows[k] . x - shortfall[k])^2`` (rows (m, nv)), and whether its active set settled.
+
+    The hinges are piecewise quadratic: on a guess of the violated rows the problem is a bounded least squares with
+    those rows as least-squares rows. From the step without them, each guess is the set the previous solution
+    violates (a semismooth Newton iteration), until one solution violates exactly its own set: the minimiser."""
+    n, m = gradient.shape[0], shortfall.shape[0]
+    x = np.minimum(np.maximum(np.zeros(n), low), high)
+    state = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        if x[i] == low[i] and low[i] == high[i]:
+            state[i] = -1
+    x = _bounded_least_squares_from(hessian, gradient, low, high, x, state)
+    active = np.zeros(m, dtype=np.bool_)
+    joint_hessian = np.empty_like(hessian)
+    joint_gradient = np.empty_like(gradient)
+    for _ in range(_MAX_ROW_SETS):
+        changed = False
+        for k in range(m):
+            acc = 0.0
+            for v in range(n):
+                acc += rows[k, v] * x[v]
+            violated = acc < shortfall[k]
+            if violated != active[k]:
+                active[k] = violated
+                changed = True
+        if not changed:
+            return x, True
+        joint_hessian[:, :] = hessian
+        joint_gradient[:] = gradient
+        for k in range(m):
+            if not active[k]:
+                continue
+            for u in range(n):
+                if rows[k, u] == 0.0:
+                    continue
+                joint_gradient[u] += weight * rows[k, u] * shortfall[k]
+                for v in range(n):
+                    joint_hessian[u, v] += weight * rows[k, u] * rows[k, v]
+        x = _bounded_least_squares_from(joint_hessian, joint_gradient, low, high, x, state)
+    return x, False
 
 
 @numba.njit(cache=True)
@@ -157,31 +314,13 @@ def _log3_into(m, out):
 
 
 @numba.njit(cache=True)
-def _step(
-    parent,
-    placement_rotation,
-    placement_translation,
-    axis,
-    q_index,
-    v_index,
-    frame_joint,
-    frame_rotation,
-    frame_translation,
-    q,
-    target_pos,
-    target_rot,
-    pos_weight,
-    ori_weight,
-    joint_regularization,
-    lower,
-    upper,
-    step_bound,
-):
-    # (explicit loops throughout: numba's small matrix products and temporaries cost ~1 us each)
+def _joint_poses(parent, placement_rotation, placement_translation, axis, q_index, q):
+    """The joints' world rotations (nj, 3, 3) and origins (nj, 3) at ``q``, and the column of each revolute joint's
+    rotation matrix that is its axis (nj,)."""
     nj = parent.shape[0]
-    nv = q.shape[0] - 1
     rot = np.empty((nj, 3, 3))
     org = np.empty((nj, 3))
+    rot[0], org[0] = np.eye(3), 0.0  # the universe
     # the free-flyer: quaternion xyzw
     x, y, z, w = q[3], q[4], q[5], q[6]
     rot[1, 0, 0], rot[1, 0, 1], rot[1, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
@@ -209,6 +348,49 @@ def _step(
             rot[j, r, a] = m[r, a]
             rot[j, r, b] = cos * m[r, b] + sin * m[r, c2]
             rot[j, r, c2] = -sin * m[r, b] + cos * m[r, c2]
+    return rot, org, axis_column
+
+
+@numba.njit(cache=True)
+def _step(
+    parent,
+    placement_rotation,
+    placement_translation,
+    axis,
+    q_index,
+    v_index,
+    frame_joint,
+    frame_rotation,
+    frame_translation,
+    q,
+    target_pos,
+    target_rot,
+    pos_weight,
+    ori_weight,
+    joint_regularization,
+    lower,
+    upper,
+    step_bound,
+    shape_kind,
+    shape_joint,
+    shape_rotation,
+    shape_translation,
+    shape_size,
+    vertex_offset,
+    neighbor_offset,
+    neighbors,
+    vertices,
+    candidates,
+    near,
+    directions,
+    hints,
+    margin,
+    trigger,
+    row_weight,
+):
+    # (explicit loops throughout: numba's small matrix products and temporaries cost ~1 us each)
+    nv = q.shape[0] - 1
+    rot, org, axis_column = _joint_poses(parent, placement_rotation, placement_translation, axis, q_index, q)
     hessian = np.zeros((nv, nv))
     gradient = np.zeros(nv)
     jac = np.zeros((6, nv))  # linear rows 0-2, angular rows 3-5, of one frame (world-aligned, at its origin)
@@ -287,7 +469,51 @@ def _step(
     for v in range(6, nv):
         low[v] = max(lower[v - 6] - q[v + 1], -step_bound[v - 6])
         high[v] = min(upper[v - 6] - q[v + 1], step_bound[v - 6])
-    return _bounded_least_squares(hessian, gradient, low, high)
+    if near.shape[0] == 0:
+        return _bounded_least_squares(hessian, gradient, low, high), True
+    shape_rot, shape_org = shape_poses(rot, org, shape_joint, shape_rotation, shape_translation)
+    rows = np.zeros((near.shape[0], nv))
+    shortfall = np.empty(near.shape[0])
+    point_a, point_b, normal = np.empty(3), np.empty(3), np.empty(3)
+    m = 0
+    for index in range(near.shape[0]):
+        k = near[index]
+        a, b = candidates[k, 0], candidates[k, 1]
+        distance = pair_distance(
+            a,
+            b,
+            shape_kind,
+            shape_size,
+            vertex_offset,
+            neighbor_offset,
+            neighbors,
+            vertices,
+            shape_rot,
+            shape_org,
+            directions[k],
+            hints[k],
+            trigger,
+            -np.inf,
+            point_a,
+            point_b,
+        )
+        if distance == -np.inf:
+            return np.zeros(nv), False  # overlapping shapes: placo's step (coal's penetration depth)
+        if not distance < trigger:
+            continue
+        # n^T (J_b(p_b) - J_a(p_a)): the rate of the pair's distance (placo's row, term by term)
+        length = 0.0
+        for r in range(3):
+            normal[r] = point_b[r] - point_a[r]
+            length += normal[r] * normal[r]
+        length = np.sqrt(length)
+        for r in range(3):
+            normal[r] = 0.0 if length == 0.0 else normal[r] / length
+        _add_point_velocity_row(rows[m], 1.0, normal, shape_joint[b], point_b, parent, rot, org, axis_column, v_index)
+        _add_point_velocity_row(rows[m], -1.0, normal, shape_joint[a], point_a, parent, rot, org, axis_column, v_index)
+        shortfall[m] = margin - distance
+        m += 1
+    return _with_separation_rows(hessian, gradient, low, high, rows[:m], shortfall[:m], row_weight)
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -352,6 +578,15 @@ def _bounded_least_squares(hessian, gradient, low, high):
     for i in range(n):
         if x[i] == low[i] and low[i] == high[i]:
             state[i] = -1
+    return _bounded_least_squares_from(hessian, gradient, low, high, x, state)
+
+
+@numba.njit(cache=True)
+def _bounded_least_squares_from(hessian, gradient, low, high, x, state):
+    """:func:`_bounded_least_squares` from the feasible ``x`` and its working set ``state`` (per variable: 0 free,
+    -1 / +1 on its lower / upper bound, where it must sit), both updated in place: a solution of a nearby problem
+    starts it within a few changes of its own."""
+    n = gradient.shape[0]
     factor = np.empty((n, n))
     rhs = np.empty(n)
     target = np.empty(n)
