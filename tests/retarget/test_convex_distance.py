@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from wbdata.retarget.config import load_config
-from wbdata.retarget.convex_distance import SPHERE, close_pairs, pair_distance, shape_poses
+from wbdata.retarget.convex_distance import SPHERE, PairSearch, close_pairs, pair_distance, shape_poses
 from wbdata.retarget.ik import PlacoRetargetSolver
 from wbdata.retarget.qp_step import KinematicTree, joint_poses
 
@@ -147,10 +147,11 @@ def test_early_stops_keep_their_bound_and_a_warm_start_changes_nothing(poses):
 
 
 def test_close_pairs_are_the_pairs_under_the_threshold(poses):
-    """The selection (enclosing-sphere bound, then GJK with early stops) names exactly the pairs closer than the
-    threshold, overlapping ones included."""
+    """The selection (the lower bounds carried from the calls before, enclosing spheres, then GJK with early stops)
+    names exactly the pairs closer than the threshold, overlapping ones included, and again on a pose met before."""
     avoidance, _, configurations = poses
     shapes = avoidance.shapes
+    search = PairSearch.of(shapes, len(avoidance.candidates))  # carried from one configuration to the next
     for rotation, origin, _ in configurations[:10]:
         expected = np.array([_distance(shapes, a, b, rotation, origin)[0] for a, b in avoidance.candidates.tolist()])
         got = close_pairs(
@@ -165,10 +166,28 @@ def test_close_pairs_are_the_pairs_under_the_threshold(poses):
             rotation,
             origin,
             avoidance.candidates,
-            np.zeros((len(avoidance.candidates), 3)),
-            np.full((len(avoidance.candidates), 2), -1, dtype=np.int64),
+            search.arrays(),
             0.04,
         )
         clear = np.abs(expected - 0.04) > 1e-6
         np.testing.assert_array_equal(got[clear], (expected < 0.04)[clear])
         assert got.any()
+    rotation, origin, _ = configurations[0]  # far from the last: its bounds must not hide a pair
+    expected = np.array([_distance(shapes, a, b, rotation, origin)[0] for a, b in avoidance.candidates.tolist()])
+    got = close_pairs(
+        shapes.kind,
+        shapes.size_m,
+        shapes.vertex_offset,
+        shapes.neighbor_offset,
+        shapes.neighbors,
+        shapes.vertices_m,
+        shapes.bound_center_m,
+        shapes.bound_radius_m,
+        rotation,
+        origin,
+        avoidance.candidates,
+        search.arrays(),
+        0.04,
+    )
+    clear = np.abs(expected - 0.04) > 1e-6
+    np.testing.assert_array_equal(got[clear], (expected < 0.04)[clear])

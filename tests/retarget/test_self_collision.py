@@ -280,6 +280,23 @@ def test_the_clearance_check_reads_the_exact_shapes_distance(robot, wrist_into_h
     assert np.isinf(excluded).all()
 
 
+def test_the_ik_flags_the_frames_mujoco_finds_near_contact(wrist_into_hip):
+    """The IK's compiled check of a trajectory (which frames to solve again) flags exactly the frames where
+    MuJoCo's collision pipeline on the same shapes and pairs finds a pair within the threshold."""
+    from wbdata.retarget.clearance import ClearanceCheck
+
+    config, targets = wrist_into_hip
+    solver = PlacoRetargetSolver(config, FPS)
+    off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
+    q = np.concatenate([off.root_pos_world_m, off.root_quat_world_wxyz[:, [1, 2, 3, 0]], off.joint_pos_rad], axis=1)
+    qpos = np.concatenate([off.root_pos_world_m, off.root_quat_world_wxyz, off.joint_pos_rad], axis=1)
+    for threshold in (0.0, 0.006):  # (overlapping; the IK's margin + 1 mm)
+        flagged = solver.avoidance.near_frames(q, threshold)
+        mujoco = ClearanceCheck.of_pairs(g1(), g1_collision_pairs(), (), threshold).min_distance_m(qpos)
+        assert flagged.any() and not flagged.all()
+        np.testing.assert_array_equal(flagged, np.isfinite(mujoco))
+
+
 def _only_pair(a: str, b: str):
     from wbdata.robot.collision_pairs import CollisionPairs
 

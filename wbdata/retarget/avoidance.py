@@ -27,13 +27,14 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 import pinocchio as pin
 import placo
 
 from wbdata.retarget.config import SelfCollisionConfig
-from wbdata.retarget.convex_distance import ConvexShapes, close_pairs, shape_poses
-from wbdata.retarget.qp_step import KinematicTree, SeparationPairs, joint_poses
+from wbdata.retarget.convex_distance import ConvexShapes, PairSearch, close_pairs, shape_poses
+from wbdata.retarget.qp_step import KinematicTree, SeparationPairs, _joint_poses, joint_poses
 from wbdata.robot.collision_geometry import CollisionHulls, body_collision_shapes
 from wbdata.robot.collision_pairs import CollisionPairs
 from wbdata.robot.description import RobotDescription
@@ -89,12 +90,13 @@ class HullAvoidance:
             dtype=np.int64,
         ).reshape(-1, 2)
         self._tree = KinematicTree.of_model(model, ())
+        self._search = PairSearch.of(self.shapes, len(self.candidates))  # the selections' (reset per solve)
         self.separation = SeparationPairs(
             self.shapes,
             self.candidates,
             np.zeros(0, dtype=np.int64),
-            np.zeros((len(self.candidates), 3)),
-            np.full((len(self.candidates), 2), -1, dtype=np.int64),
+            self._search.directions,
+            self._search.hints,
             settings.margin_m,
             settings.trigger_m,
             settings.weight,
@@ -105,7 +107,7 @@ class HullAvoidance:
         """Make the shape pairs within ``select_m`` in the robot's current configuration the near pairs (see the
         module docstring); how many."""
         shapes = self.shapes
-        rotation, origin = joint_poses(self._tree, self.robot.state.q)
+        rotation, origin = joint_poses(self._tree, _in_base_frame(self.robot.state.q))
         shape_rotation, shape_origin = shape_poses(
             rotation, origin, shapes.joint, shapes.rotation, shapes.translation_m
         )
@@ -121,17 +123,43 @@ class HullAvoidance:
             shape_rotation,
             shape_origin,
             self.candidates,
-            self.separation.directions,
-            self.separation.hints,
+            self._search.arrays(),
             self.select_m,
         )
         self.separation = dataclasses.replace(self.separation, near=np.flatnonzero(close))
         return len(self.separation.near)
 
+    def near_frames(self, q: np.ndarray, threshold_m: float) -> np.ndarray:
+        """(T,) bool: the frames of a trajectory ``q`` ((T, nq) placo configurations) where some candidate pair is
+        closer than ``threshold_m`` (the frames the IK solves again). Each frame's searches start from the frame
+        before's."""
+        shapes, tree = self.shapes, self._tree
+        return _near_frames(
+            tree.parent,
+            tree.placement_rotation,
+            tree.placement_translation_m,
+            tree.axis,
+            tree.q_index,
+            _in_base_frame(q),
+            shapes.kind,
+            shapes.joint,
+            shapes.rotation,
+            shapes.translation_m,
+            shapes.size_m,
+            shapes.vertex_offset,
+            shapes.neighbor_offset,
+            shapes.neighbors,
+            shapes.vertices_m,
+            shapes.bound_center_m,
+            shapes.bound_radius_m,
+            self.candidates,
+            PairSearch.of(shapes, len(self.candidates)).arrays(),
+            float(threshold_m),
+        )
+
     def reset(self) -> None:
         """Forget the distance searches' state (a solve starts from none: its output depends on its input only)."""
-        self.separation.directions[:] = 0.0
-        self.separation.hints[:] = -1
+        self._search.reset()
 
     def use_in_placo(self) -> None:
         """Make the near pairs the collision model's pairs (placo's constraint evaluates those)."""
@@ -143,3 +171,63 @@ class HullAvoidance:
         for i, j in near.tolist():
             geometry_model.addCollisionPair(pin.CollisionPair(i, j))
         self._placo_pairs = near
+
+
+def _in_base_frame(q: np.ndarray) -> np.ndarray:
+    """A copy of placo configurations ((nq,) or (T, nq)) with the floating base at the origin: distances between
+    the robot's shapes do not change, and each shape then moves between calls only as far as the joints move it
+    (the bound :func:`wbdata.retarget.convex_distance.close_pairs` skips pairs by)."""
+    q = np.array(q, dtype=np.float64, order="C")
+    q[..., :7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    return q
+
+
+@numba.njit(cache=True)
+def _near_frames(
+    parent,
+    placement_rotation,
+    placement_translation,
+    axis,
+    q_index,
+    q,
+    kind,
+    joint,
+    rotation,
+    translation,
+    size,
+    vertex_offset,
+    neighbor_offset,
+    neighbors,
+    vertices,
+    bound_center,
+    bound_radius,
+    candidates,
+    search,
+    threshold,
+):
+    """:meth:`HullAvoidance.near_frames`, compiled (one call for the trajectory; ``search``: a fresh
+    ``PairSearch``'s arrays)."""
+    num_frames = q.shape[0]
+    near = np.zeros(num_frames, dtype=np.bool_)
+    for t in range(num_frames):
+        joint_rotation, joint_origin, _ = _joint_poses(
+            parent, placement_rotation, placement_translation, axis, q_index, q[t]
+        )
+        shape_rotation, shape_origin = shape_poses(joint_rotation, joint_origin, joint, rotation, translation)
+        close = close_pairs(
+            kind,
+            size,
+            vertex_offset,
+            neighbor_offset,
+            neighbors,
+            vertices,
+            bound_center,
+            bound_radius,
+            shape_rotation,
+            shape_origin,
+            candidates,
+            search,
+            threshold,
+        )
+        near[t] = close.any()
+    return near

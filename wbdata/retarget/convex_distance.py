@@ -410,6 +410,11 @@ def pair_distance(
     return distance - radii
 
 
+#: A pair found farther than the threshold plus this is not searched to the end: its lower bound (>= this past the
+#: threshold) lets the next calls skip it until the shapes have moved that much (m).
+_LOOKAHEAD_M = 0.05
+
+
 @numba.njit(cache=True)
 def close_pairs(
     kind,
@@ -423,27 +428,54 @@ def close_pairs(
     rotation,
     origin,
     pairs,
-    directions,
-    hints,
+    state,
     threshold,
 ):
     """(P,) bool: which of the shape pairs ``pairs`` ((P, 2)) are closer than ``threshold`` (m; overlapping ones
-    included), the shapes posed at ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world). A pair whose enclosing
-    spheres are that far apart is dropped without its GJK; ``directions`` (P, 3), ``hints`` (P, 2): each pair's
-    search state (see :func:`pair_distance`)."""
+    included), the shapes posed at ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world).
+
+    ``state`` (a :class:`PairSearch`'s arrays, updated) carries what the calls before found: a pair's lower bound
+    on its distance, less the most any point of either shape has moved since (the shape's translation plus its
+    rotation angle times its reach), skips it while it stays above the threshold; then the enclosing spheres'
+    distance bounds it; only then GJK (with early stops) measures it."""
+    directions, hints, lower, previous_rotation, previous_origin, reach, started = state
     count = pairs.shape[0]
+    num_shapes = kind.shape[0]
     close = np.zeros(count, dtype=np.bool_)
-    center = np.empty((kind.shape[0], 3))
-    for s in range(kind.shape[0]):
+    center = np.empty((num_shapes, 3))
+    motion = np.zeros(num_shapes)
+    for s in range(num_shapes):
         for r in range(3):
             center[s, r] = origin[s, r]
             for c in range(3):
                 center[s, r] += rotation[s, r, c] * bound_center[s, c]
+        if started[0]:
+            trace = 0.0  # of R R_previous^T
+            for r in range(3):
+                for c in range(3):
+                    trace += rotation[s, r, c] * previous_rotation[s, r, c]
+            angle = np.arccos(min(1.0, max(-1.0, 0.5 * (trace - 1.0))))
+            d0 = origin[s, 0] - previous_origin[s, 0]
+            d1 = origin[s, 1] - previous_origin[s, 1]
+            d2 = origin[s, 2] - previous_origin[s, 2]
+            motion[s] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + angle * reach[s] + 1e-12
+        for r in range(3):
+            previous_origin[s, r] = origin[s, r]
+            for c in range(3):
+                previous_rotation[s, r, c] = rotation[s, r, c]
+    if not started[0]:
+        lower[:] = -np.inf
+        started[0] = True
     point_a, point_b = np.empty(3), np.empty(3)
     for k in range(count):
         a, b = pairs[k, 0], pairs[k, 1]
+        lower[k] -= motion[a] + motion[b]
+        if lower[k] >= threshold:
+            continue
         d0, d1, d2 = center[b, 0] - center[a, 0], center[b, 1] - center[a, 1], center[b, 2] - center[a, 2]
-        if np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - bound_radius[a] - bound_radius[b] >= threshold:
+        spheres = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - bound_radius[a] - bound_radius[b]
+        if spheres >= threshold:
+            lower[k] = spheres
             continue
         distance = pair_distance(
             a,
@@ -458,10 +490,59 @@ def close_pairs(
             origin,
             directions[k],
             hints[k],
-            threshold,
+            threshold + _LOOKAHEAD_M,
             threshold,
             point_a,
             point_b,
         )
         close[k] = distance < threshold
+        lower[k] = max(spheres, distance) if not close[k] else -np.inf
     return close
+
+
+@dataclass(frozen=True)
+class PairSearch:
+    """What the distance searches of a set of shape pairs carry from one call to the next (see
+    :func:`pair_distance`, :func:`close_pairs`): per pair its last separating vector and support vertices and a
+    lower bound on its distance (m), and the shapes' poses when it was valid."""
+
+    directions: np.ndarray
+    hints: np.ndarray
+    lower_m: np.ndarray
+    previous_rotation: np.ndarray
+    previous_origin_m: np.ndarray
+    reach_m: np.ndarray
+    started: np.ndarray
+
+    @classmethod
+    def of(cls, shapes: ConvexShapes, num_pairs: int) -> PairSearch:
+        """A fresh state for ``num_pairs`` pairs of ``shapes`` (no search has run)."""
+        count = len(shapes.kind)
+        return cls(
+            directions=np.zeros((num_pairs, 3)),
+            hints=np.full((num_pairs, 2), -1, dtype=np.int64),
+            lower_m=np.full(num_pairs, -np.inf),
+            previous_rotation=np.zeros((count, 3, 3)),
+            previous_origin_m=np.zeros((count, 3)),
+            reach_m=np.linalg.norm(shapes.bound_center_m, axis=1) + shapes.bound_radius_m,
+            started=np.zeros(1, dtype=np.bool_),
+        )
+
+    def reset(self) -> None:
+        """Forget every search (the next call starts from none)."""
+        self.directions[:] = 0.0
+        self.hints[:] = -1
+        self.lower_m[:] = -np.inf
+        self.started[:] = False
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays, in the order :func:`close_pairs` takes them."""
+        return (
+            self.directions,
+            self.hints,
+            self.lower_m,
+            self.previous_rotation,
+            self.previous_origin_m,
+            self.reach_m,
+            self.started,
+        )

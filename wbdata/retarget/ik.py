@@ -71,7 +71,6 @@ import placo
 
 from wbdata.errors import RetargetError
 from wbdata.retarget.avoidance import HullAvoidance
-from wbdata.retarget.clearance import ClearanceCheck, mujoco_qpos_index
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
 from wbdata.retarget.qp_step import KinematicTree, qp_step
 from wbdata.retarget.targets import RetargetTargets
@@ -286,7 +285,6 @@ class PlacoRetargetSolver:
         self.q_index = np.array([self.robot.get_joint_offset(n) for n in names])
         self_collision = config.solver.self_collision
         self.avoidance: HullAvoidance | None = None
-        self.clearance: ClearanceCheck | None = None
         self.resolved_frames = 0  # frames the last solve solved again with the self-collision constraint
         if self_collision.enabled:
             hulls = g1_collision_hulls()
@@ -295,12 +293,6 @@ class PlacoRetargetSolver:
                     f"self-collision avoidance: no collision geometry for robot '{self.description.robot}' "
                     f"(the embedded hulls are for '{hulls.robot}')"
                 )
-            self.clearance = ClearanceCheck.of_pairs(
-                self.description,
-                g1_collision_pairs(),
-                self_collision.excluded_pairs,
-                self_collision.margin_m + _CLEARANCE_SLACK_M,
-            )
             self.avoidance = HullAvoidance(self.robot, hulls, g1_collision_pairs(), self_collision, self.description)
         self.lower_rad, self.upper_rad, velocity = joint_limits(self.description)
         self.velocity_limit_rad_s = velocity * config.solver.velocity_limit_scale
@@ -542,10 +534,9 @@ class PlacoRetargetSolver:
     def _avoid_self_collisions(self, pos: np.ndarray, rot: np.ndarray, trajectory: _Trajectory) -> None:
         """Solve again, with the self-collision constraint, the frames of ``trajectory`` (solved without it) where
         a listed pair comes closer than ``margin_m + _CLEARANCE_SLACK_M``; see the module docstring."""
-        assert self.clearance is not None
+        assert self.avoidance is not None
         first_pass = trajectory.q.copy()
-        qpos = first_pass[:, mujoco_qpos_index(self.q_index, self.model.nq)]
-        flagged = np.isfinite(self.clearance.min_distance_m(qpos))  # (+inf: no pair under the threshold)
+        flagged = self.avoidance.near_frames(first_pass, self.avoidance.settings.margin_m + _CLEARANCE_SLACK_M)
         self.resolved_frames = 0
         t = 0
         while True:

@@ -398,6 +398,7 @@ def _step(
     frame_rot = np.empty((3, 3))
     frame_pos = np.empty(3)
     error = np.empty(3)
+    error_ori = np.empty(3)
     relative = np.empty((3, 3))
     for k in range(frame_joint.shape[0]):
         if pos_weight[k] == 0.0 and ori_weight[k] == 0.0:
@@ -434,34 +435,36 @@ def _step(
             jac[3, 3 + c], jac[4, 3 + c], jac[5, 3 + c] = ax, ay, az
             columns[count], columns[count + 1] = c, 3 + c
             count += 2
-        for part in range(2):
-            weight = pos_weight[k] if part == 0 else ori_weight[k]
-            if weight == 0.0:
-                continue
-            if part == 0:
-                for r in range(3):
-                    error[r] = target_pos[k, r] - frame_pos[r]
-            else:
-                for r in range(3):  # R* R^T
-                    for c in range(3):
-                        acc = 0.0
-                        for i in range(3):
-                            acc += target_rot[k, r, i] * frame_rot[c, i]
-                        relative[r, c] = acc
-                _log3_into(relative, error)
-            row = 3 * part
-            for u in range(count):
-                cu = columns[u]
-                gradient[cu] += weight * (
-                    jac[row, cu] * error[0] + jac[row + 1, cu] * error[1] + jac[row + 2, cu] * error[2]
-                )
-                for v in range(count):
-                    cv = columns[v]
-                    hessian[cu, cv] += weight * (
-                        jac[row, cu] * jac[row, cv]
-                        + jac[row + 1, cu] * jac[row + 1, cv]
-                        + jac[row + 2, cu] * jac[row + 2, cv]
-                    )
+        wp, wo = pos_weight[k], ori_weight[k]
+        for r in range(3):
+            error[r] = target_pos[k, r] - frame_pos[r]
+        if wo != 0.0:
+            for r in range(3):  # R* R^T
+                for c in range(3):
+                    acc = 0.0
+                    for i in range(3):
+                        acc += target_rot[k, r, i] * frame_rot[c, i]
+                    relative[r, c] = acc
+            _log3_into(relative, error_ori)
+        else:
+            error_ori[:] = 0.0
+        # both tasks' terms at once, into the lower triangle only (mirrored below)
+        for u in range(count):
+            cu = columns[u]
+            p0, p1, p2 = wp * jac[0, cu], wp * jac[1, cu], wp * jac[2, cu]
+            o0, o1, o2 = wo * jac[3, cu], wo * jac[4, cu], wo * jac[5, cu]
+            gradient[cu] += p0 * error[0] + p1 * error[1] + p2 * error[2]
+            gradient[cu] += o0 * error_ori[0] + o1 * error_ori[1] + o2 * error_ori[2]
+            for v in range(count):
+                cv = columns[v]
+                if cv > cu:
+                    continue
+                hessian[cu, cv] += (
+                    p0 * jac[0, cv] + p1 * jac[1, cv] + p2 * jac[2, cv] + o0 * jac[3, cv] + o1 * jac[4, cv]
+                ) + o2 * jac[5, cv]
+    for u in range(nv):
+        for v in range(u):
+            hessian[v, u] = hessian[u, v]
     for v in range(nv):
         hessian[v, v] += PROBLEM_REGULARIZATION + (joint_regularization if v >= 6 else 0.0)
     low = np.full(nv, -np.inf)
