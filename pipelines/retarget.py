@@ -37,7 +37,7 @@ from pipelines.stage import (
 )
 from wbdata.workspace import Workspace
 
-RETARGET_STAGE_VERSION = 3
+RETARGET_STAGE_VERSION = 4
 ROBOT_FILE = "robot.npz"
 QUALITY_FILE = "quality.json"
 TARGETS_FILE = "targets.npz"

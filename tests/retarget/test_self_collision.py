@@ -13,6 +13,7 @@ import numpy as np
 import placo
 import pytest
 
+from tests.retarget.g1_motions import INTO_HIP_RAD, frame_targets, standing_pose, standing_then_moving_to
 from wbdata.errors import SchemaError
 from wbdata.retarget.config import load_config, parse_config, with_self_collision
 from wbdata.retarget.config.loading import packaged_config_names
@@ -22,7 +23,6 @@ from wbdata.robot.collision_geometry import body_collision_shapes, g1_collision_
 from wbdata.robot.collision_pairs import g1_collision_pairs
 from wbdata.robot.description import g1
 from wbdata.robot.urdf import urdf_path
-from wbdata.rotations import matrix_to_quat_wxyz
 from wbdata.schema import load_yaml
 
 CONFIG = "bvh_cmu_cgspeed"
@@ -33,31 +33,6 @@ WRIST, HIP = "right_wrist_yaw_link", "right_hip_roll_link"
 @pytest.fixture(scope="module")
 def robot():
     return placo.RobotWrapper(str(urdf_path(g1(), geometry=False)), placo.Flags.ignore_collisions)
-
-
-def _standing(robot, config) -> np.ndarray:
-    q = robot.state.q.copy()
-    q[:] = 0.0
-    q[2], q[6] = 0.75, 1.0  # pelvis height; quaternion xyzw identity
-    names = g1().actuated_joint_names
-    for name, value in zip(names, config.solver.initial_joint_pos_rad):
-        q[robot.get_joint_offset(name)] = value
-    return q
-
-
-def _targets(robot, config, frames_q: np.ndarray) -> RetargetTargets:
-    """The config's frame poses of each (nq,) configuration of ``frames_q``, as targets."""
-    names = config.frame_names
-    pos = np.empty((len(frames_q), len(names), 3))
-    rot = np.empty((len(frames_q), len(names), 3, 3))
-    for t, q in enumerate(frames_q):
-        robot.state.q = q
-        robot.update_kinematics()
-        for k, name in enumerate(names):
-            transform = robot.get_T_world_frame(name)
-            pos[t, k], rot[t, k] = transform[:3, 3], transform[:3, :3]
-    pos_cost, ori_cost = config.stage_costs(config.num_stages - 1)
-    return RetargetTargets(names, pos, matrix_to_quat_wxyz(rot), pos_cost, ori_cost, FPS)
 
 
 def _pair_distances_m(robot, result, link_a: str, link_b: str) -> np.ndarray:
@@ -85,34 +60,12 @@ def _pair_distances_m(robot, result, link_a: str, link_b: str) -> np.ndarray:
     return np.array(out)
 
 
-#: A right-arm pose (shoulder pitch, roll, yaw, elbow; rad) whose wrist capsule is ~5 cm deep in the right hip roll
-#: link's (found by a grid search over the arm joints from the standing pose).
-INTO_HIP_RAD = {
-    "right_shoulder_pitch_joint": 0.0,
-    "right_shoulder_roll_joint": 0.2,
-    "right_shoulder_yaw_joint": -1.0,
-    "right_elbow_joint": 1.25,
-}
-
-
 @pytest.fixture(scope="module")
 def wrist_into_hip(robot):
     """Targets of the G1 itself: standing, then the right arm moving (1 s) into a pose with the wrist inside the hip,
     held for 0.4 s."""
     config = load_config(CONFIG)
-    return config, _targets(robot, config, _standing_then_moving_to(robot, config, INTO_HIP_RAD))
-
-
-def _standing_then_moving_to(robot, config, pose_rad: dict[str, float]) -> np.ndarray:
-    """(70, nq) configurations at FPS: the standing pose, the joints of ``pose_rad`` moving linearly to their
-    values (rad) over 50 frames (1 s), then held for 20."""
-    standing = _standing(robot, config)
-    frames = np.repeat(standing[None], 70, axis=0)
-    blend = np.clip(np.arange(70) / 50.0, 0.0, 1.0)
-    for name, value in pose_rad.items():
-        i = robot.get_joint_offset(name)
-        frames[:, i] = (1 - blend) * standing[i] + blend * value
-    return frames
+    return config, frame_targets(robot, config, standing_then_moving_to(robot, config, INTO_HIP_RAD))
 
 
 def test_avoidance_is_on_in_the_packaged_configs():
@@ -175,7 +128,7 @@ INTO_TORSO_RAD = {
 
 def test_an_upper_arm_asked_into_the_torso_is_pushed_out(robot):
     config = load_config(CONFIG)
-    targets = _targets(robot, config, _standing_then_moving_to(robot, config, INTO_TORSO_RAD))
+    targets = frame_targets(robot, config, standing_then_moving_to(robot, config, INTO_TORSO_RAD))
     off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)
     on = PlacoRetargetSolver(config, FPS).solve(targets)
     d_off = _pair_distances_m(robot, off, "left_shoulder_yaw_link", "torso_link")
@@ -216,11 +169,11 @@ def test_a_motion_far_from_contact_is_unchanged(robot):
     """Arms out to the sides, swinging: no pair comes within the margin, so no frame is solved again and the output
     is the unconstrained solve's, bit for bit."""
     config = load_config(CONFIG)
-    standing = _standing(robot, config)
+    standing = standing_pose(robot, config)
     frames = np.repeat(standing[None], 40, axis=0)
     for name, sign in (("left_shoulder_roll_joint", 1.0), ("right_shoulder_roll_joint", -1.0)):
         frames[:, robot.get_joint_offset(name)] = sign * (1.2 + 0.2 * np.sin(np.arange(40) / 6.0))
-    targets = _targets(robot, config, frames)
+    targets = frame_targets(robot, config, frames)
     solver = PlacoRetargetSolver(config, FPS)
     on = solver.solve(targets)
     off = PlacoRetargetSolver(with_self_collision(config, False), FPS).solve(targets)

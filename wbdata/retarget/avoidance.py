@@ -90,13 +90,14 @@ class HullAvoidance:
             dtype=np.int64,
         ).reshape(-1, 2)
         self._tree = KinematicTree.of_model(model, ())
-        self._search = PairSearch.of(self.shapes, len(self.candidates))  # the selections' (reset per solve)
+        #: the selections' search state (reset per solve)
+        self.search = PairSearch.of(self.shapes, len(self.candidates))
         self.separation = SeparationPairs(
             self.shapes,
             self.candidates,
             np.zeros(0, dtype=np.int64),
-            self._search.directions,
-            self._search.hints,
+            self.search.directions,
+            self.search.hints,
             settings.margin_m,
             settings.trigger_m,
             settings.weight,
@@ -123,7 +124,7 @@ class HullAvoidance:
             shape_rotation,
             shape_origin,
             self.candidates,
-            self._search.arrays(),
+            self.search.arrays(),
             self.select_m,
         )
         self.separation = dataclasses.replace(self.separation, near=np.flatnonzero(close))
@@ -159,7 +160,7 @@ class HullAvoidance:
 
     def reset(self) -> None:
         """Forget the distance searches' state (a solve starts from none: its output depends on its input only)."""
-        self._search.reset()
+        self.search.reset()
 
     def use_in_placo(self) -> None:
         """Make the near pairs the collision model's pairs (placo's constraint evaluates those)."""

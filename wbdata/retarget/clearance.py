@@ -1,13 +1,10 @@
-"""Clearance of a solved G1 trajectory over the IK's self-collision pairs: which frames come near contact.
+"""MuJoCo contacts between chosen body pairs of a robot model closer than a threshold: which poses come near contact.
 
-The IK solves a trajectory without its self-collision constraint first, then this check finds the frames where
-some listed link pair (``wbdata.robot.collision_pairs``, less the config's exclusions) is closer than a threshold
-on the embedded convex hulls, the IK's own collision shapes; only those frames are solved again with the
-constraint (``wbdata.retarget.ik``). MuJoCo's collision pipeline does it: the model of ``wbdata.robot.mjcf`` on
-the embedded hulls and primitives (the same shapes placo's constraint gets, collided as the same convex hulls),
-every geom's margin set to half the threshold (a pair's margin is the sum of its geoms') so that a contact reports
-any pair closer than it, with its distance; MuJoCo's broad phase drops the far pairs in C, which a per-pair test
-from Python could not (~5 us a call).
+The model is ``wbdata.robot.mjcf``'s (official meshes or the embedded hulls and primitives), every geom's margin
+set to half the threshold (a pair's margin is the sum of its geoms') so that a contact reports any pair closer than
+it, with its distance; MuJoCo's broad phase drops the far pairs in C. The quality report's self-penetration check
+(``wbdata.retarget.collision``) runs on it, and :meth:`ClearanceCheck.of_pairs` builds it on the IK's own shapes
+and pairs: the independent reference its tests hold the IK's compiled check (``wbdata.retarget.avoidance``) to.
 
 Units: metres; a distance is a MuJoCo contact's ``dist`` (negative: overlap depth).
 """

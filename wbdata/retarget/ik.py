@@ -5,10 +5,12 @@ base), so switching stage costs nothing. Each stage holds soft position and orie
 entries with a non-zero cost in that stage (QP weight = cost^2, GMR/mink-style costs), a regularization task
 (``damping``, GMR's solve_ik damping) and optionally a posture task.
 
-The steps without self-collision rows (the first pass over every warm frame, see below) are placo's QP for these
-tasks and limits solved by :mod:`wbdata.retarget.qp_step`, compiled: the same step as placo's solve (to 1e-10 in
-its tests) in about half the time; the first frame (its LM term) and the steps holding self-collision rows go
-through placo. ``PlacoRetargetSolver(..., compiled_steps=False)`` sends every step through placo.
+The warm frames' steps are placo's QP for these tasks, limits and self-collision rows solved by
+:mod:`wbdata.retarget.qp_step`, compiled (the same step as placo's solve: to 1e-10 in its tests), inside a compiled
+loop over the frames (:mod:`wbdata.retarget.frame_loop`: the box, the warm start, the adaptive damping and the
+convergence rule of ``_solve_frames`` / ``_iterate``, which it hands a frame back to when a step needs placo). The
+first frame (its LM term), a step whose near pairs overlap (coal's penetration depth) and a hard self-collision
+constraint go through placo. ``PlacoRetargetSolver(..., compiled_steps=False)`` sends every step through placo.
 
 Limits, always on:
 
@@ -44,9 +46,10 @@ prediction, which needs fewer steps on smooth motion: see the config key list) a
 Self-collision avoidance (``solver.self_collision``, on in the packaged configs): the robot's embedded convex hulls
 (within ~3 mm of the official collision meshes, enclosing them) and primitives over its list of link pairs that can
 touch (``schemas/robots/unitree_g1_collision_pairs.yaml``), in two passes. The whole trajectory is solved without
-the constraint first; a clearance check (``wbdata.retarget.clearance``, MuJoCo on the same shapes) then flags the
-frames where some pair is closer than ``margin_m`` (+ 1 mm). Only from the first frame of each run of flagged frames
-is the trajectory solved again with placo's ``AvoidSelfCollisionsConstraint``: per frame, at the warm start (every
+the constraint first; a clearance check (``HullAvoidance.near_frames``: compiled GJK on the same shapes, equal to
+MuJoCo's collision pipeline in a test) then flags the frames where some pair is closer than ``margin_m`` (+ 1 mm).
+Only from the first frame of each run of flagged frames is the trajectory solved again with the rows of placo's
+``AvoidSelfCollisionsConstraint``: per frame, at the warm start (every
 step of the first frame), the shape pairs closer than twice ``trigger_m`` are selected, and each QP step keeps those
 closer than ``trigger_m`` at least ``margin_m`` apart (linearised, soft rows of weight ``weight``; see
 ``wbdata.retarget.avoidance``). Past the run, the re-solve stops at the first frame that is back on the first pass
@@ -70,9 +73,11 @@ import pinocchio as pin
 import placo
 
 from wbdata.errors import RetargetError
+from wbdata.retarget import frame_loop
 from wbdata.retarget.avoidance import HullAvoidance
 from wbdata.retarget.config import RetargetConfig, SelfCollisionConfig
-from wbdata.retarget.qp_step import KinematicTree, qp_step
+from wbdata.retarget.convex_distance import PairSearch
+from wbdata.retarget.qp_step import _NO_SHAPES, KinematicTree, qp_step
 from wbdata.retarget.targets import RetargetTargets
 from wbdata.robot.collision_geometry import g1_collision_hulls
 from wbdata.robot.collision_pairs import g1_collision_pairs
@@ -103,6 +108,9 @@ _CLEARANCE_SLACK_M = 0.001
 #: within the tolerance anyway (on CMU 01_01 the result is within 3.5e-4 rad of one constrained pass, p99 4e-6;
 #: merging at 1e-6 instead re-solved 10-13 % more frames).
 _MERGE_FRACTION = 0.1
+
+#: The compiled loop's search state where it holds no avoidance.
+_NO_SEARCH = PairSearch.of(_NO_SHAPES, 0)
 
 
 @dataclass(frozen=True)
@@ -331,6 +339,11 @@ class PlacoRetargetSolver:
             _StageSolver(self.robot, config, s, 1.0 / self.fps, self.q_index, self.description, self_collision)
             for s in range(config.num_stages)
         ]
+        # the compiled loop's per-stage arrays (wbdata.retarget.frame_loop)
+        self._stage_pos_weight = np.array([stage.pos_weight for stage in self.stages])
+        self._stage_ori_weight = np.array([stage.ori_weight for stage in self.stages])
+        self._stage_regularization = np.array([stage.regularization_magnitude * stage.damping for stage in self.stages])
+        self._stage_max_iterations = np.array(config.solver.max_iterations_per_frame, dtype=np.int64)
         self.root_target = (
             config.frame_names.index(self.description.root_link)
             if self.description.root_link in config.frame_names
@@ -503,7 +516,14 @@ class PlacoRetargetSolver:
         # (views of the model's limits where the joints are contiguous, else the warm frames' box goes through
         # these arrays and set_box)
         box_lower, box_upper = self._lower_view[joints], self._upper_view[joints]
-        for t in range(start, num_frames):
+        compiled = self._compiled_loop(avoid)
+        t = start
+        while t < num_frames:
+            if compiled:
+                t, outcome = self._solve_compiled(pos, rot, trajectory, t, avoid, merge_with, merge_from)
+                if outcome == frame_loop.DONE:
+                    return t
+                # (frame t has a step that needs placo: this loop solves it)
             self._frame = t
             # the box, computed straight into the model's limits: max(lower, q_prev - v dt) .. min(upper, ...)
             q_prev = q_out[t - 1, joints]
@@ -529,7 +549,113 @@ class PlacoRetargetSolver:
             q_out[t] = robot.state.q
             if merge_with is not None and t >= merge_from and abs(q_out[t] - merge_with[t]).max() < merge_tol:
                 return t + 1
+            t += 1
         return num_frames
+
+    def _compiled_loop(self, avoid: bool) -> bool:
+        """Whether the warm frames go through the compiled loop (``wbdata.retarget.frame_loop``): every stage's
+        steps compiled, the joints contiguous after the free-flyer."""
+        return (
+            self._contiguous
+            and int(self.q_index[0]) == 7
+            and all(self._compiled_tree(stage, avoid) is not None for stage in self.stages)
+        )
+
+    def _solve_compiled(
+        self,
+        pos: np.ndarray,
+        rot: np.ndarray,
+        trajectory: _Trajectory,
+        start: int,
+        avoid: bool,
+        merge_with: np.ndarray | None,
+        merge_from: int,
+    ) -> tuple[int, int]:
+        """``frame_loop.solve_frames`` from frame ``start`` (see :meth:`_solve_frames`): (the frame after the last
+        one solved, DONE or NEEDS_PLACO)."""
+        solver = self.config.solver
+        tree = self._tree
+        assert tree is not None
+        settings = solver.adaptive_damping
+        return frame_loop.solve_frames(
+            tree=(
+                tree.parent,
+                tree.placement_rotation,
+                tree.placement_translation_m,
+                tree.axis,
+                tree.q_index,
+                tree.v_index,
+                tree.frame_joint,
+                tree.frame_rotation,
+                tree.frame_translation_m,
+            ),
+            pos=pos,
+            rot=rot,
+            pos_weight=self._stage_pos_weight,
+            ori_weight=self._stage_ori_weight,
+            regularization=self._stage_regularization,
+            max_iterations=self._stage_max_iterations,
+            q_out=trajectory.q,
+            converged=trajectory.converged,
+            iterations=trajectory.iterations,
+            limits=(
+                self.lower_rad,
+                self.upper_rad,
+                self.velocity_limit_rad_s / self.fps + _BOX_MARGIN_RAD,
+                self._step_bound_rad,
+            ),
+            settings=(
+                float(solver.convergence_tol),
+                bool(settings.enabled),
+                _REVERSAL_SHRINK,
+                float(settings.reversal_factor),
+                float(settings.recovery_factor),
+                float(settings.max_factor),
+                solver.warm_start == "constant_velocity",
+                _MERGE_FRACTION * float(solver.convergence_tol),
+            ),
+            start=start,
+            merge_with=np.zeros((0, trajectory.q.shape[1])) if merge_with is None else merge_with,
+            merge_from=merge_from,
+            avoidance=self._loop_avoidance(avoid),
+        )
+
+    def _loop_avoidance(self, avoid: bool) -> tuple[object, ...]:
+        """The compiled loop's avoidance argument: the shapes, pairs and search state of the avoidance when ``avoid``
+        (else none)."""
+        avoidance = self.avoidance if avoid else None
+        if avoidance is None:
+            shapes, candidates, search = _NO_SHAPES, np.zeros((0, 2), dtype=np.int64), _NO_SEARCH
+            select_m = margin = trigger = weight = 0.0
+        else:
+            shapes, candidates, search = avoidance.shapes, avoidance.candidates, avoidance.search
+            settings = avoidance.settings
+            select_m, margin, trigger, weight = (
+                avoidance.select_m,
+                settings.margin_m,
+                settings.trigger_m,
+                settings.weight,
+            )
+        return (
+            avoidance is not None,
+            shapes.kind,
+            shapes.joint,
+            shapes.rotation,
+            shapes.translation_m,
+            shapes.size_m,
+            shapes.vertex_offset,
+            shapes.neighbor_offset,
+            shapes.neighbors,
+            shapes.vertices_m,
+            shapes.bound_center_m,
+            shapes.bound_radius_m,
+            candidates,
+            search.arrays(),
+            float(select_m),
+            float(margin),
+            float(trigger),
+            float(weight),
+        )
 
     def _avoid_self_collisions(self, pos: np.ndarray, rot: np.ndarray, trajectory: _Trajectory) -> None:
         """Solve again, with the self-collision constraint, the frames of ``trajectory`` (solved without it) where
@@ -641,7 +767,7 @@ def extrapolated_configuration(
 
 
 #: Solvers kept per thread, by (config hash, frame rate): building one costs ~0.07 s (the placo model, its collision
-#: shapes, a MuJoCo compile), as much as solving ~200 frames; a batch of clips reuses it.
+#: shapes and their hulls' edge graphs), as much as solving ~500 frames; a batch of clips reuses it.
 _SOLVER_CACHE_SIZE = 4
 _solvers = threading.local()
 

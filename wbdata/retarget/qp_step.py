@@ -1,24 +1,29 @@
-"""One step of the retargeting IK without self-collision rows, compiled: placo's QP for the IK's tasks, solved exactly.
+"""One step of the retargeting IK, compiled: placo's QP for the IK's tasks and separation rows, solved exactly.
 
 The step is the minimiser of
 
     sum_k w_pos[k] |J_pos,k dq - (p*_k - p_k)|^2 + w_ori[k] |J_ori,k dq - log3(R*_k R_k^T)|^2 + r |dq_joints|^2
-    + 1e-8 |dq|^2
+    + 1e-8 |dq|^2 + weight sum_pairs min(0, d + n^T (J_b - J_a) dq - margin)^2
 
 under ``lower - q <= dq_joints <= upper - q`` and ``|dq_joints| <= dt v``: what ``placo.KinematicsSolver.solve``
 computes for the IK's position and orientation tasks (world-aligned frame Jacobians, placo's orientation error), its
-joint regularization task and its joint position and speed limits (``tests/retarget/test_qp_step.py`` checks the
-two against each other). Every constraint bounds one variable, so the QP is a bound-constrained least squares, which
-an exact active-set method solves on the 35 variables of the free-flying G1.
+joint regularization task, its joint position and speed limits and its soft self-collision constraint over the
+frame's near pairs (:class:`SeparationPairs`; placo's slack variables eliminated: the optimal slack of a soft
+inequality leaves exactly that squared hinge). ``tests/retarget/test_qp_step.py`` checks the two against each other.
+Every hard constraint bounds one variable, so without separation rows the QP is a bound-constrained least squares,
+which an exact active-set method solves on the 35 variables of the free-flying G1; the hinges add a semismooth Newton
+iteration around it (each guess of the violated rows is a bounded least squares, warm-started from the last),
+exact when the guess repeats. An overlapping pair (whose depth needs coal's EPA) or a guess that does not repeat
+within ``_MAX_ROW_SETS`` returns None: the IK then takes placo's step.
 
 Why by hand: placo rebuilds its problem from its task and constraint objects at every step and hands it to a
-general QP solver, ~40 us a step with the kinematics update, most of the IK's time; the same arithmetic compiled
-with numba (the kinematics, Jacobians and Cholesky factorisations written out as loops) takes ~20 us, of which ~3
-are the call itself. The steps with self-collision rows stay placo's (``wbdata.retarget.ik``). Note placo's
-regularization task: its rows are sqrt(magnitude) I with the magnitude it was created with, so a configured weight
-w penalises |dq_joints|^2 by w * magnitude (the IK passes that product here). The few rotation formulas the step
-needs (quaternion to matrix, rotation about an axis, log3) are written out in it: numba cannot call
-``wbdata.rotations``' numpy code, and they are checked against pinocchio's.
+general QP solver, ~40 us a step with the kinematics update (~150 us with the self-collision rows, most of it coal's
+distances through Python), most of the IK's time; the same arithmetic compiled with numba (the kinematics, Jacobians
+and Cholesky factorisations written out as loops; the distances by ``wbdata.retarget.convex_distance``) takes ~20 us
+(~50 with rows). Note placo's regularization task: its rows are sqrt(magnitude) I with the magnitude it was created
+with, so a configured weight w penalises |dq_joints|^2 by w * magnitude (the IK passes that product here). The few
+rotation formulas the step needs (quaternion to matrix, rotation about an axis, log3) are written out in it: numba
+cannot call ``wbdata.rotations``' numpy code, and they are checked against pinocchio's.
 
 Configurations are placo's (pinocchio's): q = [xyz, quat xyzw, joints], dq = [base linear and angular velocity in
 the base frame, joints]; metres, radians.
