@@ -34,45 +34,43 @@ Run: python benchmarks/retarget.py [--clip PATH] [--repeat N] [--baseline-frames
 - "IK steps per warm frame": QP solves per frame after the first (one more solve of the same targets, untimed).
 - Keypoint errors are measured against the targets each method tracked; foot figures use the same human contacts.
 
-Figures (06:27 UTC 2026-12-22, shared 2-core machine with nothing else running, pinned to core 1; the IK of ab8f841:
-two passes - the first without the constraint, its steps placo's QP solved by the compiled step of
-``wbdata.retarget.qp_step``; then from the first of the frames a MuJoCo clearance check flags within margin_m + 1 mm,
-again through placo with its constraint on the pairs MuJoCo picks per frame; ratios: the median of 3 paired rounds,
-their range in brackets):
+Figures (08:09 UTC 2026-12-22, shared 2-core machine with nothing else running, pinned to core 1; the IK of
+e4f8603: two passes - the first without the constraint, then from the first of the frames the compiled clearance
+check flags within margin_m + 1 mm, again with the constraint's rows on the pairs selected per frame; every warm
+frame in the compiled loop of ``wbdata.retarget.frame_loop``, its steps the compiled QP of ``wbdata.retarget.qp_step``
+with the compiled GJK distances of ``wbdata.retarget.convex_distance``; ratios: the median of 3 paired rounds, their
+range in brackets):
 
   case (IK frames/s per core)     avoidance on   off      GMR-style   GMR itself   on/GMR-style      on/GMR itself
-  CMU 01_01 BVH 120 Hz            4,788          13,306   417         148          11.2x (10.7-11.6) 30.7x (30.3-31.6)
-  same clip resampled to 50 Hz    3,597          11,020   409         149          8.7x (8.6-9.5)    24.4x (22.1-26.2)
-  as a PICO recording, 50 Hz      3,333          9,825    337         131          9.0x (7.8-9.2)    21.0x (17.8-28.5)
+  CMU 01_01 BVH 120 Hz            11,348         35,533   469         173          24.1x (22.4-24.3) 67.7x (63.9-69.5)
+  same clip resampled to 50 Hz    7,295          25,120   441         166          16.6x (16.4-16.7) 48.0x (36.4-48.1)
+  as a PICO recording, 50 Hz      7,548          24,865   435         163          17.3x (16.0-18.1) 45.6x (45.4-48.1)
 
   official MJCF, frames > 5 mm    0.00 / 0.00 / 0.00 %    off 10.03 / 10.03 / 10.03 %    GMR-style 4.87 / 4.80 / 4.80 %
   worst depth (mm)                4.2 / 3.6 / 3.7         off 29.9 / 29.8 / 29.7         GMR-style 16.5 / 16.1 / 15.7
   keypoint pos err mean (m)       0.0337 (all three)      off 0.0336 / 0.0335 / 0.0336   GMR-style 0.0380
   IK non-converged fraction       0 / 0 / 0               off 0 / 0 / 0
-  avoidance cost per frame        134 / 187 / 198 us: the clearance check of every frame ~24 us, and the re-solve of
-                                  23 % (120 Hz: 621 frames) / 24 % (50 Hz: 279) of the frames through placo, each
-                                  ~0.6 ms (2.8-3.0 QP steps of ~137 us with its constraint, and the MuJoCo pair
-                                  selection ~140 us)
-  GMR itself, IK only             221 / 241 / 215 frames/s (GMR's update_targets excluded): on 21.2x / 16.6x / 15.3x
-  (paired rounds 20.8-21.4x / 13.7-17.8x / 10.8-20.2x)
+  whole pipeline (frames/s)       6,728 / 4,749 / 4,969   off 10,524 / 8,289 / 7,162
+  avoidance cost per frame        60 / 97 / 92 us: the clearance check of every frame (~20 us) and the re-solve of 23 %
+                                  (120 Hz: 621 frames) / 24 % (50 Hz: 279) of the frames
+  GMR itself, IK only             266 / 247 / 253 frames/s (GMR's update_targets excluded, 33 % of its retarget()):
+                                  on 44.6x / 31.9x / 30.7x (paired rounds 41.6-46.3x / 24.4-32.4x / 29.3-33.9x)
 
-  Where the IK's time goes (50 Hz, avoidance on, ~280 us a frame): the unconstrained pass ~90 us (2.8 compiled
-  steps of ~20 us, the rest Python around them), the clearance check ~24 us, the re-solve ~165 us: two thirds of
-  the time is now the avoidance, all of it placo's constrained steps and their pair selection.
-  Before this stop (commit 9fdee13, placo for every step), measured in turns with 3f4946a (the commit before the
-  compiled step; 3 rounds, best of 4 solves each): IK 3,066-3,221 -> 3,476-4,061 frames/s at 120 Hz, 2,200-2,505 ->
-  2,861-3,059 at 50 Hz (x1.26 / x1.22): MuJoCo's pair margin is the sum of the two geoms' (the clearance check and
-  the pair selection had tested pairs up to twice as far as asked: 25 -> 18 and 95 -> 38 us a pose), and no re-solve
-  of the 2 frames before each flagged run (their first-pass solution stands: 659 -> 621 and 315 -> 279 frames solved
-  again). The compiled step then took "off" from 8,068 / 6,197 to 13,306 / 11,020 frames/s and "on" from 3,877 /
-  2,853 to 4,788 / 3,597 (runs of this benchmark 33 min apart).
+  Where the IK's time went before (982f110, 50 Hz, ~280 us a frame) and what changed: the unconstrained pass
+  (~100 us) lost the Python around its ~20 us steps to the compiled frame loop (~40 us a frame now with the
+  avoidance off); the re-solve (~170 us) was placo's constrained steps, ~150 us each of which ~100 us coal's
+  distances through Python, and MuJoCo's pair selection, ~150 us a frame: now compiled GJK (~1 us a pair, warm
+  started from the pair's last search, far pairs skipped by a carried lower bound) inside the compiled step. Measured
+  in turns with 982f110 (3 rounds, best of 4 solves each): IK 4,865-4,928 -> 10,749-11,377 frames/s at 120 Hz,
+  3,601-3,732 -> 7,416-7,535 at 50 Hz (x2.3 / x2.0). Output: the same frames re-solved and every quality figure
+  above unchanged; against placo's own steps within 1e-3 rad (the nearest points of parallel faces are not unique,
+  and coal and GJK pick different ones).
   Without avoidance the deepest pairs are the right wrist in the right hip (hip_roll|wrist_yaw 162 frames at 120 Hz).
-  IK >= 20x GMR's frames/s with the avoidance on: met against GMR itself's retarget() on the CMU clip and its 50 Hz
-  resampling (30.7x, 24.4x; every paired round over 20x) - ``--gmr``, a fetched checkout: its smplx_to_g1 config fed
-  our SMPL-24 canonical joints, on which it sits on the joint limits and penetrates itself on 14-20 % of frames, so
-  it may iterate more than on its own input. NOT met against GMR's IK alone at 50 Hz (16.6x: its retarget() spends
-  ~30 % in update_targets, which our IK figure leaves out of ours) nor against the re-implementation (8.7-11.2x);
-  with the avoidance off ours is 27-32x the re-implementation.
+  IK >= 20x GMR's frames/s with the avoidance on: met against GMR itself (``--gmr``, a fetched checkout: its
+  smplx_to_g1 config fed our SMPL-24 canonical joints, on which it sits on the joint limits and penetrates itself on
+  14-20 % of frames, so it may iterate more than on its own input), both against its retarget() (45.6-67.7x) and
+  like for like against its IK alone (30.7-44.6x; every paired round over 24x). Against the re-implementation: 24.1x
+  at 120 Hz, 16.6-17.3x at 50 Hz (where the avoidance is two thirds of the IK's time).
 """
 
 from __future__ import annotations

@@ -319,22 +319,6 @@ class PlacoRetargetSolver:
         self._tree = KinematicTree.of_model(self.model, config.frame_names) if compiled_steps else None
         self._lower_joints, self._upper_joints = self._lower_view[7:], self._upper_view[7:]
         self._step_bound_rad = np.array(self.model.velocityLimit[6:]) / self.fps
-        if self._tree is not None:
-            # one step now, so that numba's compile (~6 s, once per machine) or its cache load (~0.2 s, once per
-            # process) is not counted in a solve's time
-            k = len(config.frame_names)
-            qp_step(
-                self._tree,
-                pin.neutral(self.model),
-                np.zeros((k, 3)),
-                np.tile(np.eye(3), (k, 1, 1)),
-                np.zeros(k),
-                np.zeros(k),
-                1.0,
-                self._lower_joints,
-                self._upper_joints,
-                self._step_bound_rad,
-            )
         self.stages = [
             _StageSolver(self.robot, config, s, 1.0 / self.fps, self.q_index, self.description, self_collision)
             for s in range(config.num_stages)
@@ -344,11 +328,38 @@ class PlacoRetargetSolver:
         self._stage_ori_weight = np.array([stage.ori_weight for stage in self.stages])
         self._stage_regularization = np.array([stage.regularization_magnitude * stage.damping for stage in self.stages])
         self._stage_max_iterations = np.array(config.solver.max_iterations_per_frame, dtype=np.int64)
+        if self._tree is not None:
+            self._load_compiled_code()
         self.root_target = (
             config.frame_names.index(self.description.root_link)
             if self.description.root_link in config.frame_names
             else None
         )
+
+    def _load_compiled_code(self) -> None:
+        """Run the compiled code once on nothing (a step, the frame loop over no frame, the clearance check of no
+        frame), so that numba's compile (~30 s, once per machine) or its cache load (~0.4 s, once per process) is not
+        counted in a solve's time."""
+        assert self._tree is not None
+        k, nq = len(self.config.frame_names), self.model.nq
+        pos, rot = np.zeros((1, k, 3)), np.tile(np.eye(3), (1, k, 1, 1))
+        qp_step(
+            self._tree,
+            pin.neutral(self.model),
+            pos[0],
+            rot[0],
+            np.zeros(k),
+            np.zeros(k),
+            1.0,
+            self._lower_joints,
+            self._upper_joints,
+            self._step_bound_rad,
+        )
+        if self._compiled_loop(False):
+            nothing = _Trajectory(np.zeros((1, nq)), np.zeros(1, dtype=bool), np.zeros(1, dtype=np.int64))
+            self._solve_compiled(pos, rot, nothing, 1, False, None, 0)
+        if self.avoidance is not None:
+            self.avoidance.near_frames(np.zeros((0, nq)), 0.0)
 
     def set_box(self, lower_rad: np.ndarray, upper_rad: np.ndarray) -> None:
         """Bound every following step's end configuration to ``[lower_rad, upper_rad]`` ((J,) rad, SDK order,
