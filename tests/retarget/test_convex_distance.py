@@ -44,7 +44,9 @@ def poses():
     return avoidance, geometry_model, out
 
 
-def _distance(shapes, a, b, rotation, origin, stop_above=np.inf, stop_below=-np.inf, direction=None, hint=None):
+def _distance(
+    shapes, a, b, rotation, origin, stop_above=np.inf, stop_below=-np.inf, direction=None, hint=None, penetration=False
+):
     point_a, point_b = np.zeros(3), np.zeros(3)
     direction = np.zeros(3) if direction is None else direction
     hint = np.full(2, -1, dtype=np.int64) if hint is None else hint
@@ -63,6 +65,7 @@ def _distance(shapes, a, b, rotation, origin, stop_above=np.inf, stop_below=-np.
         hint,
         stop_above,
         stop_below,
+        penetration,
         point_a,
         point_b,
     )
@@ -191,3 +194,32 @@ def test_close_pairs_are_the_pairs_under_the_threshold(poses):
     )
     clear = np.abs(expected - 0.04) > 1e-6
     np.testing.assert_array_equal(got[clear], (expected < 0.04)[clear])
+
+
+def test_penetration_depths_are_coals(poses):
+    """Overlapping pairs, with the penetration asked for: coal's signed distance (EPA) to 2e-6 m, and deepest
+    points whose difference is the depth along the separating direction n (a to b), each the extreme point of its
+    shape against it (a polytope, a sphere)."""
+    avoidance, geometry_model, configurations = poses
+    shapes = avoidance.shapes
+    compared = points_checked = 0
+    for rotation, origin, placements in configurations:
+        for a, b in avoidance.candidates.tolist():
+            expected = _coal_distance(geometry_model, placements, a, b)
+            if expected >= -1e-5:
+                continue
+            d, point_a, point_b = _distance(shapes, a, b, rotation, origin, penetration=True)
+            if d == -np.inf:  # (EPA gave up: the IK takes placo's step)
+                continue
+            compared += 1
+            assert abs(d - expected) < 2e-6, (shapes.names[a], shapes.names[b], expected, d)
+            separation = point_a - point_b  # depth along n
+            np.testing.assert_allclose(np.linalg.norm(separation), -d, rtol=0, atol=1e-9)
+            normal = separation / -d
+            if shapes.kind[a] in (0, SPHERE) and shapes.kind[b] in (0, SPHERE):
+                assert _farthest_along(shapes, a, rotation, origin, normal) == pytest.approx(normal @ point_a, abs=1e-7)
+                assert _farthest_along(shapes, b, rotation, origin, -normal) == pytest.approx(
+                    -normal @ point_b, abs=1e-7
+                )
+                points_checked += 1
+    assert compared > 100 and points_checked > 50

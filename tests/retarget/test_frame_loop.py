@@ -57,27 +57,33 @@ def test_the_warm_start_is_the_ik_s(model):
         np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)
 
 
-def test_frames_handed_to_placo_match_the_python_loop():
-    """A wrist driven into the hip: the re-solve meets overlapping pairs, whose steps are placo's; the compiled loop
-    hands those frames to the Python loop, and the whole solve is the Python loop's (compiled steps: the same steps,
-    1e-9). Against placo's every step it agrees within the IK's tolerance (1e-3 rad): where faces are parallel the
-    nearest points are not unique, and coal and the compiled GJK pick different ones, so the rows' linearisations
-    differ."""
+def test_frames_handed_back_match_the_python_loop(monkeypatch):
+    """A wrist driven into the hip, solved with the avoidance: the compiled loop is made to hand every 5th frame
+    back (as it does when a step needs placo: an overlapping pair EPA does not resolve), and the whole solve is still
+    the Python loop's (compiled steps: the same steps, 1e-9). Against placo's every step it agrees within the IK's
+    tolerance (1e-3 rad): where faces are parallel the nearest points are not unique, and coal and the compiled GJK
+    pick different ones, so the rows' linearisations differ."""
     robot = placo.RobotWrapper(str(urdf_path(g1(), geometry=False)), placo.Flags.ignore_collisions)
     config = load_config(CONFIG)
     targets = frame_targets(robot, config, standing_then_moving_to(robot, config, INTO_HIP_RAD))
-    compiled = PlacoRetargetSolver(config, FPS)
+    real = frame_loop.solve_frames
     handed = []
-    python_frames = compiled._iterate
 
-    def counting(*args, **kwargs):
-        handed.append(compiled._frame)
-        return python_frames(*args, **kwargs)
+    def every_fifth(**arguments):
+        q_out, start = arguments["q_out"], arguments["start"]
+        stop = min(start + 5, len(q_out))
+        for name in ("pos", "rot", "q_out", "converged", "iterations", "merge_with"):
+            arguments[name] = arguments[name][:stop]
+        t, outcome = real(**arguments)
+        if t < stop or stop == len(q_out):
+            return t, outcome
+        handed.append(stop)
+        return stop, frame_loop.NEEDS_PLACO
 
-    compiled._iterate = counting
-    result = compiled.solve(targets)
-    warm_handed = sorted(set(t for t in handed if t > 0))
-    assert warm_handed, "no frame was handed back: the test does not reach the fallback"
+    monkeypatch.setattr(frame_loop, "solve_frames", every_fifth)
+    result = PlacoRetargetSolver(config, FPS).solve(targets)
+    assert len(handed) > 10
+    monkeypatch.setattr(frame_loop, "solve_frames", real)
     python_loop = PlacoRetargetSolver(config, FPS)
     python_loop._compiled_loop = lambda avoid: False
     reference = python_loop.solve(targets)

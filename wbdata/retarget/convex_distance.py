@@ -289,6 +289,154 @@ def _closest_on_simplex(w, count, lam):
     return kept
 
 
+#: EPA's capacity (vertices and faces of the expanding polytope) and its tolerance (m): past either the
+#: penetration is left to coal.
+_EPA_VERTICES, _EPA_FACES, _EPA_TOLERANCE_M = 64, 192, 1e-9
+
+
+@numba.njit(cache=True)
+def _face_plane(vertices, i, j, k, normal):
+    """``normal`` = the unit normal of triangle (i, j, k) (right-handed); its plane's offset from the origin, or
+    nan for a degenerate triangle."""
+    e0, e1, e2 = vertices[j, 0] - vertices[i, 0], vertices[j, 1] - vertices[i, 1], vertices[j, 2] - vertices[i, 2]
+    f0, f1, f2 = vertices[k, 0] - vertices[i, 0], vertices[k, 1] - vertices[i, 1], vertices[k, 2] - vertices[i, 2]
+    n0, n1, n2 = e1 * f2 - e2 * f1, e2 * f0 - e0 * f2, e0 * f1 - e1 * f0
+    length = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    if length < 1e-18:
+        return np.nan
+    normal[0], normal[1], normal[2] = n0 / length, n1 / length, n2 / length
+    return normal[0] * vertices[i, 0] + normal[1] * vertices[i, 1] + normal[2] * vertices[i, 2]
+
+
+@numba.njit(cache=True)
+def _penetration(
+    a,
+    b,
+    kind,
+    size,
+    neighbor_offset,
+    neighbors,
+    vertices,
+    rotation,
+    origin,
+    simplex,
+    simplex_a,
+    simplex_b,
+    hint_a,
+    hint_b,
+    point_a,
+    point_b,
+):
+    """The penetration depth (m, >= 0) of the cores of shapes ``a`` and ``b`` whose Minkowski difference holds the
+    origin inside the tetrahedron ``simplex`` ((4, 3); from support points ``simplex_a``, ``simplex_b``): the
+    expanding polytope algorithm (EPA). ``point_a``, ``point_b`` get the deepest points (point_a - point_b = depth
+    times the direction that separates them fastest, from a to b). -1 where it does not settle within its capacity
+    (the caller then leaves the pair to coal). ``hint_a``, ``hint_b``: the support searches' start vertices."""
+    w = np.empty((_EPA_VERTICES, 3))
+    wa = np.empty((_EPA_VERTICES, 3))
+    wb = np.empty((_EPA_VERTICES, 3))
+    faces = np.empty((_EPA_FACES, 3), dtype=np.int64)
+    normals = np.empty((_EPA_FACES, 3))
+    offsets = np.empty(_EPA_FACES)
+    alive = np.zeros(_EPA_FACES, dtype=np.bool_)
+    edges = np.empty((3 * _EPA_FACES, 2), dtype=np.int64)
+    normal = np.empty(3)
+    va, vb = np.empty(3), np.empty(3)
+    w[:4], wa[:4], wb[:4] = simplex, simplex_a, simplex_b
+    count = 4
+    num_faces = 0
+    for i, j, k in ((0, 1, 2), (0, 3, 1), (0, 2, 3), (1, 3, 2)):
+        offset = _face_plane(w, i, j, k, normal)
+        if np.isnan(offset):
+            return -1.0
+        if offset < 0.0:  # (orient every face outwards: the origin is inside)
+            j, k = k, j
+            normal[0], normal[1], normal[2], offset = -normal[0], -normal[1], -normal[2], -offset
+        faces[num_faces, 0], faces[num_faces, 1], faces[num_faces, 2] = i, j, k
+        normals[num_faces] = normal
+        offsets[num_faces] = offset
+        alive[num_faces] = True
+        num_faces += 1
+    for _ in range(_EPA_VERTICES):
+        best = -1
+        for f in range(num_faces):
+            if alive[f] and (best < 0 or offsets[f] < offsets[best]):
+                best = f
+        n0, n1, n2 = normals[best, 0], normals[best, 1], normals[best, 2]
+        hint_a = _support(a, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, n0, n1, n2, hint_a, va)
+        hint_b = _support(
+            b, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, -n0, -n1, -n2, hint_b, vb
+        )
+        reach = n0 * (va[0] - vb[0]) + n1 * (va[1] - vb[1]) + n2 * (va[2] - vb[2])
+        if reach - offsets[best] <= _EPA_TOLERANCE_M:
+            # the face is on the boundary: its point nearest the origin, by barycentric weights
+            i, j, k = faces[best, 0], faces[best, 1], faces[best, 2]
+            p0, p1, p2 = n0 * offsets[best], n1 * offsets[best], n2 * offsets[best]
+            lam = np.zeros(3)
+            e = np.empty((3, 3))
+            for r in range(3):
+                e[0, r], e[1, r] = w[j, r] - w[i, r], w[k, r] - w[i, r]
+            e[2, 0], e[2, 1], e[2, 2] = p0 - w[i, 0], p1 - w[i, 1], p2 - w[i, 2]
+            d00 = e[0, 0] * e[0, 0] + e[0, 1] * e[0, 1] + e[0, 2] * e[0, 2]
+            d01 = e[0, 0] * e[1, 0] + e[0, 1] * e[1, 1] + e[0, 2] * e[1, 2]
+            d11 = e[1, 0] * e[1, 0] + e[1, 1] * e[1, 1] + e[1, 2] * e[1, 2]
+            d20 = e[2, 0] * e[0, 0] + e[2, 1] * e[0, 1] + e[2, 2] * e[0, 2]
+            d21 = e[2, 0] * e[1, 0] + e[2, 1] * e[1, 1] + e[2, 2] * e[1, 2]
+            denominator = d00 * d11 - d01 * d01
+            lam[1] = (d11 * d20 - d01 * d21) / denominator
+            lam[2] = (d00 * d21 - d01 * d20) / denominator
+            lam[0] = 1.0 - lam[1] - lam[2]
+            for r in range(3):
+                point_a[r] = lam[0] * wa[i, r] + lam[1] * wa[j, r] + lam[2] * wa[k, r]
+                point_b[r] = lam[0] * wb[i, r] + lam[1] * wb[j, r] + lam[2] * wb[k, r]
+            return offsets[best]
+        if count == _EPA_VERTICES:
+            return -1.0
+        for r in range(3):
+            wa[count, r], wb[count, r] = va[r], vb[r]
+            w[count, r] = va[r] - vb[r]
+        # the faces the new point sees go; the edges they share with the faces it does not see (the horizon) stay
+        num_edges = 0
+        for f in range(num_faces):
+            if not alive[f]:
+                continue
+            i = faces[f, 0]
+            sees = (
+                normals[f, 0] * (w[count, 0] - w[i, 0])
+                + normals[f, 1] * (w[count, 1] - w[i, 1])
+                + normals[f, 2] * (w[count, 2] - w[i, 2])
+            )
+            if sees <= 0.0:
+                continue
+            alive[f] = False
+            for m in range(3):
+                u, v = faces[f, m], faces[f, (m + 1) % 3]
+                shared = -1
+                for x in range(num_edges):
+                    if edges[x, 0] == v and edges[x, 1] == u:
+                        shared = x
+                        break
+                if shared >= 0:
+                    num_edges -= 1
+                    edges[shared] = edges[num_edges]
+                else:
+                    edges[num_edges, 0], edges[num_edges, 1] = u, v
+                    num_edges += 1
+        if num_edges == 0 or num_faces + num_edges > _EPA_FACES:
+            return -1.0
+        for x in range(num_edges):
+            offset = _face_plane(w, edges[x, 0], edges[x, 1], count, normal)
+            if np.isnan(offset) or offset < -_EPA_TOLERANCE_M:
+                return -1.0
+            faces[num_faces, 0], faces[num_faces, 1], faces[num_faces, 2] = edges[x, 0], edges[x, 1], count
+            normals[num_faces] = normal
+            offsets[num_faces] = max(offset, 0.0)
+            alive[num_faces] = True
+            num_faces += 1
+        count += 1
+    return -1.0
+
+
 @numba.njit(cache=True)
 def pair_distance(
     a,
@@ -305,11 +453,14 @@ def pair_distance(
     hint,
     stop_above,
     stop_below,
+    penetration,
     point_a,
     point_b,
 ):
-    """The distance of shapes ``a`` and ``b`` posed at ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world), m, with
-    their nearest points written into ``point_a``, ``point_b`` ((3,) world); -inf where they overlap (or touch).
+    """The signed distance of shapes ``a`` and ``b`` posed at ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world), m,
+    with their nearest points written into ``point_a``, ``point_b`` ((3,) world). Where they overlap: with
+    ``penetration``, minus the penetration depth (EPA; the deepest points), else (or where EPA does not settle, or
+    the shapes just touch) -inf, the points then undefined.
 
     The search stops early once the distance is known to be at least ``stop_above`` (it returns a lower bound, >=
     ``stop_above``) or below ``stop_below`` (an upper bound, < ``stop_below``); the points are then undefined.
@@ -362,8 +513,29 @@ def pair_distance(
             sa[count, r], sb[count, r] = va[r], vb[r]
             w[count, r] = va[r] - vb[r]
         kept = _closest_on_simplex(w, count + 1, lam)
-        if kept < 0:
-            result = -np.inf  # the origin inside the tetrahedron: the shapes overlap
+        if kept < 0:  # the origin inside the tetrahedron: the shapes overlap
+            result = -np.inf
+            if penetration:
+                depth = _penetration(
+                    a,
+                    b,
+                    kind,
+                    size,
+                    neighbor_offset,
+                    neighbors,
+                    vertices,
+                    rotation,
+                    origin,
+                    w,
+                    sa,
+                    sb,
+                    hint_a,
+                    hint_b,
+                    point_a,
+                    point_b,
+                )
+                if depth >= 0.0:
+                    result = _inflated(a, b, kind, size, -depth, point_a, point_b)
             break
         n0 = n1 = n2 = 0.0
         for i in range(count + 1):
@@ -399,15 +571,30 @@ def pair_distance(
     distance = np.sqrt(vv)
     if radii == 0.0:
         return distance
-    if distance <= radii:
+    if distance <= radii and not penetration:
         return -np.inf
+    return _inflated(a, b, kind, size, distance, point_a, point_b)
+
+
+@numba.njit(cache=True)
+def _inflated(a, b, kind, size, core_distance, point_a, point_b):
+    """The signed distance of shapes ``a`` and ``b`` from their cores' (a sphere's core: its centre), with their
+    nearest (or deepest) points moved from the cores' onto the shapes: along the line between the cores' points,
+    from a to b where the cores are apart, the other way where they overlap (``core_distance`` < 0)."""
     radius_a = size[a, 0] if kind[a] == SPHERE else 0.0
     radius_b = size[b, 0] if kind[b] == SPHERE else 0.0
-    for r in range(3):  # the spheres' surface points along the line between the cores' nearest points
-        unit = (point_b[r] - point_a[r]) / distance
+    if radius_a == 0.0 and radius_b == 0.0:
+        return core_distance
+    d0, d1, d2 = point_b[0] - point_a[0], point_b[1] - point_a[1], point_b[2] - point_a[2]
+    length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if length == 0.0:
+        return -np.inf
+    sign = 1.0 if core_distance > 0.0 else -1.0  # (overlapping cores: a's deepest point lies towards b's side)
+    for r in range(3):
+        unit = sign * (point_b[r] - point_a[r]) / length
         point_a[r] += radius_a * unit
         point_b[r] -= radius_b * unit
-    return distance - radii
+    return core_distance - radius_a - radius_b
 
 
 #: A pair found farther than the threshold plus this is not searched to the end: its lower bound (>= this past the
@@ -492,6 +679,7 @@ def close_pairs(
             hints[k],
             threshold + _LOOKAHEAD_M,
             threshold,
+            False,
             point_a,
             point_b,
         )

@@ -502,21 +502,24 @@ def _step(
             hints[k],
             trigger,
             -np.inf,
+            True,
             point_a,
             point_b,
         )
         if distance == -np.inf:
-            return np.zeros(nv), False  # overlapping shapes: placo's step (coal's penetration depth)
+            return np.zeros(nv), False  # overlapping shapes EPA did not resolve: placo's step (coal's EPA)
         if not distance < trigger:
             continue
-        # n^T (J_b(p_b) - J_a(p_a)): the rate of the pair's distance (placo's row, term by term)
+        # n^T (J_b(p_b) - J_a(p_a)): the rate of the pair's distance (placo's row, term by term: n from p_a to p_b,
+        # reversed where the shapes overlap)
         length = 0.0
         for r in range(3):
             normal[r] = point_b[r] - point_a[r]
             length += normal[r] * normal[r]
         length = np.sqrt(length)
+        sign = -1.0 if distance < 0.0 else 1.0
         for r in range(3):
-            normal[r] = 0.0 if length == 0.0 else normal[r] / length
+            normal[r] = 0.0 if length == 0.0 else sign * normal[r] / length
         _add_point_velocity_row(rows[m], 1.0, normal, shape_joint[b], point_b, parent, rot, org, axis_column, v_index)
         _add_point_velocity_row(rows[m], -1.0, normal, shape_joint[a], point_a, parent, rot, org, axis_column, v_index)
         shortfall[m] = margin - distance
