@@ -34,43 +34,46 @@ Run: python benchmarks/retarget.py [--clip PATH] [--repeat N] [--baseline-frames
 - "IK steps per warm frame": QP solves per frame after the first (one more solve of the same targets, untimed).
 - Keypoint errors are measured against the targets each method tracked; foot figures use the same human contacts.
 
-Figures (08:09 UTC 2026-12-22, shared 2-core machine with nothing else running, pinned to core 1; the IK of
-e4f8603: two passes - the first without the constraint, then from the first of the frames the compiled clearance
+Figures (08:21 UTC 2026-12-22, shared 2-core machine with nothing else running, pinned to core 1; the IK of
+e1ea18f: two passes - the first without the constraint, then from the first of the frames the compiled clearance
 check flags within margin_m + 1 mm, again with the constraint's rows on the pairs selected per frame; every warm
 frame in the compiled loop of ``wbdata.retarget.frame_loop``, its steps the compiled QP of ``wbdata.retarget.qp_step``
-with the compiled GJK distances of ``wbdata.retarget.convex_distance``; ratios: the median of 3 paired rounds, their
-range in brackets):
+with the compiled GJK / EPA distances of ``wbdata.retarget.convex_distance``; ratios: the median of 3 paired rounds,
+their range in brackets - the references' runs were noisy in this one, e.g. the re-implementation's 417 / 305 / 335
+frames/s at 50 Hz):
 
   case (IK frames/s per core)     avoidance on   off      GMR-style   GMR itself   on/GMR-style      on/GMR itself
-  CMU 01_01 BVH 120 Hz            11,348         35,533   469         173          24.1x (22.4-24.3) 67.7x (63.9-69.5)
-  same clip resampled to 50 Hz    7,295          25,120   441         166          16.6x (16.4-16.7) 48.0x (36.4-48.1)
-  as a PICO recording, 50 Hz      7,548          24,865   435         163          17.3x (16.0-18.1) 45.6x (45.4-48.1)
+  CMU 01_01 BVH 120 Hz            10,911         35,405   430         144          24.6x (24.5-27.0) 73.4x (58.7-86.3)
+  same clip resampled to 50 Hz    7,857          25,384   417         160          18.8x (13.4-25.4) 52.0x (48.8-54.0)
+  as a PICO recording, 50 Hz      7,618          24,303   400         140          20.3x (15.9-30.1) 60.7x (52.3-61.0)
 
   official MJCF, frames > 5 mm    0.00 / 0.00 / 0.00 %    off 10.03 / 10.03 / 10.03 %    GMR-style 4.87 / 4.80 / 4.80 %
   worst depth (mm)                4.2 / 3.6 / 3.7         off 29.9 / 29.8 / 29.7         GMR-style 16.5 / 16.1 / 15.7
   keypoint pos err mean (m)       0.0337 (all three)      off 0.0336 / 0.0335 / 0.0336   GMR-style 0.0380
   IK non-converged fraction       0 / 0 / 0               off 0 / 0 / 0
-  whole pipeline (frames/s)       6,728 / 4,749 / 4,969   off 10,524 / 8,289 / 7,162
-  avoidance cost per frame        60 / 97 / 92 us: the clearance check of every frame (~20 us) and the re-solve of 23 %
+  whole pipeline (frames/s)       6,428 / 5,029 / 4,798   off 10,344 / 8,610 / 7,348
+  avoidance cost per frame        63 / 88 / 90 us: the clearance check of every frame (~20 us) and the re-solve of 23 %
                                   (120 Hz: 621 frames) / 24 % (50 Hz: 279) of the frames
-  GMR itself, IK only             266 / 247 / 253 frames/s (GMR's update_targets excluded, 33 % of its retarget()):
-                                  on 44.6x / 31.9x / 30.7x (paired rounds 41.6-46.3x / 24.4-32.4x / 29.3-33.9x)
+  GMR itself, IK only             248 / 240 / 238 frames/s (GMR's update_targets excluded, 29-41 % of its retarget()):
+                                  on 42.7x / 34.6x / 44.9x (paired rounds 38.9-61.6x / 32.6-37.4x / 30.8-45.2x)
 
   Where the IK's time went before (982f110, 50 Hz, ~280 us a frame) and what changed: the unconstrained pass
   (~100 us) lost the Python around its ~20 us steps to the compiled frame loop (~40 us a frame now with the
   avoidance off); the re-solve (~170 us) was placo's constrained steps, ~150 us each of which ~100 us coal's
   distances through Python, and MuJoCo's pair selection, ~150 us a frame: now compiled GJK (~1 us a pair, warm
   started from the pair's last search, far pairs skipped by a carried lower bound) inside the compiled step. Measured
-  in turns with 982f110 (3 rounds, best of 4 solves each): IK 4,865-4,928 -> 10,749-11,377 frames/s at 120 Hz,
-  3,601-3,732 -> 7,416-7,535 at 50 Hz (x2.3 / x2.0). Output: the same frames re-solved and every quality figure
-  above unchanged; against placo's own steps within 1e-3 rad (the nearest points of parallel faces are not unique,
-  and coal and GJK pick different ones).
+  in turns with 982f110 (3 rounds, best of 4 solves each; before EPA, e4f8603): IK 4,865-4,928 -> 10,749-11,377
+  frames/s at 120 Hz, 3,601-3,732 -> 7,416-7,535 at 50 Hz (x2.3 / x2.0). EPA then kept overlapping pairs (the
+  bundled sample's pelvis | hip_roll hulls, 1-3 mm) out of placo: the sample's IK 3,400 -> 7,500 frames/s. Output:
+  the same frames re-solved and every quality figure above unchanged; against placo's own steps within 1e-3 rad (the
+  nearest points of parallel faces are not unique, and coal and GJK pick different ones).
   Without avoidance the deepest pairs are the right wrist in the right hip (hip_roll|wrist_yaw 162 frames at 120 Hz).
   IK >= 20x GMR's frames/s with the avoidance on: met against GMR itself (``--gmr``, a fetched checkout: its
   smplx_to_g1 config fed our SMPL-24 canonical joints, on which it sits on the joint limits and penetrates itself on
-  14-20 % of frames, so it may iterate more than on its own input), both against its retarget() (45.6-67.7x) and
-  like for like against its IK alone (30.7-44.6x; every paired round over 24x). Against the re-implementation: 24.1x
-  at 120 Hz, 16.6-17.3x at 50 Hz (where the avoidance is two thirds of the IK's time).
+  14-20 % of frames, so it may iterate more than on its own input), both against its retarget() (52-73x) and like
+  for like against its IK alone (35-45x; every paired round over 30x). Against the re-implementation: 24.6x at
+  120 Hz, 18.8-20.3x at 50 Hz (paired rounds 13-30x on this noisy run; 16.4-18.1x on the quieter run of e4f8603),
+  where the avoidance is two thirds of the IK's time.
 """
 
 from __future__ import annotations

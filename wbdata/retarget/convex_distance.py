@@ -1,15 +1,17 @@
-"""Distances between the robot's convex collision shapes, compiled: GJK on the shapes the IK's avoidance holds.
+"""Distances between the robot's convex collision shapes, compiled: GJK and EPA on the shapes the IK's avoidance holds.
 
 The shapes are the objects of the placo robot's (pinocchio) collision model that ``wbdata.retarget.avoidance``
 builds (the embedded convex hulls, the description's spheres, cylinders and boxes), read back into arrays. The
 distance of two of them is the GJK algorithm's (Gilbert, Johnson and Keerthi; the closest point of a simplex to
-the origin as in Ericson, "Real-Time Collision Detection", 5.1): their exact separation, to a relative 1e-7 (coal's default 1e-6), with
-the two nearest points. A sphere is its centre inflated by its radius. Overlapping shapes are reported as such,
-without a depth: their rows stay placo's (coal's EPA), which the IK uses for them.
+the origin as in Ericson, "Real-Time Collision Detection", 5.1): their exact separation, to a relative 1e-7 (coal's
+default 1e-6), with the two nearest points; a polytope's support point climbs its hull's edges. Where two shapes
+overlap, the expanding polytope algorithm (EPA) from GJK's last tetrahedron gives the penetration depth and the
+deepest points, as coal does; where it does not settle, the IK takes placo's step. A sphere is its centre inflated
+by its radius. The tests hold every figure to coal's (2e-6 m).
 
-Why by hand: coal computes the same distances (to its relative 1e-6) but each query from Python costs ~5 us
-through pinocchio, and the IK asks ~10 a step; here they run inside the compiled step (``wbdata.retarget
-.qp_step``), ~0.5 us each.
+Why by hand: coal computes the same distances but each query from Python costs ~5 us through pinocchio, and the IK
+asks ~10 a step; here they run inside the compiled step (``wbdata.retarget.qp_step``), ~1 us each, a search warm
+started from the pair's last one.
 
 Units: metres; poses are world frame (rotation matrices, positions).
 """

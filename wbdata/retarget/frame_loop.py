@@ -5,7 +5,8 @@ start (the previous solution, or its constant-velocity extrapolation clipped to 
 step budget of compiled steps (``wbdata.retarget.qp_step``) with the IK's adaptive damping and convergence rule;
 with self-collision avoidance, the frame's near pairs are selected at each stage's first step and the steps hold
 their separation rows. It is ``PlacoRetargetSolver._solve_frames`` / ``_iterate`` step for step (the tests compare
-the two: same steps, 1e-6); it hands a frame back to them when one of its steps needs placo (an overlapping pair).
+the two: same steps, 1e-9); it hands a frame back to them when one of its steps needs placo (an overlap the
+compiled EPA does not resolve).
 
 Why compiled: around a ~20 us step the Python of the loop (the box, the warm start, the free-flyer's integration,
 the convergence tests, the call itself) cost ~35 us a frame, a third of the IK's time.

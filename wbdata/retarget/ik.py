@@ -9,7 +9,7 @@ The warm frames' steps are placo's QP for these tasks, limits and self-collision
 :mod:`wbdata.retarget.qp_step`, compiled (the same step as placo's solve: to 1e-10 in its tests), inside a compiled
 loop over the frames (:mod:`wbdata.retarget.frame_loop`: the box, the warm start, the adaptive damping and the
 convergence rule of ``_solve_frames`` / ``_iterate``, which it hands a frame back to when a step needs placo). The
-first frame (its LM term), a step whose near pairs overlap (coal's penetration depth) and a hard self-collision
+first frame (its LM term), a step with an overlap the compiled EPA does not resolve, and a hard self-collision
 constraint go through placo. ``PlacoRetargetSolver(..., compiled_steps=False)`` sends every step through placo.
 
 Limits, always on:

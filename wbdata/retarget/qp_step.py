@@ -13,8 +13,8 @@ inequality leaves exactly that squared hinge). ``tests/retarget/test_qp_step.py`
 Every hard constraint bounds one variable, so without separation rows the QP is a bound-constrained least squares,
 which an exact active-set method solves on the 35 variables of the free-flying G1; the hinges add a semismooth Newton
 iteration around it (each guess of the violated rows is a bounded least squares, warm-started from the last),
-exact when the guess repeats. An overlapping pair (whose depth needs coal's EPA) or a guess that does not repeat
-within ``_MAX_ROW_SETS`` returns None: the IK then takes placo's step.
+exact when the guess repeats. An overlapping pair whose depth EPA does not settle, or a guess that does not repeat
+within ``_MAX_ROW_SETS``, returns None: the IK then takes placo's step.
 
 Why by hand: placo rebuilds its problem from its task and constraint objects at every step and hands it to a
 general QP solver, ~40 us a step with the kinematics update (~150 us with the self-collision rows, most of it coal's
