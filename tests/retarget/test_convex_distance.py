@@ -36,9 +36,7 @@ def poses():
         q[7:] = np.clip(rng.normal(size=model.nq - 7) * 0.8, model.lowerPositionLimit[7:], model.upperPositionLimit[7:])
         shapes = avoidance.shapes
         rotation, origin = joint_poses(tree, q)
-        shape_rotation, shape_origin = shape_poses(
-            rotation, origin, shapes.joint, shapes.rotation, shapes.translation_m
-        )
+        shape_rotation, shape_origin = shape_poses(rotation, origin, shapes.arrays())
         pin.updateGeometryPlacements(model, data, geometry_model, geometry_data, q)
         out.append((shape_rotation, shape_origin, [geometry_data.oMg[i].copy() for i in range(geometry_model.ngeoms)]))
     return avoidance, geometry_model, out
@@ -53,12 +51,7 @@ def _distance(
     d = pair_distance(
         a,
         b,
-        shapes.kind,
-        shapes.size_m,
-        shapes.vertex_offset,
-        shapes.neighbor_offset,
-        shapes.neighbors,
-        shapes.vertices_m,
+        shapes.arrays(),
         rotation,
         origin,
         direction,
@@ -157,41 +150,13 @@ def test_close_pairs_are_the_pairs_under_the_threshold(poses):
     search = PairSearch.of(shapes, len(avoidance.candidates))  # carried from one configuration to the next
     for rotation, origin, _ in configurations[:10]:
         expected = np.array([_distance(shapes, a, b, rotation, origin)[0] for a, b in avoidance.candidates.tolist()])
-        got = close_pairs(
-            shapes.kind,
-            shapes.size_m,
-            shapes.vertex_offset,
-            shapes.neighbor_offset,
-            shapes.neighbors,
-            shapes.vertices_m,
-            shapes.bound_center_m,
-            shapes.bound_radius_m,
-            rotation,
-            origin,
-            avoidance.candidates,
-            search.arrays(),
-            0.04,
-        )
+        got = close_pairs(shapes.arrays(), rotation, origin, avoidance.candidates, search.arrays(), 0.04)
         clear = np.abs(expected - 0.04) > 1e-6
         np.testing.assert_array_equal(got[clear], (expected < 0.04)[clear])
         assert got.any()
     rotation, origin, _ = configurations[0]  # far from the last: its bounds must not hide a pair
     expected = np.array([_distance(shapes, a, b, rotation, origin)[0] for a, b in avoidance.candidates.tolist()])
-    got = close_pairs(
-        shapes.kind,
-        shapes.size_m,
-        shapes.vertex_offset,
-        shapes.neighbor_offset,
-        shapes.neighbors,
-        shapes.vertices_m,
-        shapes.bound_center_m,
-        shapes.bound_radius_m,
-        rotation,
-        origin,
-        avoidance.candidates,
-        search.arrays(),
-        0.04,
-    )
+    got = close_pairs(shapes.arrays(), rotation, origin, avoidance.candidates, search.arrays(), 0.04)
     clear = np.abs(expected - 0.04) > 1e-6
     np.testing.assert_array_equal(got[clear], (expected < 0.04)[clear])
 

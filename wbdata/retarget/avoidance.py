@@ -34,7 +34,7 @@ import placo
 
 from wbdata.retarget.config import SelfCollisionConfig
 from wbdata.retarget.convex_distance import ConvexShapes, PairSearch, close_pairs, shape_poses
-from wbdata.retarget.qp_step import KinematicTree, SeparationPairs, _joint_poses, joint_poses
+from wbdata.retarget.qp_step import KinematicTree, SeparationPairs, _joint_poses
 from wbdata.robot.collision_geometry import CollisionHulls, body_collision_shapes
 from wbdata.robot.collision_pairs import CollisionPairs
 from wbdata.robot.description import RobotDescription
@@ -107,22 +107,10 @@ class HullAvoidance:
     def select(self) -> int:
         """Make the shape pairs within ``select_m`` in the robot's current configuration the near pairs (see the
         module docstring); how many."""
-        shapes = self.shapes
-        rotation, origin = joint_poses(self._tree, _in_base_frame(self.robot.state.q))
-        shape_rotation, shape_origin = shape_poses(
-            rotation, origin, shapes.joint, shapes.rotation, shapes.translation_m
-        )
-        close = close_pairs(
-            shapes.kind,
-            shapes.size_m,
-            shapes.vertex_offset,
-            shapes.neighbor_offset,
-            shapes.neighbors,
-            shapes.vertices_m,
-            shapes.bound_center_m,
-            shapes.bound_radius_m,
-            shape_rotation,
-            shape_origin,
+        close = close_pairs_at(
+            self._tree.arrays(),
+            np.asarray(self.robot.state.q, dtype=np.float64),
+            self.shapes.arrays(),
             self.candidates,
             self.search.arrays(),
             self.select_m,
@@ -134,27 +122,12 @@ class HullAvoidance:
         """(T,) bool: the frames of a trajectory ``q`` ((T, nq) placo configurations) where some candidate pair is
         closer than ``threshold_m`` (the frames the IK solves again). Each frame's searches start from the frame
         before's."""
-        shapes, tree = self.shapes, self._tree
         return _near_frames(
-            tree.parent,
-            tree.placement_rotation,
-            tree.placement_translation_m,
-            tree.axis,
-            tree.q_index,
-            _in_base_frame(q),
-            shapes.kind,
-            shapes.joint,
-            shapes.rotation,
-            shapes.translation_m,
-            shapes.size_m,
-            shapes.vertex_offset,
-            shapes.neighbor_offset,
-            shapes.neighbors,
-            shapes.vertices_m,
-            shapes.bound_center_m,
-            shapes.bound_radius_m,
+            self._tree.arrays(),
+            np.ascontiguousarray(q, dtype=np.float64),
+            self.shapes.arrays(),
             self.candidates,
-            PairSearch.of(shapes, len(self.candidates)).arrays(),
+            PairSearch.of(self.shapes, len(self.candidates)).arrays(),
             float(threshold_m),
         )
 
@@ -174,61 +147,25 @@ class HullAvoidance:
         self._placo_pairs = near
 
 
-def _in_base_frame(q: np.ndarray) -> np.ndarray:
-    """A copy of placo configurations ((nq,) or (T, nq)) with the floating base at the origin: distances between
-    the robot's shapes do not change, and each shape then moves between calls only as far as the joints move it
-    (the bound :func:`wbdata.retarget.convex_distance.close_pairs` skips pairs by)."""
-    q = np.array(q, dtype=np.float64, order="C")
-    q[..., :7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
-    return q
+@numba.njit(cache=True)
+def close_pairs_at(tree, q, shapes, candidates, search, threshold):
+    """:func:`wbdata.retarget.convex_distance.close_pairs` of the ``candidates`` at configuration ``q`` ((nq,)
+    placo's) of the tree (``KinematicTree.arrays``): the shapes posed with the floating base at the origin, since
+    distances between the robot's shapes do not depend on it and each shape then moves between calls only as far as
+    the joints move it (the bound ``close_pairs`` skips pairs by)."""
+    base = q.copy()
+    base[:7] = 0.0
+    base[6] = 1.0
+    joint_rotation, joint_origin, _ = _joint_poses(tree[0], tree[1], tree[2], tree[3], tree[4], base)
+    shape_rotation, shape_origin = shape_poses(joint_rotation, joint_origin, shapes)
+    return close_pairs(shapes, shape_rotation, shape_origin, candidates, search, threshold)
 
 
 @numba.njit(cache=True)
-def _near_frames(
-    parent,
-    placement_rotation,
-    placement_translation,
-    axis,
-    q_index,
-    q,
-    kind,
-    joint,
-    rotation,
-    translation,
-    size,
-    vertex_offset,
-    neighbor_offset,
-    neighbors,
-    vertices,
-    bound_center,
-    bound_radius,
-    candidates,
-    search,
-    threshold,
-):
+def _near_frames(tree, q, shapes, candidates, search, threshold):
     """:meth:`HullAvoidance.near_frames`, compiled (one call for the trajectory; ``search``: a fresh
     ``PairSearch``'s arrays)."""
-    num_frames = q.shape[0]
-    near = np.zeros(num_frames, dtype=np.bool_)
-    for t in range(num_frames):
-        joint_rotation, joint_origin, _ = _joint_poses(
-            parent, placement_rotation, placement_translation, axis, q_index, q[t]
-        )
-        shape_rotation, shape_origin = shape_poses(joint_rotation, joint_origin, joint, rotation, translation)
-        close = close_pairs(
-            kind,
-            size,
-            vertex_offset,
-            neighbor_offset,
-            neighbors,
-            vertices,
-            bound_center,
-            bound_radius,
-            shape_rotation,
-            shape_origin,
-            candidates,
-            search,
-            threshold,
-        )
-        near[t] = close.any()
+    near = np.zeros(q.shape[0], dtype=np.bool_)
+    for t in range(q.shape[0]):
+        near[t] = close_pairs_at(tree, q[t], shapes, candidates, search, threshold).any()
     return near

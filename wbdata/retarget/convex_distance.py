@@ -63,6 +63,23 @@ class ConvexShapes:
     bound_radius_m: np.ndarray
     names: tuple[str, ...]
 
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays, in the order the compiled functions take them: (kind, joint, rotation, translation_m, size_m,
+        vertex_offset, neighbor_offset, neighbors, vertices_m, bound_center_m, bound_radius_m)."""
+        return (
+            self.kind,
+            self.joint,
+            self.rotation,
+            self.translation_m,
+            self.size_m,
+            self.vertex_offset,
+            self.neighbor_offset,
+            self.neighbors,
+            self.vertices_m,
+            self.bound_center_m,
+            self.bound_radius_m,
+        )
+
     @classmethod
     def of_geometry_model(cls, geometry_model: pin.GeometryModel) -> ConvexShapes:
         """The objects of a pinocchio geometry model (coal ConvexBase, Sphere, Cylinder, Box geometries).
@@ -134,9 +151,10 @@ def _hull_graph(points: np.ndarray) -> tuple[np.ndarray, list[list[int]]]:
 
 
 @numba.njit(cache=True)
-def shape_poses(joint_rotation, joint_origin, joint, rotation, translation):
-    """(S, 3, 3), (S, 3) the shapes' world poses from their joints' (``joint_rotation`` (nj, 3, 3), ``joint_origin``
-    (nj, 3))."""
+def shape_poses(joint_rotation, joint_origin, shapes):
+    """(S, 3, 3), (S, 3) the world poses of ``shapes`` (:meth:`ConvexShapes.arrays`) from their joints'
+    (``joint_rotation`` (nj, 3, 3), ``joint_origin`` (nj, 3))."""
+    joint, rotation, translation = shapes[1], shapes[2], shapes[3]
     count = joint.shape[0]
     world_rotation = np.empty((count, 3, 3))
     world_origin = np.empty((count, 3))
@@ -155,9 +173,11 @@ def shape_poses(joint_rotation, joint_origin, joint, rotation, translation):
 
 
 @numba.njit(cache=True, inline="always")
-def _support(s, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, dx, dy, dz, hint, out):
+def _support(s, shapes, rotation, origin, dx, dy, dz, hint, out):
     """``out`` = the point of shape ``s``'s core (a sphere's centre) farthest along the world direction d; a
-    polytope's vertex is found by climbing the hull's edges from vertex ``hint``, and returned (else -1)."""
+    polytope's vertex is found by climbing the hull's edges from vertex ``hint``, and returned (else -1).
+    ``shapes``: :meth:`ConvexShapes.arrays`; ``rotation``, ``origin``: the shapes' world poses."""
+    kind, size, neighbor_offset, neighbors, vertices = shapes[0], shapes[4], shapes[6], shapes[7], shapes[8]
     # the direction in the shape's frame: R^T d
     lx = rotation[s, 0, 0] * dx + rotation[s, 1, 0] * dy + rotation[s, 2, 0] * dz
     ly = rotation[s, 0, 1] * dx + rotation[s, 1, 1] * dy + rotation[s, 2, 1] * dz
@@ -314,11 +334,7 @@ def _face_plane(vertices, i, j, k, normal):
 def _penetration(
     a,
     b,
-    kind,
-    size,
-    neighbor_offset,
-    neighbors,
-    vertices,
+    shapes,
     rotation,
     origin,
     simplex,
@@ -365,10 +381,8 @@ def _penetration(
             if alive[f] and (best < 0 or offsets[f] < offsets[best]):
                 best = f
         n0, n1, n2 = normals[best, 0], normals[best, 1], normals[best, 2]
-        hint_a = _support(a, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, n0, n1, n2, hint_a, va)
-        hint_b = _support(
-            b, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, -n0, -n1, -n2, hint_b, vb
-        )
+        hint_a = _support(a, shapes, rotation, origin, n0, n1, n2, hint_a, va)
+        hint_b = _support(b, shapes, rotation, origin, -n0, -n1, -n2, hint_b, vb)
         reach = n0 * (va[0] - vb[0]) + n1 * (va[1] - vb[1]) + n2 * (va[2] - vb[2])
         if reach - offsets[best] <= _EPA_TOLERANCE_M:
             # the face is on the boundary: its point nearest the origin, by barycentric weights
@@ -443,12 +457,7 @@ def _penetration(
 def pair_distance(
     a,
     b,
-    kind,
-    size,
-    vertex_offset,
-    neighbor_offset,
-    neighbors,
-    vertices,
+    shapes,
     rotation,
     origin,
     direction,
@@ -459,7 +468,8 @@ def pair_distance(
     point_a,
     point_b,
 ):
-    """The signed distance of shapes ``a`` and ``b`` posed at ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world), m,
+    """The signed distance of shapes ``a`` and ``b`` of ``shapes`` (:meth:`ConvexShapes.arrays`) posed at
+    ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world), m,
     with their nearest points written into ``point_a``, ``point_b`` ((3,) world). Where they overlap: with
     ``penetration``, minus the penetration depth (EPA; the deepest points), else (or where EPA does not settle, or
     the shapes just touch) -inf, the points then undefined.
@@ -469,6 +479,7 @@ def pair_distance(
     ``direction`` ((3,)) and ``hint`` ((2,) vertex indices, -1: none) carry the search from one call to the next
     (the last separating vector, zero for none, and the last support vertices): the pair's previous pose starts it
     within an iteration or two of the answer."""
+    kind, size, vertex_offset = shapes[0], shapes[4], shapes[5]
     work = np.zeros(50)  # (one allocation: each costs about as much as a GJK iteration)
     w = work[0:12].reshape((4, 3))  # the simplex: points of the Minkowski difference A - B ...
     sa, sb = work[12:24].reshape((4, 3)), work[24:36].reshape((4, 3))  # ... and the support points they came from
@@ -483,8 +494,8 @@ def pair_distance(
             dx = 1.0
     hint_a = hint[0] if hint[0] >= 0 else vertex_offset[a]
     hint_b = hint[1] if hint[1] >= 0 else vertex_offset[b]
-    hint_a = _support(a, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, dx, dy, dz, hint_a, va)
-    hint_b = _support(b, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, -dx, -dy, -dz, hint_b, vb)
+    hint_a = _support(a, shapes, rotation, origin, dx, dy, dz, hint_a, va)
+    hint_b = _support(b, shapes, rotation, origin, -dx, -dy, -dz, hint_b, vb)
     count = 1
     for r in range(3):
         sa[0, r], sb[0, r] = va[r], vb[r]
@@ -500,10 +511,8 @@ def pair_distance(
         if np.sqrt(vv) - radii < stop_below:
             result = np.sqrt(vv) - radii  # an upper bound already below
             break
-        hint_a = _support(
-            a, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, -v0, -v1, -v2, hint_a, va
-        )
-        hint_b = _support(b, kind, size, neighbor_offset, neighbors, vertices, rotation, origin, v0, v1, v2, hint_b, vb)
+        hint_a = _support(a, shapes, rotation, origin, -v0, -v1, -v2, hint_a, va)
+        hint_b = _support(b, shapes, rotation, origin, v0, v1, v2, hint_b, vb)
         vw = v0 * (va[0] - vb[0]) + v1 * (va[1] - vb[1]) + v2 * (va[2] - vb[2])
         if vv - vw <= _RELATIVE_TOLERANCE * vv:
             break  # no point of A - B is closer to the origin by more than the tolerance
@@ -521,11 +530,7 @@ def pair_distance(
                 depth = _penetration(
                     a,
                     b,
-                    kind,
-                    size,
-                    neighbor_offset,
-                    neighbors,
-                    vertices,
+                    shapes,
                     rotation,
                     origin,
                     w,
@@ -605,29 +610,17 @@ _LOOKAHEAD_M = 0.05
 
 
 @numba.njit(cache=True)
-def close_pairs(
-    kind,
-    size,
-    vertex_offset,
-    neighbor_offset,
-    neighbors,
-    vertices,
-    bound_center,
-    bound_radius,
-    rotation,
-    origin,
-    pairs,
-    state,
-    threshold,
-):
-    """(P,) bool: which of the shape pairs ``pairs`` ((P, 2)) are closer than ``threshold`` (m; overlapping ones
-    included), the shapes posed at ``rotation``, ``origin`` ((S, 3, 3), (S, 3), world).
+def close_pairs(shapes, rotation, origin, pairs, state, threshold):
+    """(P,) bool: which of the shape pairs ``pairs`` ((P, 2)) of ``shapes`` (:meth:`ConvexShapes.arrays`) are closer
+    than ``threshold`` (m; overlapping ones included), the shapes posed at ``rotation``, ``origin`` ((S, 3, 3),
+    (S, 3), world).
 
     ``state`` (a :class:`PairSearch`'s arrays, updated) carries what the calls before found: a pair's lower bound
     on its distance, less the most any point of either shape has moved since (the shape's translation plus its
     rotation angle times its reach), skips it while it stays above the threshold; then the enclosing spheres'
     distance bounds it; only then GJK (with early stops) measures it."""
     directions, hints, lower, previous_rotation, previous_origin, reach, started = state
+    kind, bound_center, bound_radius = shapes[0], shapes[9], shapes[10]
     count = pairs.shape[0]
     num_shapes = kind.shape[0]
     close = np.zeros(count, dtype=np.bool_)
@@ -669,12 +662,7 @@ def close_pairs(
         distance = pair_distance(
             a,
             b,
-            kind,
-            size,
-            vertex_offset,
-            neighbor_offset,
-            neighbors,
-            vertices,
+            shapes,
             rotation,
             origin,
             directions[k],

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from wbdata.retarget.convex_distance import close_pairs, shape_poses
-from wbdata.retarget.qp_step import _joint_poses, _step
+from wbdata.retarget.avoidance import close_pairs_at
+from wbdata.retarget.qp_step import _step
 
 #: Outcomes of :func:`solve_frames`.
 DONE, NEEDS_PLACO = 0, 1
@@ -168,7 +168,7 @@ def solve_frames(
     is left to placo's loop).
 
     Args:
-        tree: a ``KinematicTree``'s arrays, in its field order.
+        tree: ``KinematicTree.arrays``.
         pos, rot: (T, K, 3), (T, K, 3, 3) the frames' targets.
         pos_weight, ori_weight: (S, K) each stage's task weights; regularization: (S,) its joint regularization
             (placo's magnitude times the damping); max_iterations: (S,) its step budget per frame (0: skipped).
@@ -177,7 +177,8 @@ def solve_frames(
         settings: (tol, adaptive, reversal_shrink, reversal_factor, recovery_factor, max_factor, extrapolate,
             merge_tol) (see ``PlacoRetargetSolver._iterate``).
         merge_with: (T, nq) an earlier solution to stop on (see ``PlacoRetargetSolver._solve_frames``), or (0, nq).
-        avoidance: (avoid, shape arrays (11), candidates, search arrays (7), select_m, margin_m, trigger_m, weight).
+        avoidance: (avoid, ``ConvexShapes.arrays``, candidates, ``PairSearch.arrays``, select_m, margin_m, trigger_m,
+            weight).
     """
     t, outcome = _solve_frames(
         tree,
@@ -223,26 +224,7 @@ def _solve_frames(
     parent, placement_rotation, placement_translation, axis, q_index, v_index, frame_joint, frame_rot, frame_tr = tree
     lower, upper, max_step, step_bound = limits
     tol, adaptive, reversal_shrink, reversal_factor, recovery_factor, max_factor, extrap, merge_tol = settings
-    (
-        avoid,
-        kind,
-        shape_joint,
-        shape_rotation,
-        shape_translation,
-        size,
-        vertex_offset,
-        neighbor_offset,
-        neighbors,
-        vertices,
-        bound_center,
-        bound_radius,
-        candidates,
-        search,
-        select_m,
-        margin,
-        trigger,
-        row_weight,
-    ) = avoidance
+    avoid, shapes, candidates, search, select_m, margin, trigger, row_weight = avoidance
     directions, hints = search[0], search[1]
     num_frames, nq = q_out.shape
     nv = nq - 1
@@ -252,8 +234,6 @@ def _solve_frames(
     q = np.empty(nq)
     q_next = np.empty(nq)
     previous = np.empty(nv)
-    base = np.zeros(nq)  # the configuration with the floating base at the origin (the selection's poses)
-    base[6] = 1.0
     no_pairs = np.zeros(0, dtype=np.int64)
     for t in range(start, num_frames):
         for j in range(num_joints):
@@ -276,29 +256,7 @@ def _solve_frames(
             steps = max_iterations[s]
             for i in range(max_iterations[s]):
                 if avoid and i == 0:
-                    base[7:] = q[7:]
-                    joint_rotation, joint_origin, _ = _joint_poses(
-                        parent, placement_rotation, placement_translation, axis, q_index, base
-                    )
-                    poses_rotation, poses_origin = shape_poses(
-                        joint_rotation, joint_origin, shape_joint, shape_rotation, shape_translation
-                    )
-                    close = close_pairs(
-                        kind,
-                        size,
-                        vertex_offset,
-                        neighbor_offset,
-                        neighbors,
-                        vertices,
-                        bound_center,
-                        bound_radius,
-                        poses_rotation,
-                        poses_origin,
-                        candidates,
-                        search,
-                        select_m,
-                    )
-                    near = np.flatnonzero(close)
+                    near = np.flatnonzero(close_pairs_at(tree, q, shapes, candidates, search, select_m))
                 holding = near.shape[0] > 0
                 step, settled = _step(
                     parent,
@@ -319,15 +277,7 @@ def _solve_frames(
                     box_lower,
                     box_upper,
                     step_bound,
-                    kind,
-                    shape_joint,
-                    shape_rotation,
-                    shape_translation,
-                    size,
-                    vertex_offset,
-                    neighbor_offset,
-                    neighbors,
-                    vertices,
+                    shapes,
                     candidates,
                     near,
                     directions,

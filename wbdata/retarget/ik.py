@@ -589,17 +589,7 @@ class PlacoRetargetSolver:
         assert tree is not None
         settings = solver.adaptive_damping
         return frame_loop.solve_frames(
-            tree=(
-                tree.parent,
-                tree.placement_rotation,
-                tree.placement_translation_m,
-                tree.axis,
-                tree.q_index,
-                tree.v_index,
-                tree.frame_joint,
-                tree.frame_rotation,
-                tree.frame_translation_m,
-            ),
+            tree=tree.arrays(),
             pos=pos,
             rot=rot,
             pos_weight=self._stage_pos_weight,
@@ -649,17 +639,7 @@ class PlacoRetargetSolver:
             )
         return (
             avoidance is not None,
-            shapes.kind,
-            shapes.joint,
-            shapes.rotation,
-            shapes.translation_m,
-            shapes.size_m,
-            shapes.vertex_offset,
-            shapes.neighbor_offset,
-            shapes.neighbors,
-            shapes.vertices_m,
-            shapes.bound_center_m,
-            shapes.bound_radius_m,
+            shapes.arrays(),
             candidates,
             search.arrays(),
             float(select_m),

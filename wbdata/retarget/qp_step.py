@@ -125,6 +125,20 @@ class KinematicTree:
     frame_rotation: np.ndarray
     frame_translation_m: np.ndarray
 
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays, in the field order (the compiled functions take them so)."""
+        return (
+            self.parent,
+            self.placement_rotation,
+            self.placement_translation_m,
+            self.axis,
+            self.q_index,
+            self.v_index,
+            self.frame_joint,
+            self.frame_rotation,
+            self.frame_translation_m,
+        )
+
     @classmethod
     def of_model(cls, model: pin.Model, frame_names: tuple[str, ...]) -> KinematicTree:
         """Raises ValueError for a model this step does not cover (joint 1 not a free-flyer, another joint type)."""
@@ -198,15 +212,7 @@ def qp_step(
         lower_rad,
         upper_rad,
         step_bound_rad,
-        shapes.kind,
-        shapes.joint,
-        shapes.rotation,
-        shapes.translation_m,
-        shapes.size_m,
-        shapes.vertex_offset,
-        shapes.neighbor_offset,
-        shapes.neighbors,
-        shapes.vertices_m,
+        shapes.arrays(),
         separation.candidates,
         separation.near,
         separation.directions,
@@ -376,15 +382,7 @@ def _step(
     lower,
     upper,
     step_bound,
-    shape_kind,
-    shape_joint,
-    shape_rotation,
-    shape_translation,
-    shape_size,
-    vertex_offset,
-    neighbor_offset,
-    neighbors,
-    vertices,
+    shapes,
     candidates,
     near,
     directions,
@@ -479,7 +477,8 @@ def _step(
         high[v] = min(upper[v - 6] - q[v + 1], step_bound[v - 6])
     if near.shape[0] == 0:
         return _bounded_least_squares(hessian, gradient, low, high), True
-    shape_rot, shape_org = shape_poses(rot, org, shape_joint, shape_rotation, shape_translation)
+    shape_rot, shape_org = shape_poses(rot, org, shapes)
+    shape_joint = shapes[1]
     rows = np.zeros((near.shape[0], nv))
     shortfall = np.empty(near.shape[0])
     point_a, point_b, normal = np.empty(3), np.empty(3), np.empty(3)
@@ -490,12 +489,7 @@ def _step(
         distance = pair_distance(
             a,
             b,
-            shape_kind,
-            shape_size,
-            vertex_offset,
-            neighbor_offset,
-            neighbors,
-            vertices,
+            shapes,
             shape_rot,
             shape_org,
             directions[k],
