@@ -60,8 +60,9 @@ frames/s at 50 Hz):
   Where the IK's time went before (982f110, 50 Hz, ~280 us a frame) and what changed: the unconstrained pass
   (~100 us) lost the Python around its ~20 us steps to the compiled frame loop (~40 us a frame now with the
   avoidance off); the re-solve (~170 us) was placo's constrained steps, ~150 us each of which ~100 us coal's
-  distances through Python, and MuJoCo's pair selection, ~150 us a frame: now compiled GJK (~1 us a pair, warm
-  started from the pair's last search, far pairs skipped by a carried lower bound) inside the compiled step. Measured
+  distances through Python, and MuJoCo's pair selection, ~150 us a frame: now compiled GJK (~2.6 us a near pair,
+  warm started from the pair's last search, far pairs skipped by a carried lower bound; benchmarks/convex_distance.py)
+  inside the compiled step. Measured
   in turns with 982f110 (3 rounds, best of 4 solves each; before EPA, e4f8603): IK 4,865-4,928 -> 10,749-11,377
   frames/s at 120 Hz, 3,601-3,732 -> 7,416-7,535 at 50 Hz (x2.3 / x2.0). EPA then kept overlapping pairs (the
   bundled sample's pelvis | hip_roll hulls, 1-3 mm) out of placo: the sample's IK 3,400 -> 7,500 frames/s. Output:

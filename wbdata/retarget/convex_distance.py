@@ -9,9 +9,10 @@ overlap, the expanding polytope algorithm (EPA) from GJK's last tetrahedron give
 deepest points, as coal does; where it does not settle, the IK takes placo's step. A sphere is its centre inflated
 by its radius. The tests hold every figure to coal's (2e-6 m).
 
-Why by hand: coal computes the same distances but each query from Python costs ~5 us through pinocchio, and the IK
-asks ~10 a step; here they run inside the compiled step (``wbdata.retarget.qp_step``), ~1 us each, a search warm
-started from the pair's last one.
+Why by hand: coal computes the same distances, but from Python each costs ~6.5 us through pinocchio (with reading
+the result back), and the IK asks ~10-15 a step; here they run inside the compiled step (``wbdata.retarget.qp_step``),
+~2.6 us each for near pairs, a search warm started from the pair's last one, and far fewer for the pairs an early
+stop or a carried bound settles (``benchmarks/convex_distance.py``).
 
 Units: metres; poses are world frame (rotation matrices, positions).
 """

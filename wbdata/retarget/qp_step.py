@@ -20,7 +20,7 @@ Why by hand: placo rebuilds its problem from its task and constraint objects at 
 general QP solver, ~40 us a step with the kinematics update (~150 us with the self-collision rows, most of it coal's
 distances through Python), most of the IK's time; the same arithmetic compiled with numba (the kinematics, Jacobians
 and Cholesky factorisations written out as loops; the distances by ``wbdata.retarget.convex_distance``) takes ~20 us
-(~50 with rows). Note placo's regularization task: its rows are sqrt(magnitude) I with the magnitude it was created
+(~50-80 with rows). Note placo's regularization task: its rows are sqrt(magnitude) I with the magnitude it was created
 with, so a configured weight w penalises |dq_joints|^2 by w * magnitude (the IK passes that product here). The few
 rotation formulas the step needs (quaternion to matrix, rotation about an axis, log3) are written out in it: numba
 cannot call ``wbdata.rotations``' numpy code, and they are checked against pinocchio's.
