@@ -19,13 +19,6 @@ from wbdata.robot.description import RobotDescription
 from wbdata.robot.mjcf import build_spec
 
 
-def mujoco_qpos_index(q_index: np.ndarray | slice, nq: int) -> np.ndarray:
-    """(7 + J,) the indices that gather MuJoCo's qpos ([xyz, quat wxyz, joints in SDK order]) from a placo
-    configuration of size ``nq`` ([xyz, quat xyzw, joints at ``q_index``])."""
-    joints = np.arange(nq)[q_index]
-    return np.concatenate([[0, 1, 2, 6, 3, 4, 5], joints]).astype(np.int64)
-
-
 class ClearanceCheck:
     """MuJoCo contacts between chosen body pairs of a robot model closer than a threshold (not thread-safe).
 

@@ -212,11 +212,6 @@ def _support(s, shapes, rotation, origin, dx, dy, dz, hint, out):
     return best_vertex
 
 
-@numba.njit(cache=True)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 @numba.njit(cache=True, inline="always")
 def _closest_on_triangle(w, i, j, k, lam):
     """Barycentric weights (into ``lam`` at i, j, k; zero elsewhere) of the point of triangle w[i] w[j] w[k]

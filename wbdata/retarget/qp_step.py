@@ -232,27 +232,43 @@ def joint_poses(tree: KinematicTree, q: np.ndarray) -> tuple[np.ndarray, np.ndar
     return rot, org
 
 
-@numba.njit(cache=True)
-def _add_point_velocity_row(row, sign, normal, joint, point, parent, rot, org, axis_column, v_index):
-    """``row`` += sign * normal^T J(point): J the (3, nv) Jacobian of the world velocity of ``point`` ((3,) world,
-    m), fixed on joint ``joint``'s body, for the tree posed in ``rot``, ``org`` (placo's ``joint_jacobian`` in the
-    world frame, moved to the point)."""
+@numba.njit(cache=True, inline="always")
+def _point_jacobian(jac, columns, joint, point, parent, rot, org, axis_column, v_index):
+    """The Jacobian of a point ``point`` ((3,) world, m) fixed on joint ``joint``'s body, for the tree posed in
+    ``rot``, ``org``, into the columns of ``jac`` ((6, nv): rows 0-2 the point's world velocity, 3-5 the body's
+    angular velocity; placo's world-aligned frame Jacobian, and ``joint_jacobian`` moved to the point) that the
+    joint's chain moves, listed in ``columns``; how many. The other columns are left as they were."""
+    count = 0
     i = joint
-    while i > 1:  # revolute ancestors: a x (point - origin)
+    while i > 1:  # revolute ancestors: a x (p - c) per radian, a
+        col = v_index[i]
         a = axis_column[i]
         ax, ay, az = rot[i, 0, a], rot[i, 1, a], rot[i, 2, a]
         dx, dy, dz = point[0] - org[i, 0], point[1] - org[i, 1], point[2] - org[i, 2]
-        row[v_index[i]] += sign * (
-            normal[0] * (ay * dz - az * dy) + normal[1] * (az * dx - ax * dz) + normal[2] * (ax * dy - ay * dx)
-        )
+        jac[0, col], jac[1, col], jac[2, col] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+        jac[3, col], jac[4, col], jac[5, col] = ax, ay, az
+        columns[count] = col
+        count += 1
         i = parent[i]
     dx, dy, dz = point[0] - org[1, 0], point[1] - org[1, 1], point[2] - org[1, 2]
     for c in range(3):  # the free-flyer: its linear and angular velocity in the base frame
         ax, ay, az = rot[1, 0, c], rot[1, 1, c], rot[1, 2, c]
-        row[c] += sign * (normal[0] * ax + normal[1] * ay + normal[2] * az)
-        row[3 + c] += sign * (
-            normal[0] * (ay * dz - az * dy) + normal[1] * (az * dx - ax * dz) + normal[2] * (ax * dy - ay * dx)
-        )
+        jac[0, c], jac[1, c], jac[2, c] = ax, ay, az
+        jac[3, c] = jac[4, c] = jac[5, c] = 0.0
+        jac[0, 3 + c], jac[1, 3 + c], jac[2, 3 + c] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+        jac[3, 3 + c], jac[4, 3 + c], jac[5, 3 + c] = ax, ay, az
+        columns[count], columns[count + 1] = c, 3 + c
+        count += 2
+    return count
+
+
+@numba.njit(cache=True)
+def _add_point_velocity_row(row, sign, normal, count, jac, columns):
+    """``row`` += sign * normal^T J: J the linear rows of a point Jacobian (:func:`_point_jacobian`, its ``count``
+    columns)."""
+    for u in range(count):
+        col = columns[u]
+        row[col] += sign * (normal[0] * jac[0, col] + normal[1] * jac[1, col] + normal[2] * jac[2, col])
 
 
 @numba.njit(cache=True)
@@ -264,11 +280,7 @@ def _with_separation_rows(hessian, gradient, low, high, rows, shortfall, weight)
     those rows as least-squares rows. From the step without them, each guess is the set the previous solution
     violates (a semismooth Newton iteration), until one solution violates exactly its own set: the minimiser."""
     n, m = gradient.shape[0], shortfall.shape[0]
-    x = np.minimum(np.maximum(np.zeros(n), low), high)
-    state = np.zeros(n, dtype=np.int64)
-    for i in range(n):
-        if x[i] == low[i] and low[i] == high[i]:
-            state[i] = -1
+    x, state = _zero_step_in(low, high)
     x = _bounded_least_squares_from(hessian, gradient, low, high, x, state)
     active = np.zeros(m, dtype=np.bool_)
     joint_hessian = np.empty_like(hessian)
@@ -415,29 +427,7 @@ def _step(
                 for i in range(3):
                     acc += rot[j, r, i] * frame_rotation[k, i, c]
                 frame_rot[r, c] = acc
-        # the columns of the frame's chain: its revolute ancestors (a x (p - c) per radian, a), then the free-flyer
-        # (its linear and angular velocity in the base frame)
-        count = 0
-        i = j
-        while i > 1:
-            col = v_index[i]
-            a = axis_column[i]
-            ax, ay, az = rot[i, 0, a], rot[i, 1, a], rot[i, 2, a]
-            dx, dy, dz = frame_pos[0] - org[i, 0], frame_pos[1] - org[i, 1], frame_pos[2] - org[i, 2]
-            jac[0, col], jac[1, col], jac[2, col] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
-            jac[3, col], jac[4, col], jac[5, col] = ax, ay, az
-            columns[count] = col
-            count += 1
-            i = parent[i]
-        dx, dy, dz = frame_pos[0] - org[1, 0], frame_pos[1] - org[1, 1], frame_pos[2] - org[1, 2]
-        for c in range(3):
-            ax, ay, az = rot[1, 0, c], rot[1, 1, c], rot[1, 2, c]
-            jac[0, c], jac[1, c], jac[2, c] = ax, ay, az
-            jac[3, c] = jac[4, c] = jac[5, c] = 0.0
-            jac[0, 3 + c], jac[1, 3 + c], jac[2, 3 + c] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
-            jac[3, 3 + c], jac[4, 3 + c], jac[5, 3 + c] = ax, ay, az
-            columns[count], columns[count + 1] = c, 3 + c
-            count += 2
+        count = _point_jacobian(jac, columns, j, frame_pos, parent, rot, org, axis_column, v_index)
         wp, wo = pos_weight[k], ori_weight[k]
         for r in range(3):
             error[r] = target_pos[k, r] - frame_pos[r]
@@ -514,8 +504,10 @@ def _step(
         sign = -1.0 if distance < 0.0 else 1.0
         for r in range(3):
             normal[r] = 0.0 if length == 0.0 else sign * normal[r] / length
-        _add_point_velocity_row(rows[m], 1.0, normal, shape_joint[b], point_b, parent, rot, org, axis_column, v_index)
-        _add_point_velocity_row(rows[m], -1.0, normal, shape_joint[a], point_a, parent, rot, org, axis_column, v_index)
+        count = _point_jacobian(jac, columns, shape_joint[b], point_b, parent, rot, org, axis_column, v_index)
+        _add_point_velocity_row(rows[m], 1.0, normal, count, jac, columns)
+        count = _point_jacobian(jac, columns, shape_joint[a], point_a, parent, rot, org, axis_column, v_index)
+        _add_point_velocity_row(rows[m], -1.0, normal, count, jac, columns)
         shortfall[m] = margin - distance
         m += 1
     return _with_separation_rows(hessian, gradient, low, high, rows[:m], shortfall[:m], row_weight)
@@ -577,13 +569,21 @@ def _solve_free(hessian, gradient, x, state, factor, rhs, out):
 def _bounded_least_squares(hessian, gradient, low, high):
     """argmin 1/2 x^T H x - g^T x over low <= x <= high (H positive definite): a primal active-set method (each
     bound is one variable's, so the working set is which variables sit on which bound), exact."""
-    n = gradient.shape[0]
+    x, state = _zero_step_in(low, high)
+    return _bounded_least_squares_from(hessian, gradient, low, high, x, state)
+
+
+@numba.njit(cache=True)
+def _zero_step_in(low, high):
+    """The active-set method's start: the zero step clipped to the bounds, and its working set (per variable: 0
+    free, -1 on its lower bound, +1 on its upper bound; a fixed variable on its lower)."""
+    n = low.shape[0]
     x = np.minimum(np.maximum(np.zeros(n), low), high)
-    state = np.zeros(n, dtype=np.int64)  # 0 free, -1 on its lower bound, +1 on its upper bound
+    state = np.zeros(n, dtype=np.int64)
     for i in range(n):
         if x[i] == low[i] and low[i] == high[i]:
             state[i] = -1
-    return _bounded_least_squares_from(hessian, gradient, low, high, x, state)
+    return x, state
 
 
 @numba.njit(cache=True)
